@@ -1,0 +1,346 @@
+"""The simulated Khepera: body, motor model, IR sensors, contacts, and the stepping loop.
+
+``Simulation`` owns one PyBullet client (DIRECT mode), always disconnected on ``close``
+or on leaving its ``with`` block. Per physics step (``robot.physics_dt_s``, 16 ms):
+
+1. the motor model moves each wheel's speed toward its command by at most
+   ``accel_limit · dt`` and multiplies it by that command's noise factor;
+2. the body moves along the exact arc of those wheel speeds.
+
+Where the robot is provably far from every obstacle (its clearance, measured with one
+``getClosestPoints`` per obstacle body, exceeds the distance it and the moving obstacles
+can cover before the next check), step 2 is computed here without calling PyBullet. Near
+obstacles, PyBullet steps the body at every physics step: the arc's displacement is set
+as the body's velocity, ``stepSimulation`` resolves contacts, and the pose is read back.
+Both paths give the same pose in free space (tested), so the shortcut is exact; only the
+cost differs. IR rays are always cast with one ``rayTestBatch`` when an obstacle can be
+in range, otherwise the readings are the sensors' background noise.
+
+The ``wheels`` dynamics (robot config ``dynamics: wheels``) instead drives two wheel
+joints on a floor with friction and steps PyBullet every physics step (slow; for checking
+that the planar model is faithful): see :mod:`hybridnav.sim.wheels`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as pb
+
+from hybridnav.params import RobotConfig, WorldConfig
+from hybridnav.sim.kinematics import arc_step, quantize_command, ramp
+from hybridnav.sim.world import Arena, mover_state, yaw_quat
+
+CLEARANCE_HORIZON_M = 0.25  # how far one clearance query looks [m]
+CONTACT_MARGIN_M = 0.002  # keep this far from obstacles before trusting the shortcut [m]
+TOUCH_M = 1e-4  # a contact point closer than this is a touch [m]
+PHYSICS_BATCH = 8  # physics steps near obstacles between two clearance queries
+
+
+class UniformBuffer:
+    """Uniform [0, 1) draws from a Generator, fetched in blocks (cheap per draw, seeded)."""
+
+    def __init__(self, rng: np.random.Generator, block: int = 4096):
+        self.rng = rng
+        self.block = block
+        self._buf: list[float] = []
+        self._i = 0
+
+    def next(self) -> float:
+        if self._i >= len(self._buf):
+            self._buf = self.rng.random(self.block).tolist()
+            self._i = 0
+        u = self._buf[self._i]
+        self._i += 1
+        return u
+
+
+class Simulation:
+    """A robot in an arena, stepped in simulated time.
+
+    Args:
+        world: the arena.
+        robot: the robot parameters.
+        rng: the only source of randomness (motion and sensor noise).
+        pose: start pose (x [m], y [m], heading [rad]); default the world's start.
+    """
+
+    def __init__(
+        self,
+        world: WorldConfig,
+        robot: RobotConfig,
+        rng: np.random.Generator,
+        pose: tuple[float, float, float] | None = None,
+    ):
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("rng must be a numpy.random.Generator")
+        self.world = world
+        self.robot = robot
+        self.rng = rng
+        self._u = UniformBuffer(rng)
+        self.client = pb.connect(pb.DIRECT)
+        try:
+            self._setup(pose)
+        except BaseException:
+            self.close()
+            raise
+
+    # ------------------------------------------------------------------ set-up
+    def _setup(self, pose) -> None:
+        r, c = self.robot, self.client
+        pb.setGravity(0.0, 0.0, 0.0, physicsClientId=c)
+        pb.setTimeStep(r.physics_dt_s, physicsClientId=c)
+        self.dt = r.physics_dt_s
+        self.arena = Arena(self.world, c)
+        if pose is None:
+            pose = (*self.world.start.xy, math.radians(self.world.start.heading_deg))
+        self.x, self.y, self.theta = (float(v) for v in pose)
+        self.z0 = 0.5 * r.body_height_m
+        shape = pb.createCollisionShape(
+            pb.GEOM_CYLINDER, radius=r.body_radius_m, height=r.body_height_m, physicsClientId=c
+        )
+        self.body = pb.createMultiBody(
+            r.mass_kg, shape, basePosition=(self.x, self.y, self.z0),
+            baseOrientation=yaw_quat(self.theta), physicsClientId=c,
+        )
+        pb.changeDynamics(
+            self.body, -1, linearDamping=0.0, angularDamping=0.0, lateralFriction=0.3,
+            restitution=0.0, physicsClientId=c,
+        )
+        self.t = 0.0  # simulated time [s]
+        self.steps = 0  # physics steps taken
+        self.cmd = (0, 0)  # last command [speed units]
+        self._target = (0.0, 0.0)  # commanded wheel speeds [m/s]
+        self._noise = (1.0, 1.0)  # this command's noise factors
+        self.v_wheels = [0.0, 0.0]  # ramped wheel speeds before noise [m/s]
+        self.wheel_speeds = (0.0, 0.0)  # actual wheel speeds [m/s]
+        self._dv = r.accel_limit_m_s2 * self.dt
+        self._step_max = (
+            (r.v_max_m_s * (1.0 + r.motion_noise) + self.arena.mover_speed_max) * self.dt
+        )
+        self._free_steps = 0 if self.arena.has_obstacles else 1 << 62
+        self._phys_steps = 0
+        self._clear_lb = 0.0 if self.arena.has_obstacles else math.inf  # lower bound [m]
+        self._synced = True
+        self._touching: set[int] = set()
+        self.contacts = 0
+        self.contact_events: list[tuple[float, str]] = []
+        self._names = self.arena.body_names()
+        self.physics_steps = 0  # steps PyBullet stepped (diagnostics, benchmark)
+        ir = r.ir
+        self._ir = [
+            (
+                r.body_radius_m * math.cos(math.radians(p)),
+                r.body_radius_m * math.sin(math.radians(p)),
+                math.radians(p),
+                math.radians(d),
+            )
+            for p, d in zip(ir.positions_deg, ir.directions_deg)
+        ]
+        self.ir_readings = [0.0] * len(self._ir)
+        self.ir_offset_m = 5e-4  # rays start this far outside the body (no self-hit) [m]
+        self.ir_z = 0.5 * r.body_height_m
+
+    def close(self) -> None:
+        if getattr(self, "client", None) is not None and self.client >= 0:
+            try:
+                pb.disconnect(physicsClientId=self.client)
+            finally:
+                self.client = -1
+
+    def __enter__(self) -> Simulation:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self):  # a last resort; use close() or `with`
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    # ------------------------------------------------------------------ state
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return self.x, self.y, self.theta
+
+    def set_pose(self, x: float, y: float, theta: float) -> None:
+        self.x, self.y, self.theta = float(x), float(y), float(theta)
+        self._synced = False
+        self._invalidate()
+
+    def _invalidate(self) -> None:
+        if self.arena.has_obstacles:
+            self._free_steps = 0
+            self._phys_steps = 0
+            self._clear_lb = 0.0
+
+    def set_door(self, name: str, open_: bool) -> None:
+        self.arena.set_door(name, open_)
+        self._invalidate()
+
+    # ------------------------------------------------------------------ motors
+    def command(self, left: float, right: float) -> tuple[int, int]:
+        """Send a wheel-speed command in Khepera units; rounded to integers and clipped.
+
+        Draws this command's noise factors (each wheel × U[1-n, 1+n]). Returns the
+        integer command actually applied.
+        """
+        lim = self.robot.speed_limit_units
+        cl, cr = quantize_command(left, lim), quantize_command(right, lim)
+        unit = self.robot.speed_unit_m_s
+        self.cmd = (cl, cr)
+        self._target = (cl * unit, cr * unit)
+        n = self.robot.motion_noise
+        if n > 0.0:
+            self._noise = (1.0 + n * (2.0 * self._u.next() - 1.0), 1.0 + n * (2.0 * self._u.next() - 1.0))
+        return self.cmd
+
+    @property
+    def stopped(self) -> bool:
+        """True when both wheels stand still."""
+        return self.v_wheels[0] == 0.0 and self.v_wheels[1] == 0.0
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, n: int = 1) -> None:
+        """Advance n physics steps."""
+        if self.robot.dynamics == "wheels":
+            from hybridnav.sim.wheels import step_wheels
+
+            step_wheels(self, n)
+            return
+        dt, dv = self.dt, self._dv
+        axle = self.robot.axle_length_m
+        tl, tr = self._target
+        nl, nr = self._noise
+        vl, vr = self.v_wheels
+        x, y, th = self.x, self.y, self.theta
+        for _ in range(n):
+            # motor model (the homeostatic level): acceleration limit, then noise
+            if vl != tl:
+                vl = min(tl, vl + dv) if vl < tl else max(tl, vl - dv)
+            if vr != tr:
+                vr = min(tr, vr + dv) if vr < tr else max(tr, vr - dv)
+            al, ar = vl * nl, vr * nr
+            v = 0.5 * (al + ar)
+            w = (ar - al) / axle
+            if self._free_steps <= 0 and self._phys_steps <= 0:
+                self.x, self.y, self.theta = x, y, th
+                self._refresh_clearance()
+            if self._free_steps > 0:
+                self._free_steps -= 1
+                if v != 0.0 or w != 0.0:
+                    self._synced = False
+                    if w == 0.0:
+                        x += v * math.cos(th) * dt
+                        y += v * math.sin(th) * dt
+                    else:
+                        th2 = th + w * dt
+                        rr = v / w
+                        x += rr * (math.sin(th2) - math.sin(th))
+                        y -= rr * (math.cos(th2) - math.cos(th))
+                        th = th2
+            else:
+                self._phys_steps -= 1
+                x, y, th = self._physics_step(x, y, th, v, w)
+            self.steps += 1
+            self.t = self.steps * dt
+        self.v_wheels = [vl, vr]
+        self.wheel_speeds = (vl * nl, vr * nr)
+        self.x, self.y, self.theta = x, y, th
+        if self.arena.has_obstacles:
+            self._clear_lb = max(0.0, self._clear_lb - n * self._step_max)
+
+    def _sync(self) -> None:
+        if not self._synced:
+            pb.resetBasePositionAndOrientation(
+                self.body, (self.x, self.y, self.z0), yaw_quat(self.theta),
+                physicsClientId=self.client,
+            )
+            self._synced = True
+
+    def _refresh_clearance(self) -> None:
+        """Measure clearance and grant the steps that cannot reach any obstacle."""
+        self._sync()
+        self.arena.place_movers(self.t)
+        d = self.arena.clearance(self.body, CLEARANCE_HORIZON_M)
+        self._clear_lb = d
+        k = int((d - CONTACT_MARGIN_M) / self._step_max)
+        if k >= 2:
+            self._free_steps = k
+            self._touching = set()
+        else:  # near an obstacle: let PyBullet step for a while before asking again
+            self._phys_steps = PHYSICS_BATCH
+
+    def _physics_step(self, x, y, th, v, w):
+        c = self.client
+        self._sync()
+        for m in self.arena.movers:
+            # movers follow their circle: placed at t each step
+            mx, my, myaw, vx, vy = mover_state(m.spec, self.t)
+            pb.resetBasePositionAndOrientation(m.body, (mx, my, 0.015), yaw_quat(myaw), physicsClientId=c)
+        x2, y2, th2 = arc_step(x, y, th, v, w, self.dt)
+        pb.resetBaseVelocity(
+            self.body, ((x2 - x) / self.dt, (y2 - y) / self.dt, 0.0), (0.0, 0.0, w),
+            physicsClientId=c,
+        )
+        pb.stepSimulation(physicsClientId=c)
+        self.physics_steps += 1
+        pos, q = pb.getBasePositionAndOrientation(self.body, physicsClientId=c)
+        yaw = math.atan2(2.0 * (q[3] * q[2] + q[0] * q[1]), 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]))
+        # keep the body planar (contacts can tip a free cylinder)
+        if abs(pos[2] - self.z0) > 1e-7 or abs(q[0]) > 1e-7 or abs(q[1]) > 1e-7:
+            pb.resetBasePositionAndOrientation(
+                self.body, (pos[0], pos[1], self.z0), yaw_quat(yaw), physicsClientId=c
+            )
+        # unwrap yaw near the integrated heading so theta stays continuous
+        yaw = th2 + math.remainder(yaw - th2, 2.0 * math.pi)
+        touching = {
+            p[2] for p in pb.getContactPoints(bodyA=self.body, physicsClientId=c) if p[8] <= TOUCH_M
+        }
+        for b in touching - self._touching:
+            self.contacts += 1
+            self.contact_events.append((self.t + self.dt, self._names.get(b, str(b))))
+        self._touching = touching
+        return pos[0], pos[1], yaw
+
+    # ------------------------------------------------------------------ sensors
+    def read_ir(self) -> list[float]:
+        """The 8 IR readings (0…max_reading), one rayTestBatch when anything can be in range."""
+        ir = self.robot.ir
+        u = self._u
+        if self._clear_lb > ir.range_m + 2 * self.ir_offset_m:
+            bg = ir.background_max + 1.0
+            out = [float(int(u.next() * bg)) for _ in self._ir]
+        else:
+            self.arena.place_movers(self.t)
+            x, y, th, z = self.x, self.y, self.theta, self.ir_z
+            c, s = math.cos(th), math.sin(th)
+            frm, to = [], []
+            off, rng_m = self.ir_offset_m, ir.range_m
+            for px, py, _pa, da in self._ir:
+                wx, wy = x + c * px - s * py, y + s * px + c * py
+                a = th + da
+                ca, sa = math.cos(a), math.sin(a)
+                frm.append((wx + off * ca, wy + off * sa, z))
+                to.append((wx + (off + rng_m) * ca, wy + (off + rng_m) * sa, z))
+            hits = pb.rayTestBatch(frm, to, physicsClientId=self.client)
+            out = []
+            mx, ex, nz, bg = ir.max_reading, ir.response_exponent, ir.noise, ir.background_max + 1.0
+            for h in hits:
+                if h[0] < 0 or h[0] == self.body:
+                    out.append(float(int(u.next() * bg)))
+                else:
+                    dist = off + h[2] * rng_m
+                    r = self.ir_response(dist) * (1.0 + nz * (2.0 * u.next() - 1.0))
+                    out.append(min(mx, max(r, 0.0)))
+        self.ir_readings = out
+        return out
+
+    def ir_response(self, dist_m: float) -> float:
+        """Noise-free reading for an obstacle at dist_m from the sensor."""
+        ir = self.robot.ir
+        x = max(0.0, min(1.0, dist_m / ir.range_m))
+        return ir.max_reading * (1.0 - x) ** ir.response_exponent

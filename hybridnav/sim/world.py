@@ -1,0 +1,172 @@
+"""The arena in PyBullet: walls, boxes, cylinders, doors and moving obstacles from a WorldConfig.
+
+All static geometry (walls, boxes, cylinders) is one multi-shape body, so a clearance
+query against it is one call. Each door is its own body, parked far away while open.
+Each moving obstacle is a Khepera-sized cylinder whose pose is a closed-form function of
+simulated time (a circle of given centre, radius, speed and direction).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import pybullet as pb
+
+from hybridnav.params import MovingObstacle, WorldConfig
+
+PARKED = (1.0e3, 1.0e3, -1.0e3)  # where an open door waits [m]
+IDENTITY = (0.0, 0.0, 0.0, 1.0)
+
+
+def yaw_quat(yaw: float) -> tuple[float, float, float, float]:
+    return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+
+
+def segment_box(a, b, thickness: float, height: float):
+    """(centre xyz, half extents, quaternion) of a wall of ``thickness`` along a->b."""
+    (x0, y0), (x1, y1) = a, b
+    length = math.hypot(x1 - x0, y1 - y0)
+    yaw = math.atan2(y1 - y0, x1 - x0)
+    # Extend by half the thickness at both ends so that walls meeting at corners close.
+    half = (0.5 * length + 0.5 * thickness, 0.5 * thickness, 0.5 * height)
+    return ((0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * height), half, yaw_quat(yaw))
+
+
+def mover_state(m: MovingObstacle, t: float) -> tuple[float, float, float, float, float]:
+    """Pose (x, y, yaw) and velocity (vx, vy) of moving obstacle ``m`` at time t [s]."""
+    sign = 1.0 if m.direction == "ccw" else -1.0
+    omega = sign * m.speed_m_s / m.radius_m
+    phi = math.radians(m.phase_deg) + omega * t
+    x = m.center[0] + m.radius_m * math.cos(phi)
+    y = m.center[1] + m.radius_m * math.sin(phi)
+    vx = -m.radius_m * omega * math.sin(phi)
+    vy = m.radius_m * omega * math.cos(phi)
+    return x, y, phi + sign * 0.5 * math.pi, vx, vy
+
+
+@dataclass
+class DoorBody:
+    name: str
+    body: int
+    pos: tuple[float, float, float]
+    quat: tuple[float, float, float, float]
+    open: bool
+
+
+@dataclass
+class MoverBody:
+    spec: MovingObstacle
+    body: int
+
+
+class Arena:
+    """The world's bodies in one PyBullet client."""
+
+    def __init__(self, world: WorldConfig, client: int):
+        self.world = world
+        self.client = client
+        c = client
+        h = world.wall_height_m
+        shapes, halves, radii, lengths, positions, orientations = [], [], [], [], [], []
+        for w in world.walls:
+            pos, half, q = segment_box(w.from_, w.to, w.thickness_m, h)
+            shapes.append(pb.GEOM_BOX)
+            halves.append(half)
+            radii.append(0.0)
+            lengths.append(0.0)
+            positions.append(pos)
+            orientations.append(q)
+        for b in world.boxes:
+            if not world.is_enabled(b):
+                continue
+            shapes.append(pb.GEOM_BOX)
+            halves.append((0.5 * b.size[0], 0.5 * b.size[1], 0.5 * h))
+            radii.append(0.0)
+            lengths.append(0.0)
+            positions.append((b.center[0], b.center[1], 0.5 * h))
+            orientations.append(yaw_quat(math.radians(b.yaw_deg)))
+        for cy in world.cylinders:
+            if not world.is_enabled(cy):
+                continue
+            shapes.append(pb.GEOM_CYLINDER)
+            halves.append((0.0, 0.0, 0.0))
+            radii.append(cy.radius_m)
+            lengths.append(h)
+            positions.append((cy.center[0], cy.center[1], 0.5 * h))
+            orientations.append(IDENTITY)
+        self.static_body: int | None = None
+        if shapes:
+            shape = pb.createCollisionShapeArray(
+                shapeTypes=shapes,
+                halfExtents=halves,
+                radii=radii,
+                lengths=lengths,
+                collisionFramePositions=positions,
+                collisionFrameOrientations=orientations,
+                physicsClientId=c,
+            )
+            self.static_body = pb.createMultiBody(0.0, shape, physicsClientId=c)
+        self.doors: dict[str, DoorBody] = {}
+        for d in world.doors:
+            if not world.is_enabled(d):
+                continue
+            pos, half, q = segment_box(d.from_, d.to, d.thickness_m, h)
+            # A door is slightly shorter than its gap so it does not overlap the jambs.
+            half = (max(half[0] - d.thickness_m, 1e-4), half[1], half[2])
+            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
+            body = pb.createMultiBody(0.0, shape, basePosition=PARKED, physicsClientId=c)
+            self.doors[d.name] = DoorBody(d.name, body, pos, q, open=True)
+            self.set_door(d.name, d.open)
+        self.movers: list[MoverBody] = []
+        for m in world.moving_obstacles:
+            if not world.is_enabled(m):
+                continue
+            shape = pb.createCollisionShape(
+                pb.GEOM_CYLINDER, radius=m.body_radius_m, height=0.03, physicsClientId=c
+            )
+            body = pb.createMultiBody(0.0, shape, basePosition=PARKED, physicsClientId=c)
+            self.movers.append(MoverBody(m, body))
+        self.mover_speed_max = max((m.spec.speed_m_s for m in self.movers), default=0.0)
+        self.place_movers(0.0)
+
+    @property
+    def has_obstacles(self) -> bool:
+        return self.static_body is not None or bool(self.doors) or bool(self.movers)
+
+    def set_door(self, name: str, open_: bool) -> None:
+        d = self.doors[name]
+        if d.open == open_:
+            return
+        d.open = open_
+        pos = PARKED if open_ else d.pos
+        pb.resetBasePositionAndOrientation(d.body, pos, d.quat, physicsClientId=self.client)
+
+    def place_movers(self, t: float) -> None:
+        for m in self.movers:
+            x, y, yaw, vx, vy = mover_state(m.spec, t)
+            pb.resetBasePositionAndOrientation(
+                m.body, (x, y, 0.015), yaw_quat(yaw), physicsClientId=self.client
+            )
+            pb.resetBaseVelocity(m.body, (vx, vy, 0.0), (0.0, 0.0, 0.0), physicsClientId=self.client)
+
+    def obstacle_bodies(self) -> list[int]:
+        out = [] if self.static_body is None else [self.static_body]
+        out += [d.body for d in self.doors.values() if not d.open]
+        out += [m.body for m in self.movers]
+        return out
+
+    def body_names(self) -> dict[int, str]:
+        names = {} if self.static_body is None else {self.static_body: "walls"}
+        names.update({d.body: d.name for d in self.doors.values()})
+        names.update({m.body: m.spec.name for m in self.movers})
+        return names
+
+    def clearance(self, robot_body: int, horizon: float) -> float:
+        """Smallest surface distance [m] from the robot to any obstacle, capped at horizon."""
+        best = horizon
+        for b in self.obstacle_bodies():
+            for cp in pb.getClosestPoints(robot_body, b, horizon, physicsClientId=self.client):
+                if cp[8] < best:
+                    best = cp[8]
+        return best
