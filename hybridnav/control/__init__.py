@@ -1,0 +1,1 @@
+"""Reactive control modules: target reaching, obstacle avoidance, command fusion."""

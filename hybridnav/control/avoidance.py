@@ -1,0 +1,63 @@
+"""Reactive obstacle avoidance: Braitenberg's type-3C vehicle (paper §2.4, Eq. 9).
+
+    c_o = Z u_o
+
+``u_o`` holds the N IR proximity readings scaled to [0, 1] and ``Z`` (2 x N; rows: left
+motor, right motor) is the one control matrix for all situations: forward sensors on one
+side connect to the opposite motor with large negative weights, every other connection is
+small positive (Fig. 3). The result is in Khepera speed units (float, not rounded).
+
+Dead-band (our addition, documented): a Khepera IR sensor reads a little noise,
+0...``background_max`` of 1023, when nothing is in range; with the raw ``reading /
+max_reading`` the small positive weights would turn it into a constant forward push. So
+
+    u_o = max(0, reading - threshold) / (max_reading - threshold),   clipped to [0, 1]
+
+with ``threshold = robot.ir.background_max`` in :meth:`Avoidance.from_robot`, which makes
+c_o exactly 0 in free space. With ``threshold = 0`` it is the paper's plain scaling.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hybridnav.params import RobotConfig
+
+
+class Avoidance:
+    """``Avoidance(Z, max_reading, threshold)(readings) -> c_o``, an array of shape (2,)."""
+
+    def __init__(self, Z, max_reading: float, threshold: float = 0.0) -> None:
+        Z = np.array(Z, dtype=float)
+        if Z.ndim != 2 or Z.shape[0] != 2 or Z.shape[1] < 1:
+            raise ValueError(f"Z must be 2 x N (left, right motor rows), got shape {Z.shape}")
+        if not np.all(np.isfinite(Z)):
+            raise ValueError("Z must be finite")
+        if not (max_reading > threshold >= 0.0):
+            raise ValueError(
+                f"need 0 <= threshold < max_reading, got threshold={threshold}, "
+                f"max_reading={max_reading}"
+            )
+        self.Z = Z
+        self.max_reading = float(max_reading)
+        self.threshold = float(threshold)
+        self._scale = 1.0 / (self.max_reading - self.threshold)
+
+    @classmethod
+    def from_robot(cls, robot: RobotConfig) -> Avoidance:
+        return cls(robot.avoidance_Z, robot.ir.max_reading, robot.ir.background_max)
+
+    @property
+    def n_sensors(self) -> int:
+        return self.Z.shape[1]
+
+    def inputs(self, readings) -> np.ndarray:
+        """u_o: the readings with the dead-band removed, scaled to [0, 1]."""
+        r = np.asarray(readings, dtype=float)
+        if r.shape != (self.Z.shape[1],):
+            raise ValueError(f"expected {self.Z.shape[1]} IR readings, got shape {r.shape}")
+        return np.clip((r - self.threshold) * self._scale, 0.0, 1.0)
+
+    def __call__(self, readings) -> np.ndarray:
+        """c_o = Z u_o in speed units, shape (2,): (left motor, right motor)."""
+        return self.Z @ self.inputs(readings)
