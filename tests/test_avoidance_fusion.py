@@ -1,0 +1,106 @@
+"""Braitenberg type-3C avoidance (Eq. 9) and command fusion (Eq. 10)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridnav.control.avoidance import Avoidance
+from hybridnav.control.fusion import MotorState, fuse
+from hybridnav.params import load_robot
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot(ROOT / "configs/robots/khepera.yaml")
+
+
+@pytest.fixture(scope="module")
+def avoid(robot):
+    return Avoidance.from_robot(robot)
+
+
+def _readings(high, value=800.0, base=3.0):
+    r = np.full(8, base)
+    r[list(high)] = value
+    return r
+
+
+def test_front_left_obstacle_turns_right(avoid):
+    left, right = avoid(_readings([1, 2]))
+    assert left > right
+    assert right < 0
+
+
+def test_front_right_obstacle_turns_left(avoid):
+    left, right = avoid(_readings([3, 4]))
+    assert right > left
+    assert left < 0
+
+
+def test_symmetric_response(avoid):
+    a = avoid(_readings([1, 2]))
+    b = avoid(_readings([3, 4]))
+    assert a == pytest.approx(b[::-1])
+
+
+def test_free_space_gives_exactly_zero(avoid, robot):
+    bg = robot.ir.background_max
+    for r in (np.zeros(8), np.full(8, bg), np.arange(8) % (bg + 1)):
+        c = avoid(r)
+        assert c.shape == (2,)
+        assert np.all(c == 0.0)
+
+
+def test_matches_eq9_with_deadband(avoid, robot):
+    r = np.array([0, 100, 500, 1023, 30, 6, 7, 2000], dtype=float)
+    bg, mx = robot.ir.background_max, robot.ir.max_reading
+    u = np.clip((r - bg) / (mx - bg), 0, 1)
+    assert avoid(r) == pytest.approx(np.array(robot.avoidance_Z) @ u)
+    assert avoid.inputs(r).max() == 1.0
+
+
+def test_plain_scaling_without_threshold():
+    Z = [[1, 2], [3, 4]]
+    a = Avoidance(Z, max_reading=10.0)
+    assert a([5, 10]) == pytest.approx([0.5 + 2.0, 1.5 + 4.0])
+
+
+def test_bad_inputs():
+    with pytest.raises(ValueError):
+        Avoidance([[1, 2, 3]], 10.0)
+    a = Avoidance([[1, 2], [3, 4]], 10.0)
+    with pytest.raises(ValueError):
+        a([1, 2, 3])
+
+
+def test_fuse_arithmetic():
+    c = fuse((10, 20), (-5, 5), 0.8)
+    assert isinstance(c, np.ndarray)
+    assert c == pytest.approx([7.0, 17.0])
+    assert fuse((10, 20), (-5, 5), 1.0) == pytest.approx([10, 20])
+    assert fuse((10, 20), (-5, 5), 0.0) == pytest.approx([-5, 5])
+
+
+@pytest.mark.parametrize("beta", [-0.1, 1.5, float("nan")])
+def test_beta_range(beta):
+    with pytest.raises(ValueError):
+        fuse((1, 1), (1, 1), beta)
+    with pytest.raises(ValueError):
+        MotorState(beta)
+
+
+def test_motor_state_recomputes_on_each_update():
+    m = MotorState(0.8)
+    assert np.all(m.c == 0)
+    assert m.update_p((10, 20)) == pytest.approx([8, 16])  # c_o still 0
+    assert m.update_o((-5, 5)) == pytest.approx([7, 17])
+    assert m.update_o((0, 0)) == pytest.approx([8, 16])  # latest c_p kept
+    assert m.update_p((0, 0)) == pytest.approx([0, 0])
+    c = m.update_p((1, 1))
+    c[0] = 99.0  # the returned array is a copy
+    assert m.c == pytest.approx([0.8, 0.8])

@@ -1,0 +1,198 @@
+"""The checkpoint planner on the three-room world of Figs. 7-9."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import pytest
+import shapely
+
+from hybridnav.errors import PlanningError
+from hybridnav.params import Door, Wall, load_world
+from hybridnav.planning import decompose, free_space, plan
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def world():
+    return load_world(ROOT / "configs/worlds/three_rooms.yaml")
+
+
+def _in_gap(p, x, ylo, yhi, tol=1e-6):
+    return abs(p[0] - x) <= 0.005 + tol and ylo - tol <= p[1] <= yhi + tol
+
+
+def test_checkpoints_in_the_doorways(world):
+    p = plan(world, world.start.xy, world.goal)
+    cps = p.checkpoints
+    assert len(cps) == 3
+    assert _in_gap(cps[0], -0.17, -0.06, 0.06)
+    assert _in_gap(cps[1], 0.17, -0.17, -0.05)  # the lower route is shorter
+    assert cps[-1] == pytest.approx(world.goal)
+    # one checkpoint at the doorway centre, not two on its faces
+    assert cps[0] == pytest.approx((-0.17, 0.0), abs=1e-9)
+    assert cps[1] == pytest.approx((0.17, -0.11), abs=1e-9)
+    assert p.cell_path[0] != p.cell_path[-1]
+
+
+def test_closed_lower_door_moves_second_checkpoint_up(world):
+    w = world.with_enabled(["lower_door"])
+    # enabled and open: unchanged
+    assert plan(w, world.start.xy, world.goal).checkpoints[1][1] < 0
+    p = plan(w, world.start.xy, world.goal, closed_doors={"lower_door"})
+    cps = p.checkpoints
+    assert len(cps) == 3
+    assert _in_gap(cps[0], -0.17, -0.06, 0.06)
+    assert _in_gap(cps[1], 0.17, 0.05, 0.17)
+    assert cps[-1] == pytest.approx(world.goal)
+
+
+def test_disabled_door_is_absent(world):
+    # lower_door is optional and not enabled: closing it by name changes nothing
+    p = plan(world, world.start.xy, world.goal, closed_doors={"lower_door"})
+    assert p.checkpoints[1][1] < 0
+
+
+def test_replan_from_middle_room_skips_passed_doorway(world):
+    w = world.with_enabled(["lower_door"])
+    p = plan(w, (-0.1, -0.05), world.goal, closed_doors={"lower_door"})
+    assert len(p.checkpoints) == 2
+    assert _in_gap(p.checkpoints[0], 0.17, 0.05, 0.17)
+    # start right at the first doorway's centre: that checkpoint is skipped
+    p = plan(world, (-0.17, 0.0), world.goal)
+    assert len(p.checkpoints) == 2 and p.checkpoints[0][0] == pytest.approx(0.17)
+
+
+def test_start_and_goal_in_same_cell(world):
+    p = plan(world, (-0.4, 0.0), (-0.3, 0.1))
+    assert p.checkpoints == [(-0.3, 0.1)]
+
+
+def test_start_inside_wall(world):
+    with pytest.raises(PlanningError, match="left_mid_s"):
+        plan(world, (-0.17, -0.15), world.goal)
+
+
+def test_start_too_close_to_wall(world):
+    with pytest.raises(PlanningError, match="robot radius"):
+        plan(world, (-0.48, 0.0), world.goal)
+    plan(world, (-0.48, 0.0), world.goal, robot_radius_m=0.0)  # a point robot fits
+
+
+def test_goal_outside_bounds(world):
+    with pytest.raises(PlanningError, match="outside the world bounds"):
+        plan(world, world.start.xy, (0.7, 0.0))
+
+
+def test_all_doorways_closed_is_unreachable(world):
+    plugs = [
+        Wall("plug_a", (-0.17, -0.06), (-0.17, 0.06), 0.01),
+        Wall("plug_b", (0.17, 0.05), (0.17, 0.17), 0.01),
+    ]
+    w = dataclasses.replace(world, walls=[*world.walls, *plugs])
+    t0 = time.perf_counter()
+    with pytest.raises(PlanningError, match="unreachable"):
+        plan(w.with_enabled(["lower_door"]), world.start.xy, world.goal,
+             closed_doors={"lower_door"})
+    assert time.perf_counter() - t0 < 1.0
+
+
+def test_closed_doors_only(world):
+    doors = [
+        *world.doors,
+        Door("d_left", "left_mid_s", (-0.17, -0.06), (-0.17, 0.06), open=False),
+    ]
+    w = dataclasses.replace(world, doors=doors)
+    with pytest.raises(PlanningError, match="unreachable"):
+        plan(w, world.start.xy, world.goal)
+    # reopened by the world model
+    p = plan(w, world.start.xy, world.goal, open_doors={"d_left"})
+    assert _in_gap(p.checkpoints[0], -0.17, -0.06, 0.06)
+
+
+def test_doorway_narrower_than_robot_is_impassable(world):
+    # narrow the left doorway to 40 mm (< 55 mm robot diameter)
+    walls = [*world.walls, Wall("narrow", (-0.17, -0.06), (-0.17, 0.02), 0.01)]
+    w = dataclasses.replace(world, walls=walls)
+    with pytest.raises(PlanningError, match="unreachable"):
+        plan(w, world.start.xy, world.goal)
+    plan(w, world.start.xy, world.goal, robot_radius_m=0.015)  # a smaller robot fits
+
+
+def test_unknown_box_ignored_by_default(world):
+    w = world.with_enabled(["static_box"])
+    assert free_space(w).area == pytest.approx(free_space(world).area)
+    assert free_space(w, include_unknown=True).area == pytest.approx(
+        free_space(world).area - 0.04 * 0.04
+    )
+    assert plan(w, world.start.xy, world.goal).checkpoints == plan(
+        world, world.start.xy, world.goal
+    ).checkpoints
+
+
+def test_moving_obstacle_not_in_model(world):
+    w = world.with_enabled(["circler"])
+    assert free_space(w).area == pytest.approx(free_space(world).area)
+
+
+@pytest.mark.parametrize("enable,unknown", [([], False), (["static_box"], True)])
+def test_decomposition_convex_and_exact(world, enable, unknown):
+    w = world.with_enabled(enable)
+    free = free_space(w, include_unknown=unknown)
+    cells = decompose(free)
+    for c in cells:
+        assert c.polygon.is_valid
+        assert c.polygon.area == pytest.approx(c.polygon.convex_hull.area, rel=1e-9)
+    assert sum(c.polygon.area for c in cells) == pytest.approx(free.area, rel=1e-9)
+    union = shapely.union_all([c.polygon for c in cells])
+    assert union.symmetric_difference(free).area <= 1e-9 * free.area
+    assert len(cells) <= 12
+
+
+def test_three_rooms_cells(world):
+    p = plan(world, world.start.xy, world.goal)
+    assert len(p.cells) == 6  # 3 rooms + 3 doorway gaps
+    assert p.graph.number_of_edges() == 6
+    for _, _, d in p.graph.edges(data=True):
+        assert d["segment"].length == pytest.approx(0.12)
+    rooms = sorted((c.polygon.area for c in p.cells), reverse=True)[:3]
+    assert rooms[0] == pytest.approx(0.33 * 0.49)
+
+
+def test_rotated_box_and_cylinder_geometry(world):
+    from hybridnav.params import Box, Cylinder
+
+    w = dataclasses.replace(
+        world,
+        boxes=[Box("rb", (0.0, 0.1), (0.05, 0.03), yaw_deg=30.0)],
+        cylinders=[Cylinder("cy", (0.33, 0.1), 0.03)],
+    )
+    free = free_space(w)
+    cells = decompose(free)
+    assert sum(c.polygon.area for c in cells) == pytest.approx(free.area, rel=1e-9)
+    # the cylinder polygon covers the whole disc
+    assert not free.intersects(shapely.Point(0.33, 0.1).buffer(0.0299))
+    p = plan(w, world.start.xy, world.goal)
+    assert p.checkpoints[-1] == pytest.approx(world.goal)
+    assert _in_gap(p.checkpoints[0], -0.17, -0.06, 0.06)
+
+
+def test_planner_is_fast(world):
+    w = world.with_enabled(["lower_door"])
+    plan(w, world.start.xy, world.goal)
+    t0 = time.perf_counter()
+    for _ in range(10):
+        plan(w, world.start.xy, world.goal, closed_doors={"lower_door"})
+    assert (time.perf_counter() - t0) / 10 < 0.05
+
+
+def test_checkpoints_are_in_free_space(world):
+    p = plan(world, world.start.xy, world.goal)
+    free = free_space(world)
+    for c in p.checkpoints:
+        assert free.covers(shapely.Point(c))
+    assert all(math.isfinite(v) for c in p.checkpoints for v in c)
