@@ -196,3 +196,20 @@ def test_checkpoints_are_in_free_space(world):
     for c in p.checkpoints:
         assert free.covers(shapely.Point(c))
     assert all(math.isfinite(v) for c in p.checkpoints for v in c)
+
+
+def test_prune_keeps_only_doorways_and_goal(world):
+    from hybridnav.params import Box, Cylinder
+
+    w = dataclasses.replace(
+        world,
+        boxes=[Box("rb", (0.0, 0.1), (0.05, 0.03), yaw_deg=30.0)],
+        cylinders=[Cylinder("cy", (0.33, 0.1), 0.03)],
+    )
+    full = plan(w, world.start.xy, world.goal)
+    pruned = plan(w, world.start.xy, world.goal, prune=True)
+    assert len(pruned.checkpoints) < len(full.checkpoints)
+    assert pruned.checkpoints == pytest.approx([(-0.17, 0.0), (0.17, -0.11), world.goal])
+    assert plan(world, world.start.xy, world.goal, prune=True).checkpoints == (
+        plan(world, world.start.xy, world.goal).checkpoints
+    )

@@ -40,6 +40,7 @@ from hybridnav.errors import PlanningError
 from hybridnav.params import WorldConfig
 from hybridnav.planning.cells import (
     Cell,
+    _segment_rect,
     adjacency,
     decompose,
     free_space,
@@ -67,6 +68,7 @@ class Plan:
     goal: XY = (0.0, 0.0)
     closed_doors: frozenset[str] = field(default_factory=frozenset)
     narrow_cells: frozenset[int] = field(default_factory=frozenset)
+    doorway_cells: frozenset[int] = field(default_factory=frozenset)
 
 
 def _fmt(p: XY) -> str:
@@ -101,6 +103,42 @@ def _check_point(
                 )
 
 
+def _in_wall_line(cell: Cell, world: WorldConfig) -> bool:
+    """True if the cell is a gap in a wall (or door) line: it lies inside the infinite
+    band of that wall's thickness along its centre line."""
+    xmin, ymin, xmax, ymax = world.bounds
+    L = 2.0 * math.hypot(xmax - xmin, ymax - ymin)
+    poly = cell.polygon
+    for w in [*world.walls, *world.doors]:
+        (ax, ay), (bx, by) = w.from_, w.to
+        n = math.hypot(bx - ax, by - ay)
+        ux, uy = (bx - ax) / n, (by - ay) / n
+        band = _segment_rect((ax - L * ux, ay - L * uy), (bx + L * ux, by + L * uy),
+                             w.thickness_m + 1e-9)
+        if band.covers(poly):
+            return True
+    return False
+
+
+def _prune(start: XY, cps: list[XY], keep: list[bool], obs: list, r: float) -> list[XY]:
+    import shapely
+    from shapely.geometry import LineString
+
+    blocked = shapely.union_all([p for _, p in obs]) if obs else None
+
+    def clear(a: XY, b: XY) -> bool:
+        return blocked is None or LineString([a, b]).distance(blocked) >= r
+
+    out: list[XY] = []
+    prev = start
+    for i, c in enumerate(cps):
+        if not keep[i] and clear(prev, cps[i + 1]):
+            continue
+        out.append(c)
+        prev = c
+    return out
+
+
 def plan(
     world: WorldConfig,
     start_xy: XY,
@@ -112,6 +150,7 @@ def plan(
     include_unknown: bool = False,
     skip_tol_m: float = 0.005,
     clearance_tol_m: float = 1e-3,
+    prune: bool = False,
 ) -> Plan:
     """Plan checkpoints from ``start_xy`` to ``goal_xy`` in ``world``.
 
@@ -120,7 +159,10 @@ def plan(
     (``known_to_planner: false``) and moving obstacles are not in the model unless
     ``include_unknown``. ``clearance_tol_m`` forgives a start or goal that is up to that
     much closer than ``robot_radius_m`` to an obstacle (contact slop of a replan while the
-    robot touches a wall).
+    robot touches a wall). ``prune`` (off by default) drops a crossing checkpoint that is
+    not a doorway centre when the straight line from the previous kept point to the next
+    checkpoint keeps ``robot_radius_m`` clear of every obstacle (fewer checkpoints around
+    cluttered rooms, where slab cuts add crossings; no change for the three-room world).
     """
     start = (float(start_xy[0]), float(start_xy[1]))
     goal = (float(goal_xy[0]), float(goal_xy[1]))
@@ -145,6 +187,7 @@ def plan(
     thick = max([w.thickness_m for w in world.walls] + [d.thickness_m for d in world.doors] + [0.0])
     narrow_lim = max(2.0 * thick, diameter)
     narrow = frozenset(c.id for c in cells if c.min_extent <= narrow_lim + 1e-12)
+    doorways = frozenset(c.id for c in cells if c.id in narrow and _in_wall_line(c, world))
 
     # state graph: ("s",) -> (portal, cell entered) -> ... -> ("g",)
     sg = nx.DiGraph()
@@ -178,6 +221,7 @@ def plan(
     cell_path = [s_cell.id] + [c for _, c in states]
     crossings = [mid[p] for p, _ in states]  # crossing i leaves cell_path[i], enters [i+1]
     cps: list[XY] = []
+    doorway: list[bool] = []
     i = 0
     n = len(crossings)
     while i < n:
@@ -189,20 +233,27 @@ def plan(
             if i + 1 < n:  # passes through the doorway: one checkpoint at its centre
                 a, b = crossings[i], crossings[i + 1]
                 cps.append(((a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0))
+                doorway.append(entering in doorways)
                 i += 2
                 continue
             i += 1  # the goal lies in the doorway: no checkpoint on its entry face
             continue
         cps.append(crossings[i])
+        doorway.append(False)
         i += 1
     out: list[XY] = []
-    for c in cps:
+    kinds: list[bool] = []
+    for c, k in zip(cps, doorway, strict=True):
         if math.dist(c, start) <= skip_tol_m or math.dist(c, goal) <= 1e-9:
             continue
         if out and math.dist(out[-1], c) <= 1e-9:
             continue
         out.append((float(c[0]), float(c[1])))
+        kinds.append(k)
     out.append(goal)
+    kinds.append(True)
+    if prune and len(out) > 1:
+        out = _prune(start, out, kinds, obs, robot_radius_m)
     return Plan(
         checkpoints=out,
         cell_path=cell_path,
@@ -212,4 +263,5 @@ def plan(
         goal=goal,
         closed_doors=closed,
         narrow_cells=narrow,
+        doorway_cells=doorways,
     )
