@@ -209,7 +209,9 @@ def test_prune_keeps_only_doorways_and_goal(world):
     full = plan(w, world.start.xy, world.goal)
     pruned = plan(w, world.start.xy, world.goal, prune=True)
     assert len(pruned.checkpoints) < len(full.checkpoints)
-    assert pruned.checkpoints == pytest.approx([(-0.17, 0.0), (0.17, -0.11), world.goal])
+    assert len(pruned.checkpoints) == 3
+    for got, want in zip(pruned.checkpoints, [(-0.17, 0.0), (0.17, -0.11), world.goal], strict=True):
+        assert got == pytest.approx(want)
     assert plan(world, world.start.xy, world.goal, prune=True).checkpoints == (
         plan(world, world.start.xy, world.goal).checkpoints
     )
