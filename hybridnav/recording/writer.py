@@ -1,0 +1,544 @@
+"""MCAP recorder: JSON messages with JSON schemas, viewable in Foxglove.
+
+File layout
+-----------
+* Every message is JSON (``message_encoding="json"``) and every channel has a JSON schema
+  (``encoding="jsonschema"``) whose MCAP schema name is the Foxglove name
+  (``foxglove.FrameTransform``, ...) or ``hybridnav.ControllerState``.
+* Log time and publish time of every message are the *simulated* time in ns, and the
+  Foxglove ``timestamp`` fields carry the same instant as ``{"sec": s, "nsec": ns}``
+  (the JSON encoding of Foxglove's ``time`` type).
+* Chunks are zstd compressed. The recorder writes to ``<path>.partial`` and renames it to
+  ``path`` (``os.replace``) only when the ``with`` block exits cleanly. On an exception the
+  ``.partial`` file is finished (footer and summary written) but not renamed. A killed
+  process leaves a ``.partial`` file with no summary: every chunk written before the kill is
+  readable (the file is written without a user-space buffer) and
+  :func:`hybridnav.recording.summarize` recovers them.
+* A metadata record named ``"hybridnav"`` holds the caller's metadata (config, seed,
+  versions, git revision); values that are not ``str`` are JSON encoded and their keys are
+  listed, as a JSON list, under ``"_json_keys"`` so readers can decode exactly those.
+
+IR sensors as ``foxglove.LaserScan``
+------------------------------------
+``foxglove.LaserScan`` assumes ``len(ranges)`` rays equally spaced from ``start_angle`` to
+``end_angle``; the IR sensors sit at irregular bearings. :meth:`Recorder.laser_scan` sorts
+the sensors by bearing and chooses the coarsest regular grid (at most 721 bins) on which
+every sensor bearing lies within 0.25 degrees of a grid point; each sensor's range and raw
+reading go into its bin, every other bin gets range 0 and intensity 0 (drawn at the scan
+origin, inside the robot body). JSON cannot encode NaN or infinity, so non-finite ranges
+are written as 0 as well. The original per-sensor values can be read back exactly from the
+non-zero bins, or more simply from the controller topic or trace tables.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from mcap.writer import CompressionType, Writer
+
+from hybridnav.recording.schemas_registry import TOPIC_SCHEMAS, has_timestamp, schema_bytes
+
+__all__ = ["Recorder", "LOG_LEVELS", "PARTIAL_SUFFIX", "partial_path"]
+
+PARTIAL_SUFFIX = ".partial"
+METADATA_NAME = "hybridnav"
+JSON_KEYS_KEY = "_json_keys"
+
+#: Foxglove ``foxglove.LogLevel`` values.
+LOG_LEVELS: dict[str, int] = {
+    "UNKNOWN": 0,
+    "DEBUG": 1,
+    "INFO": 2,
+    "WARN": 3,
+    "WARNING": 3,
+    "ERROR": 4,
+    "CRITICAL": 5,
+    "FATAL": 5,
+}
+
+_NS = 1_000_000_000
+_isfinite = math.isfinite
+_sin = math.sin
+_cos = math.cos
+
+# Pre-built message templates (tf and pose are written every step: keep them cheap).
+_TF_TEMPLATE = (
+    '{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"world","child_frame_id":"robot",'
+    '"translation":{"x":%r,"y":%r,"z":0.0},"rotation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}'
+)
+_POSE_TEMPLATE = (
+    '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"world","pose":{"position":'
+    '{"x":%r,"y":%r,"z":0.0},"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}}'
+)
+_SCAN_TEMPLATE = (
+    '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"%s","pose":{"position":'
+    '{"x":%r,"y":%r,"z":0.0},"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}},'
+    '"start_angle":%r,"end_angle":%r,"ranges":[%s],"intensities":[%s]}'
+)
+
+_SCAN_TOL_RAD = math.radians(0.25)
+_SCAN_MAX_BINS = 720
+
+
+def partial_path(path: str | os.PathLike[str]) -> Path:
+    """The temporary name ``<path>.partial`` a recording is written under."""
+    p = Path(path)
+    return p.with_name(p.name + PARTIAL_SUFFIX)
+
+
+def _json_default(obj: Any) -> Any:
+    """``json.dumps`` fallback for numpy scalars/arrays and other sequences."""
+    tolist = getattr(obj, "tolist", None)
+    if tolist is not None:  # numpy arrays and numpy scalars
+        return tolist()
+    if isinstance(obj, (tuple, set, frozenset)):
+        return list(obj)
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    raise TypeError(f"cannot JSON-encode object of type {type(obj).__name__}")
+
+
+def _sanitize(obj: Any) -> Any:
+    """Replace non-finite floats by ``None`` (JSON ``null``), recursively."""
+    if isinstance(obj, float):
+        return obj if _isfinite(obj) else None
+    if isinstance(obj, Mapping):
+        return {k: _sanitize(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_sanitize(v) for v in obj]
+    tolist = getattr(obj, "tolist", None)
+    if tolist is not None:
+        return _sanitize(tolist())
+    return obj
+
+
+_encode_strict = json.JSONEncoder(
+    separators=(",", ":"), allow_nan=False, default=_json_default
+).encode
+
+
+def _dumps(msg: Any) -> bytes:
+    """Compact JSON; NaN/inf become ``null`` (JSON has no representation for them)."""
+    try:
+        return _encode_strict(msg).encode()
+    except ValueError:
+        return _encode_strict(_sanitize(msg)).encode()
+
+
+def _metadata_strings(data: Mapping[str, Any]) -> dict[str, str]:
+    """Metadata values as strings: ``str`` kept, everything else JSON encoded."""
+    out: dict[str, str] = {}
+    json_keys: list[str] = []
+    for key, value in data.items():
+        key = str(key)
+        if isinstance(value, str):
+            out[key] = value
+        else:
+            out[key] = json.dumps(_sanitize(value), sort_keys=True, default=str)
+            json_keys.append(key)
+    if json_keys:
+        out[JSON_KEYS_KEY] = json.dumps(json_keys)
+    return out
+
+
+class _UnbufferedFile:
+    """Write-through file object for :class:`mcap.writer.Writer`.
+
+    ``Writer`` wraps ``RawIOBase`` streams in a ``BufferedWriter``; this wrapper is not a
+    ``RawIOBase`` so every record the writer emits (it emits whole chunks) reaches the OS
+    immediately and survives the process being killed.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self._f = io.FileIO(path, "wb")
+
+    def write(self, data: bytes | bytearray | memoryview) -> int:
+        view = memoryview(data)
+        total = len(view)
+        while view:
+            n = self._f.write(view)
+            view = view[n:]
+        return total
+
+    def tell(self) -> int:
+        return self._f.tell()
+
+    def flush(self) -> None:
+        pass
+
+    def close(self) -> None:
+        self._f.close()
+
+    @property
+    def closed(self) -> bool:
+        return self._f.closed
+
+
+class _ScanLayout:
+    """Regular-grid placement of irregular sensor bearings for ``foxglove.LaserScan``."""
+
+    __slots__ = ("start", "end", "nbins", "order")
+
+    def __init__(self, angles: Sequence[float]) -> None:
+        n = len(angles)
+        if n == 0:
+            raise ValueError("laser_scan needs at least one sensor angle")
+        ordered = sorted(range(n), key=lambda i: angles[i])
+        a = [float(angles[i]) for i in ordered]
+        start, end = a[0], a[-1]
+        span = end - start
+        if span <= 0.0:
+            self.start, self.end, self.nbins = start, end, 1
+            self.order = [(i, 0) for i in ordered]
+            return
+        steps = _SCAN_MAX_BINS
+        for k in range(max(1, n - 1), _SCAN_MAX_BINS + 1):
+            step = span / k
+            if all(abs((x - start) / step - round((x - start) / step)) * step <= _SCAN_TOL_RAD
+                   for x in a):
+                bins = [round((x - start) / step) for x in a]
+                if len(set(bins)) == n:
+                    steps = k
+                    break
+        step = span / steps
+        self.start, self.end, self.nbins = start, end, steps + 1
+        self.order = [(i, round((float(angles[i]) - start) / step)) for i in ordered]
+
+
+class Recorder:
+    """Write a hybridnav run as an MCAP file that Foxglove can open.
+
+    ``with Recorder(path, metadata) as rec: rec.pose(t, x, y, yaw) ...``; see the module
+    docstring for the file layout. Times ``t_s`` are simulated seconds (>= 0).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        metadata: Mapping[str, Any] | None = None,
+        chunk_size: int = 1 << 20,
+        *,
+        compression: str = "zstd",
+    ) -> None:
+        self.path = Path(path)
+        self.partial_path = partial_path(self.path)
+        self.metadata = dict(metadata or {})
+        self.chunk_size = int(chunk_size)
+        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                "none": CompressionType.NONE, "": CompressionType.NONE}
+        if compression not in comp:
+            raise ValueError(f"compression must be one of {sorted(comp)}, got {compression!r}")
+        self._compression = comp[compression]
+        self._writer: Writer | None = None
+        self._stream: _UnbufferedFile | None = None
+        self._add: Any = None
+        self._schema_ids: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._channel_ts: dict[str, bool] = {}
+        self._scan_layouts: dict[tuple[float, ...], _ScanLayout] = {}
+        self.message_count = 0
+
+    # -- lifecycle -------------------------------------------------------------------------
+
+    def __enter__(self) -> Recorder:
+        self.open()
+        return self
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> bool:
+        self.close(success=exc_type is None)
+        return False
+
+    def open(self) -> None:
+        """Start writing ``<path>.partial`` (called by ``__enter__``)."""
+        if self._writer is not None:
+            raise RuntimeError("Recorder is already open")
+        self._stream = _UnbufferedFile(self.partial_path)
+        try:
+            self._writer = Writer(self._stream, chunk_size=self.chunk_size,
+                                  compression=self._compression)
+            self._writer.start(profile="", library=f"hybridnav {_hybridnav_version()}")
+            self._writer.add_metadata(METADATA_NAME, _metadata_strings(self.metadata))
+        except BaseException:
+            self._stream.close()
+            self._writer = None
+            raise
+        self._add = self._writer.add_message
+
+    def close(self, success: bool = True) -> None:
+        """Finish the file; rename it to ``path`` if ``success`` (called by ``__exit__``)."""
+        writer, stream = self._writer, self._stream
+        if writer is None or stream is None:
+            return
+        self._writer = None
+        self._add = None
+        finished = False
+        try:
+            writer.finish()
+            finished = True
+        finally:
+            stream.close()
+            self._stream = None
+        if success and finished:
+            os.replace(self.partial_path, self.path)
+
+    def flush(self) -> None:
+        """Close the current chunk and write it out (bounds what a kill can lose)."""
+        self._require().flush()
+
+    def _require(self) -> Writer:
+        if self._writer is None:
+            raise RuntimeError("Recorder is not open; use it as `with Recorder(...) as rec:`")
+        return self._writer
+
+    # -- channels --------------------------------------------------------------------------
+
+    def _channel(self, topic: str, schema: str | None = None) -> int:
+        cid = self._channels.get(topic)
+        if cid is not None:
+            return cid
+        writer = self._require()
+        name = schema or TOPIC_SCHEMAS.get(topic)
+        if name is None:
+            raise ValueError(
+                f"no schema known for topic {topic!r}: pass schema=<name> "
+                f"(known topics: {', '.join(sorted(TOPIC_SCHEMAS))})"
+            )
+        sid = self._schema_ids.get(name)
+        if sid is None:
+            sid = writer.register_schema(name=name, encoding="jsonschema",
+                                         data=schema_bytes(name))
+            self._schema_ids[name] = sid
+        cid = writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+        self._channels[topic] = cid
+        self._channel_ts[topic] = has_timestamp(name)
+        return cid
+
+    @staticmethod
+    def _ns(t_s: float) -> int:
+        if not t_s >= 0.0:  # also rejects NaN
+            raise ValueError(f"simulated time must be finite and >= 0, got {t_s!r}")
+        return int(t_s * 1e9 + 0.5)
+
+    def _emit(self, topic: str, ns: int, data: bytes) -> None:
+        cid = self._channels.get(topic)
+        if cid is None:
+            cid = self._channel(topic)
+        if self._add is None:
+            self._require()
+        self._add(cid, ns, data, ns)
+        self.message_count += 1
+
+    # -- generic ---------------------------------------------------------------------------
+
+    def write(self, topic: str, t_s: float, msg: Mapping[str, Any], *,
+              schema: str | None = None) -> None:
+        """Write ``msg`` (a JSON-able dict) on ``topic`` at simulated time ``t_s``.
+
+        The schema is chosen by topic (:data:`TOPIC_SCHEMAS`) unless ``schema`` names one of
+        the bundled schemas. If the schema has a ``timestamp`` and ``msg`` has none, it is
+        filled in from ``t_s``. Messages are not validated here (see ``validate_file``).
+        """
+        ns = self._ns(t_s)
+        if topic not in self._channels:
+            self._channel(topic, schema)
+        if self._channel_ts[topic] and "timestamp" not in msg:
+            sec, nsec = divmod(ns, _NS)
+            msg = {"timestamp": {"sec": sec, "nsec": nsec}, **msg}
+        self._emit(topic, ns, _dumps(msg))
+
+    # -- typed helpers ---------------------------------------------------------------------
+
+    def frame_transform(self, t_s: float, x: float, y: float, yaw: float) -> None:
+        """``/tf``: ``foxglove.FrameTransform`` world -> robot (planar pose, yaw in rad)."""
+        ns = self._ns(t_s)
+        x, y, yaw = float(x), float(y), float(yaw)
+        if not (_isfinite(x) and _isfinite(y) and _isfinite(yaw)):
+            raise ValueError(f"/tf: non-finite pose x={x} y={y} yaw={yaw} at t={t_s}")
+        sec, nsec = divmod(ns, _NS)
+        h = 0.5 * yaw
+        self._emit("/tf", ns, (_TF_TEMPLATE % (sec, nsec, x, y, _sin(h), _cos(h))).encode())
+
+    def pose(self, t_s: float, x: float, y: float, yaw: float) -> None:
+        """``/robot/pose``: ``foxglove.PoseInFrame`` in frame ``world``."""
+        ns = self._ns(t_s)
+        x, y, yaw = float(x), float(y), float(yaw)
+        if not (_isfinite(x) and _isfinite(y) and _isfinite(yaw)):
+            raise ValueError(f"/robot/pose: non-finite pose x={x} y={y} yaw={yaw} at t={t_s}")
+        sec, nsec = divmod(ns, _NS)
+        h = 0.5 * yaw
+        self._emit("/robot/pose", ns,
+                   (_POSE_TEMPLATE % (sec, nsec, x, y, _sin(h), _cos(h))).encode())
+
+    def laser_scan(
+        self,
+        t_s: float,
+        x: float,
+        y: float,
+        yaw: float,
+        ranges_m: Sequence[float],
+        angles_rad: Sequence[float],
+        readings: Sequence[float],
+        *,
+        frame_id: str = "robot",
+    ) -> None:
+        """``/sensors/ir``: the IR ring as one ``foxglove.LaserScan`` (see module docstring).
+
+        ``ranges_m[i]`` is the distance (m) measured by sensor ``i`` at bearing
+        ``angles_rad[i]`` (robot frame, anticlockwise from the heading), ``readings[i]`` its
+        raw reading (written as the intensity). With the default ``frame_id="robot"`` the scan
+        pose is the identity and Foxglove places it with ``/tf``; ``x, y, yaw`` (the robot's
+        world pose) are then not written. With ``frame_id="world"`` the scan pose is
+        ``(x, y, yaw)``.
+        """
+        ns = self._ns(t_s)
+        n = len(angles_rad)
+        if len(ranges_m) != n or len(readings) != n:
+            raise ValueError(
+                f"laser_scan: {len(ranges_m)} ranges, {len(readings)} readings and {n} angles"
+            )
+        key = tuple(angles_rad)
+        layout = self._scan_layouts.get(key)
+        if layout is None:
+            layout = self._scan_layouts[key] = _ScanLayout(key)
+        rng = [0.0] * layout.nbins
+        inten = [0.0] * layout.nbins
+        for i, b in layout.order:
+            r = float(ranges_m[i])
+            rng[b] = r if _isfinite(r) else 0.0
+            v = float(readings[i])
+            inten[b] = v if _isfinite(v) else 0.0
+        if frame_id == "robot":
+            px = py = qz = 0.0
+            qw = 1.0
+        else:
+            px, py, h = float(x), float(y), 0.5 * float(yaw)
+            qz, qw = _sin(h), _cos(h)
+        sec, nsec = divmod(ns, _NS)
+        data = _SCAN_TEMPLATE % (
+            sec, nsec, frame_id, px, py, qz, qw, layout.start, layout.end,
+            ",".join(map(repr, rng)), ",".join(map(repr, inten)),
+        )
+        self._emit("/sensors/ir", ns, data.encode())
+
+    def scene(self, t_s: float, entities: Iterable[Mapping[str, Any]],
+              deletions: Iterable[str] = ()) -> None:
+        """``/scene``: ``foxglove.SceneUpdate`` from simple entity dicts.
+
+        Entity dict: ``{"id", "kind": "cube"|"cylinder"|"sphere", "x", "y", "z", "yaw",
+        "size": [sx, sy, sz] (m), "color": [r, g, b, a] (0..1), "frame_id"}``; ``z`` defaults
+        to ``sz / 2`` (resting on the floor), ``yaw`` to 0, ``color`` to grey, ``frame_id`` to
+        ``"world"``; an optional ``"metadata"`` dict becomes key/value pairs. ``deletions``
+        are entity ids; the id ``"*"`` deletes every entity on the topic.
+        """
+        ns = self._ns(t_s)
+        sec, nsec = divmod(ns, _NS)
+        ts = {"sec": sec, "nsec": nsec}
+        ents = [_scene_entity(e, ts) for e in entities]
+        dels = [{"timestamp": ts, "type": 1 if d == "*" else 0, "id": "" if d == "*" else str(d)}
+                for d in deletions]
+        self._emit("/scene", ns, _dumps({"deletions": dels, "entities": ents}))
+
+    def log(self, t_s: float, level: str | int, message: str, name: str = "hybridnav", *,
+            file: str = "", line: int = 0) -> None:
+        """``/log``: ``foxglove.Log``; ``level`` is a name (``"INFO"``...) or a LogLevel int."""
+        ns = self._ns(t_s)
+        if isinstance(level, str):
+            lvl = LOG_LEVELS.get(level.upper(), 0)
+        else:
+            lvl = int(level)
+            if not 0 <= lvl <= 5:
+                lvl = 0
+        sec, nsec = divmod(ns, _NS)
+        data = (
+            '{"timestamp":{"sec":%d,"nsec":%d},"level":%d,"message":%s,"name":%s,'
+            '"file":%s,"line":%d}'
+            % (sec, nsec, lvl, json.dumps(str(message)), json.dumps(str(name)),
+               json.dumps(str(file)), max(0, int(line)))
+        )
+        self._emit("/log", ns, data.encode())
+
+    def controller(self, t_s: float, state: Mapping[str, Any]) -> None:
+        """``/controller``: ``hybridnav.ControllerState`` (fields and units in its schema).
+
+        ``state`` keys: ``u_p`` [alpha rad, d m], ``winner`` (int or None), ``winner_w``,
+        ``winner_M`` (2x2) or ``winner_c`` (2), ``c_p``, ``c_o``, ``c`` [left, right],
+        ``wheel_speeds_m_s`` [left, right]. numpy arrays and scalars are accepted.
+        """
+        ns = self._ns(t_s)
+        sec, nsec = divmod(ns, _NS)
+        msg = {"timestamp": {"sec": sec, "nsec": nsec}}
+        msg.update(state)
+        self._emit("/controller", ns, _dumps(msg))
+
+    def add_metadata(self, name: str, data: Mapping[str, Any]) -> None:
+        """Add a metadata record ``name``; non-``str`` values are JSON encoded."""
+        self._require().add_metadata(str(name), _metadata_strings(data))
+
+
+def _quat(yaw: float) -> dict[str, float]:
+    h = 0.5 * float(yaw)
+    return {"x": 0.0, "y": 0.0, "z": _sin(h), "w": _cos(h)}
+
+
+_GREY = (0.6, 0.6, 0.6, 1.0)
+
+
+def _scene_entity(e: Mapping[str, Any], ts: dict[str, int]) -> dict[str, Any]:
+    kind = e.get("kind", "cube")
+    size = e.get("size", (0.1, 0.1, 0.1))
+    sx, sy, sz = (float(v) for v in size)
+    z = e.get("z")
+    color = e.get("color", _GREY)
+    prim: dict[str, Any] = {
+        "pose": {
+            "position": {"x": float(e.get("x", 0.0)), "y": float(e.get("y", 0.0)),
+                         "z": float(sz / 2 if z is None else z)},
+            "orientation": _quat(e.get("yaw", 0.0)),
+        },
+        "size": {"x": sx, "y": sy, "z": sz},
+        "color": {"r": float(color[0]), "g": float(color[1]), "b": float(color[2]),
+                  "a": float(color[3]) if len(color) > 3 else 1.0},
+    }
+    cubes: list[Any] = []
+    cylinders: list[Any] = []
+    spheres: list[Any] = []
+    if kind == "cube":
+        cubes.append(prim)
+    elif kind == "cylinder":
+        prim["bottom_scale"] = 1.0
+        prim["top_scale"] = 1.0
+        cylinders.append(prim)
+    elif kind == "sphere":
+        spheres.append(prim)
+    else:
+        raise ValueError(f"scene entity {e.get('id')!r}: kind must be cube, cylinder or sphere, "
+                         f"got {kind!r}")
+    meta = e.get("metadata") or {}
+    return {
+        "timestamp": ts,
+        "frame_id": str(e.get("frame_id", "world")),
+        "id": str(e["id"]),
+        "lifetime": {"sec": 0, "nsec": 0},
+        "frame_locked": False,
+        "metadata": [{"key": str(k), "value": str(v)} for k, v in meta.items()],
+        "arrows": [],
+        "cubes": cubes,
+        "spheres": spheres,
+        "cylinders": cylinders,
+        "lines": [],
+        "triangles": [],
+        "texts": [],
+        "models": [],
+    }
+
+
+def _hybridnav_version() -> str:
+    from hybridnav.recording.provenance import package_version
+
+    return package_version("hybridnav")
