@@ -128,6 +128,8 @@ class Simulation:
         self.contact_events: list[tuple[float, str]] = []
         self._names = self.arena.body_names()
         self.physics_steps = 0  # steps PyBullet stepped (diagnostics, benchmark)
+        self.watch: tuple[float, float] | None = None  # a point whose closest approach ...
+        self.watch_min = math.inf  # ... is tracked at every physics step [m]
         ir = r.ir
         self._ir = [
             (
@@ -217,6 +219,9 @@ class Simulation:
         nl, nr = self._noise
         vl, vr = self.v_wheels
         x, y, th = self.x, self.y, self.theta
+        watch = self.watch
+        wx, wy = watch if watch is not None else (0.0, 0.0)
+        wmin = self.watch_min
         for _ in range(n):
             # motor model (the homeostatic level): acceleration limit, then noise
             if vl != tl:
@@ -244,9 +249,15 @@ class Simulation:
                         th = th2
             else:
                 self._phys_steps -= 1
+                self.t = self.steps * dt
                 x, y, th = self._physics_step(x, y, th, v, w)
+            if watch is not None:
+                dw = math.hypot(x - wx, y - wy)
+                if dw < wmin:
+                    wmin = dw
             self.steps += 1
-            self.t = self.steps * dt
+        self.t = self.steps * dt
+        self.watch_min = wmin
         self.v_wheels = [vl, vr]
         self.wheel_speeds = (vl * nl, vr * nr)
         self.x, self.y, self.theta = x, y, th

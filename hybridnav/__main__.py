@@ -1,0 +1,5 @@
+import sys
+
+from hybridnav.cli import main
+
+sys.exit(main())

@@ -1,0 +1,431 @@
+"""The hybrid architecture (paper Fig. 1, §2.1, §2.5): modules at their own rates.
+
+A deterministic discrete-event scheduler in simulated time, counted in physics steps:
+
+- the motor model (the homeostatic level) at every physics step, inside the simulator;
+- obstacle avoidance every ``avoidance_period_s`` (0.128 s): IR -> c_o (Eq. 9);
+- target reaching every ``target_reaching_period_s`` (1.024 s): u_p -> c_p (Eq. 5), and
+  when training, one EKM update from the move just made (Eqs. 6-8);
+- the planner when the world model changes (after ``planner_delay_s``) and optionally
+  every ``planner_period_s``; without a planner (decapitated) the robot heads for the goal.
+
+Each module that emits a command updates the global motor state, which fuses
+c = beta c_p + (1 - beta) c_o (Eq. 10) and sends c to the motors. When modules fire at the
+same step the order is: world events, planner, avoidance, target reaching. A checkpoint
+change reaches target reaching at its next tick, while the robot moves.
+
+What target reaching pursues comes from a *mission*: a fixed target sequence (training
+and the 50-target test) or the planner's checkpoints (scenarios).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from hybridnav.control.avoidance import Avoidance
+from hybridnav.control.ekm import EKM
+from hybridnav.control.fusion import MotorState
+from hybridnav.errors import PlanningError
+from hybridnav.experiments.config import ArchitectureConfig
+from hybridnav.sim.kinematics import bearing_distance
+
+
+def period_steps(period_s: float, dt: float) -> int:
+    n = round(period_s / dt)
+    if n < 1 or abs(n * dt - period_s) > 1e-9 * max(1.0, period_s):
+        raise ValueError(f"period {period_s} s is not a whole number of {dt} s physics steps")
+    return n
+
+
+class Mission(Protocol):
+    """What target reaching pursues; consulted at every target-reaching tick."""
+
+    done: bool
+
+    def target(self, arch: Architecture) -> tuple[float, float] | None: ...
+
+    def after_command(self, arch: Architecture, applied: tuple[int, int]) -> None: ...
+
+
+# ---------------------------------------------------------------------- target sequences
+
+
+@dataclass
+class TargetRecord:
+    """One target of a sequence: its trace and outcome (distances in m)."""
+
+    index: int
+    x: float
+    y: float
+    l_m: float  # straight-line distance from the previous target (or the start)
+    dist_min_m: list[float] = field(default_factory=list)  # per step: closest approach
+    dist_end_m: list[float] = field(default_factory=list)  # per step: distance at its end
+    stopped: bool = False
+    final_error_m: float = math.nan
+    reason: str = ""
+
+
+class TargetSequence:
+    """Targets one after another (§3.1). A target ends when the commanded wheel speeds
+    are both zero ("stopped") or after ``step_cap`` steps ("step_cap").
+
+    With ``settle`` (the test) the robot then stands one more step with c = 0 before the
+    next target, and the final error is its distance once it has come to rest. Without
+    (training), the next target follows at once.
+    """
+
+    def __init__(self, targets, step_cap: int, settle: bool, start_xy: tuple[float, float]):
+        self._targets = iter(targets)
+        self.step_cap = step_cap
+        self.settle = settle
+        self.records: list[TargetRecord] = []
+        self.current: TargetRecord | None = None
+        self._prev_xy = start_xy
+        self._ending = False
+        self.done = False
+        self.on_end = None  # callback(record) for logging
+        self._next()
+
+    def _next(self) -> None:
+        try:
+            tx, ty = next(self._targets)
+        except StopIteration:
+            self.current, self.done = None, True
+            return
+        l = math.dist(self._prev_xy, (tx, ty))
+        self.current = TargetRecord(len(self.records), float(tx), float(ty), l)
+        self._prev_xy = (tx, ty)
+        self._ending = False
+
+    def _finish(self, stopped: bool, error: float, reason: str) -> None:
+        rec = self.current
+        rec.stopped, rec.final_error_m, rec.reason = stopped, error, reason
+        self.records.append(rec)
+        if self.on_end is not None:
+            self.on_end(rec)
+        self._next()
+
+    def target(self, arch: Architecture):
+        rec = self.current
+        if rec is None:
+            return None
+        d_now = math.hypot(arch.sim.x - rec.x, arch.sim.y - rec.y)
+        if arch.tr_ticks > 0 and arch.watch_started:
+            if self._ending and self.settle:
+                self._finish(True, d_now, "stopped")  # at rest after a step with c = 0
+                return self._xy()
+            rec.dist_min_m.append(arch.sim.watch_min)
+            rec.dist_end_m.append(d_now)
+            if len(rec.dist_min_m) >= self.step_cap:
+                self._finish(False, d_now, "step_cap")
+                return self._xy()
+        return (rec.x, rec.y)
+
+    def _xy(self):
+        rec = self.current
+        return None if rec is None else (rec.x, rec.y)
+
+    def after_command(self, arch: Architecture, applied: tuple[int, int]) -> None:
+        rec = self.current
+        if rec is None or applied != (0, 0):
+            return
+        if self.settle:
+            self._ending = True
+        else:
+            self._finish(True, math.hypot(arch.sim.x - rec.x, arch.sim.y - rec.y), "stopped")
+
+
+# ---------------------------------------------------------------------- checkpoints
+
+
+@dataclass
+class CheckpointRecord:
+    x: float
+    y: float
+    is_goal: bool
+    reached: bool = False
+    closest_m: float = math.inf
+    replaced: bool = False
+    handed_at_s: float = 0.0
+    ended_at_s: float | None = None
+
+
+class CheckpointMission:
+    """The planner's checkpoints, then the goal (§3.2). A checkpoint is reached within
+    ``reach_m``; the robot must stop at the goal. If the robot stops short of an
+    intermediate checkpoint, that checkpoint is given up (recorded as not reached)."""
+
+    def __init__(self, checkpoints, reach_m: float):
+        self.reach_m = reach_m
+        self.history: list[CheckpointRecord] = []
+        self.pending: list[CheckpointRecord] = []
+        self.done = False
+        self.stopped_at_goal = False
+        self.on_reached = None  # callback(index_in_executed_order, record)
+        self.set_checkpoints(checkpoints, 0.0)
+
+    @property
+    def current(self) -> CheckpointRecord | None:
+        return self.pending[0] if self.pending else None
+
+    def set_checkpoints(self, checkpoints, t: float) -> None:
+        for c in self.pending:
+            c.replaced = True
+            c.ended_at_s = t
+        self.pending = [
+            CheckpointRecord(float(x), float(y), i == len(checkpoints) - 1, handed_at_s=t)
+            for i, (x, y) in enumerate(checkpoints)
+        ]
+        self.history.extend(self.pending)
+
+    def executed(self) -> list[CheckpointRecord]:
+        return [c for c in self.history if not c.replaced]
+
+    def observe(self, arch: Architecture) -> None:
+        cur = self.current
+        if cur is not None and arch.watch_started:
+            cur.closest_m = min(cur.closest_m, arch.sim.watch_min)
+            if cur.closest_m <= self.reach_m:
+                cur.reached = True
+
+    def target(self, arch: Architecture):
+        self.observe(arch)
+        cur = self.current
+        while cur is not None and cur.reached and not cur.is_goal:
+            cur.ended_at_s = arch.sim.t
+            self.pending.pop(0)
+            if self.on_reached is not None:
+                self.on_reached(len([c for c in self.executed() if c.ended_at_s is not None]) - 1, cur)
+            cur = self.current
+        return None if cur is None else (cur.x, cur.y)
+
+    def after_command(self, arch: Architecture, applied: tuple[int, int]) -> None:
+        cur = self.current
+        if cur is None or applied != (0, 0):
+            return
+        if cur.is_goal:
+            self.stopped_at_goal = True
+            cur.ended_at_s = arch.sim.t
+            self.done = True
+        elif arch.tr_ticks > 1:  # stuck short of an intermediate checkpoint: give it up
+            cur.ended_at_s = arch.sim.t
+            self.pending.pop(0)
+
+
+# ---------------------------------------------------------------------- the architecture
+
+
+class Architecture:
+    """Runs the modules on a Simulation until the mission is done or a limit is hit.
+
+    Args:
+        sim: the simulator (hybridnav.sim.Simulation).
+        ekm: the target-reaching map.
+        config: module rates, beta, planner switches.
+        mission: TargetSequence or CheckpointMission.
+        rng: generator for exploration noise (training only).
+        train: apply Eqs. 6-8 after every target-reaching step.
+        exploration_units: std of Gaussian noise added to c_p while training.
+        planner: callable(start_xy, closed_doors) -> checkpoints, or None (decapitated).
+        recorder: optional hybridnav.recording.Recorder-like logger (see RunLogger).
+    """
+
+    def __init__(
+        self,
+        sim,
+        ekm: EKM,
+        config: ArchitectureConfig,
+        mission,
+        *,
+        rng: np.random.Generator,
+        train: bool = False,
+        exploration_units: float = 0.0,
+        planner=None,
+        logger=None,
+        door_events: list[tuple[float, str, bool]] | None = None,
+        door_triggers: dict[int, list[tuple[str, bool]]] | None = None,
+    ):
+        self.sim = sim
+        self.ekm = ekm
+        self.config = config
+        self.mission = mission
+        self.rng = rng
+        self.train = train
+        self.exploration_units = exploration_units
+        self.planner = planner
+        self.logger = logger
+        dt = sim.dt
+        self.tr_period = period_steps(config.target_reaching_period_s, dt)
+        self.av_period = period_steps(config.avoidance_period_s, dt)
+        self.plan_period = (
+            period_steps(config.planner_period_s, dt) if config.planner_period_s > 0 else 0
+        )
+        self.plan_delay = round(config.planner_delay_s / dt)
+        self.avoid = Avoidance.from_robot(sim.robot)
+        self.motor = MotorState(config.beta)
+        self.c_p = np.zeros(2)
+        self.c_o = np.zeros(2)
+        self.c = np.zeros(2)
+        self.winner = -1
+        self.u_p = (0.0, 0.0)
+        self.tr_ticks = 0
+        self.av_ticks = 0
+        self.replans = 0
+        self.closed_doors: set[str] = {n for n, d in sim.arena.doors.items() if not d.open}
+        self.events: list[dict] = []
+        self._pending_plan: int | None = None
+        self._door_events = sorted(
+            (round(t / dt), name, open_) for t, name, open_ in (door_events or [])
+        )
+        self._door_triggers = door_triggers or {}
+        self._prev_pose = None
+        self._prev_c_p = None
+        self.watch_started = False
+        self.tick_log: list[float] = []  # target-reaching tick times (tests)
+        self.av_tick_log: list[float] = []
+        if isinstance(mission, CheckpointMission):
+            mission.on_reached = self._on_checkpoint
+            self.checkpoints_reached = 0
+
+    # ------------------------------------------------------------------ events
+    def event(self, kind: str, message: str, level: str = "INFO", **data) -> None:
+        ev = {"t_s": round(self.sim.t, 9), "kind": kind, "message": message, **data}
+        self.events.append(ev)
+        if self.logger is not None:
+            self.logger.log_event(self.sim.t, level, kind, message)
+
+    def _on_checkpoint(self, i: int, rec: CheckpointRecord) -> None:
+        self.event("checkpoint_reached", f"checkpoint {i} reached at ({rec.x:.3f}, {rec.y:.3f})",
+                   index=i, x=rec.x, y=rec.y)
+        for name, open_ in self._door_triggers.get(i, []):
+            self._set_door(name, open_)
+
+    def _set_door(self, name: str, open_: bool) -> None:
+        self.sim.set_door(name, open_)
+        (self.closed_doors.discard if open_ else self.closed_doors.add)(name)
+        self.event("door", f"door {name} {'opens' if open_ else 'closes'}", door=name, open=open_)
+        if self.logger is not None:
+            self.logger.log_world(self.sim.t, self)
+        if self.planner is not None:  # the world model tells the planner
+            self._pending_plan = self.sim.steps + self.plan_delay
+
+    def replan(self) -> None:
+        try:
+            cps = self.planner((self.sim.x, self.sim.y), frozenset(self.closed_doors))
+        except PlanningError as e:
+            self.event("replan_failed", str(e), level="WARNING")
+            return
+        if isinstance(self.mission, CheckpointMission):
+            old = [(c.x, c.y) for c in self.mission.pending]
+            if [tuple(map(float, c)) for c in cps] == old:
+                return
+            self.mission.set_checkpoints(cps, self.sim.t)
+        self.replans += 1
+        self.event("replan", "new checkpoints " + ", ".join(f"({x:.3f}, {y:.3f})" for x, y in cps),
+                   checkpoints=[list(map(float, c)) for c in cps])
+
+    # ------------------------------------------------------------------ modules
+    def avoidance_tick(self) -> None:
+        readings = self.sim.read_ir()
+        self.c_o = self.avoid(readings)
+        self.c = self.motor.update_o(self.c_o)
+        self.sim.command(self.c[0], self.c[1])
+        self.av_ticks += 1
+        self.av_tick_log.append(self.sim.t) if self.av_ticks <= 4096 else None
+        if self.logger is not None:
+            self.logger.log_avoidance(self.sim.t, self, readings)
+
+    def target_reaching_tick(self) -> None:
+        sim = self.sim
+        pose = sim.pose
+        if self.train and self._prev_pose is not None:
+            v_alpha, v_d = bearing_distance(*self._prev_pose, pose[0], pose[1])
+            self.ekm.train(v_alpha, v_d, self._prev_c_p)  # Eqs. 6-8
+        target = self.mission.target(self)
+        for _ in range(2):  # a second pass when a training target ends: pursue the next now
+            if target is None:
+                c_p, k = np.zeros(2), -1
+                self.u_p = (0.0, 0.0)
+            else:
+                self.u_p = bearing_distance(*pose, *target)
+                c_p, k = self.ekm.control(*self.u_p)
+                if self.exploration_units > 0:
+                    c_p = c_p + self.rng.normal(0.0, self.exploration_units, 2)
+            self.c_p, self.winner = c_p, k
+            self.c = self.motor.update_p(c_p)
+            applied = sim.command(self.c[0], self.c[1])
+            if target is None:
+                break
+            before = self.mission.current
+            self.mission.after_command(self, applied)
+            cur = self.mission.current
+            if cur is before or cur is None or not self.train:
+                break
+            target = (cur.x, cur.y)
+        self._prev_pose, self._prev_c_p = pose, c_p
+        self.tr_ticks += 1
+        if len(self.tick_log) < 4096:
+            self.tick_log.append(sim.t)
+        if self.logger is not None:
+            self.logger.log_target_reaching(sim.t, self, target, applied)
+        # watch the current target's closest approach during the coming step
+        cur = self.mission.current
+        if cur is None:
+            sim.watch, sim.watch_min, self.watch_started = None, math.inf, False
+        else:
+            sim.watch = (cur.x, cur.y)
+            sim.watch_min = math.hypot(sim.x - cur.x, sim.y - cur.y)
+            self.watch_started = True
+
+    # ------------------------------------------------------------------ the loop
+    def run(self, max_steps: int | None = None, time_limit_s: float | None = None,
+            stop_when_done: bool = True) -> str:
+        """Run until the mission is done (and the robot stands still), or a limit.
+
+        Returns the reason: "done", "max_steps" or "time_limit".
+        """
+        sim = self.sim
+        start = sim.steps
+        limit = None if time_limit_s is None else round(time_limit_s / sim.dt)
+        if self.planner is not None and self.tr_ticks == 0:
+            self.replan()
+        next_tr = next_av = sim.steps
+        next_plan = sim.steps + self.plan_period if self.plan_period else None
+        while True:
+            now = sim.steps
+            # world events (doors at given times)
+            while self._door_events and self._door_events[0][0] <= now:
+                _, name, open_ = self._door_events.pop(0)
+                self._set_door(name, open_)
+            if self._pending_plan is not None and self._pending_plan <= now:
+                self._pending_plan = None
+                self.replan()
+            if next_plan is not None and next_plan <= now:
+                next_plan += self.plan_period
+                self.replan()
+            if next_av <= now:
+                self.avoidance_tick()
+                next_av += self.av_period
+            if next_tr <= now:
+                self.target_reaching_tick()
+                next_tr += self.tr_period
+            if stop_when_done and self.mission.done and sim.stopped:
+                return "done"
+            if max_steps is not None and self.tr_ticks >= max_steps and next_tr - self.tr_period == now:
+                return "max_steps"
+            if limit is not None and now - start >= limit:
+                return "time_limit"
+            nxt = min(next_tr, next_av)
+            if self._door_events:
+                nxt = min(nxt, self._door_events[0][0])
+            if self._pending_plan is not None:
+                nxt = min(nxt, self._pending_plan)
+            if next_plan is not None:
+                nxt = min(nxt, next_plan)
+            if limit is not None:
+                nxt = min(nxt, start + limit)
+            sim.step(max(1, nxt - now))

@@ -1,0 +1,1 @@
+"""CLI subcommands: each module has HELP, configure(parser), run(args) -> int."""

@@ -1,0 +1,44 @@
+"""hybridnav evaluate: the fixed 50-target test of §3.1 on a frozen snapshot."""
+
+from __future__ import annotations
+
+from hybridnav.commands.common import add_config, existing_file, load_config
+
+HELP = "run the fixed target test on a snapshot (no learning); per-target traces to parquet"
+
+
+def configure(p) -> None:
+    add_config(p)
+    p.add_argument("--snapshot", required=True, help="snap_<step>.npz from hybridnav train")
+    p.add_argument("--out", required=True, help="output .parquet (one row per target)")
+    p.add_argument("--set", default="test", choices=["test", "validation"],
+                   help="target set: the fixed test set (default) or the validation set")
+    p.add_argument("--mcap", default=None, help="write the run's log here (MCAP)")
+
+
+def run(args) -> int:
+    from hybridnav import metrics
+    from hybridnav.control.ekm import EKM
+    from hybridnav.errors import UserError
+    from hybridnav.experiments import protocols
+
+    if not args.out.endswith(".parquet"):
+        raise UserError(f"--out: {args.out!r} must end with .parquet")
+    cfg = load_config(args)
+    ekm, header = EKM.load(existing_file(args.snapshot, "snapshot"))
+    test = cfg.test if args.set == "test" else cfg.validation
+    factory = None
+    if args.mcap:
+        from hybridnav.experiments.logging import evaluation_logger_factory
+
+        factory = evaluation_logger_factory(args.mcap, cfg, header, args.snapshot)
+    df = protocols.evaluate(cfg, ekm, test, seed=int(header.get("meta", {}).get("seed", 0)),
+                            logger_factory=factory)
+    df.insert(0, "method", ekm.method)
+    df.insert(1, "seed", int(header.get("meta", {}).get("seed", -1)))
+    df.insert(2, "snapshot_step", ekm.step)
+    protocols.write_parquet(df, args.out)
+    s = metrics.summary(df, [0.01])
+    print(f"{args.snapshot}: E = {s['E_m'] * 1000:.2f} mm, P(10 mm) = {s['P_10mm']:.2f}, "
+          f"T(10 mm) = {s['T_10mm']:.1f} steps/m")
+    return 0

@@ -1,0 +1,41 @@
+"""hybridnav train: the online training trial of §3.1."""
+
+from __future__ import annotations
+
+from hybridnav.commands.common import add_config, load_config
+
+HELP = "train a direct or indirect EKM online in the free world; snapshots every N steps"
+
+
+def configure(p) -> None:
+    add_config(p)
+    p.add_argument("--method", required=True, choices=["indirect", "direct"])
+    p.add_argument("--seed", required=True, type=int)
+    p.add_argument("--out", required=True, help="output directory for snap_<step>.npz")
+    p.add_argument("--steps", type=int, default=None, help="override training.steps")
+    p.add_argument("--mcap", default=None, help="write the training log here (MCAP)")
+
+
+def run(args) -> int:
+    import dataclasses
+
+    from hybridnav.errors import UserError
+    from hybridnav.experiments import protocols
+
+    cfg = load_config(args)
+    if args.seed < 0:
+        raise UserError(f"--seed: {args.seed} is negative (allowed: >= 0)")
+    if args.steps is not None:
+        if args.steps < 1:
+            raise UserError(f"--steps: {args.steps} (allowed: >= 1)")
+        t = dataclasses.replace(cfg.training, steps=args.steps,
+                                snapshot_every=min(cfg.training.snapshot_every, args.steps))
+        cfg = dataclasses.replace(cfg, training=t)
+    factory = None
+    if args.mcap:
+        from hybridnav.experiments.logging import training_logger_factory
+
+        factory = training_logger_factory(args.mcap, cfg, args.method, args.seed)
+    paths = protocols.train(cfg, args.method, args.seed, args.out, logger_factory=factory)
+    print(f"wrote {len(paths)} snapshots to {args.out}")
+    return 0

@@ -1,0 +1,216 @@
+"""The Extended Kohonen Map for target reaching (paper §2.2-2.3, Eqs. 1-8). Pure numpy.
+
+One lattice of ``rows × cols`` neurons. Neuron i has a sensory weight
+``w_i = (alpha_i [rad], d_i [m])`` and an output weight:
+
+- indirect mapping (the paper's method): a 2 × 2 control-parameter matrix ``M_i`` and
+  ``c_p = M_k u_p`` (Eq. 1 applied locally, Eq. 5);
+- direct mapping (the baseline of [17, 35]): a motor vector ``c_i`` and ``c_p = c_k``.
+
+The linear model sees the input scaled by ``(alpha_scale_rad, d_scale_m)`` (default
+(π, 0.16 m)): ``c_p = M_k (alpha/π, d/0.16)ᵀ``. This is a change of units of ``M`` only
+(the paper's Eq. 1 holds with ``M diag(1/π, 1/0.16)``), chosen so that gradient descent
+(Eq. 8) moves both columns of ``M`` at comparable rates. Commands are in Khepera speed
+units (float; the motor boundary rounds them).
+
+Snapshots are ``.npz`` files written with fixed zip timestamps, so the same run gives the
+same bytes; they carry the config that made them (JSON) and the training step.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from hybridnav.config import from_dict, rng, to_dict
+from hybridnav.errors import DataError
+
+Method = Literal["indirect", "direct"]
+
+
+@dataclass(frozen=True)
+class EKMConfig:
+    """EKM hyper-parameters (configs/paper.yaml: ``ekm``). Same values for both methods."""
+
+    rows: int = field(default=15, metadata=rng(min=1, max=200))  # lattice rows (d axis)
+    cols: int = field(default=15, metadata=rng(min=1, max=200))  # lattice columns (alpha axis)
+    d_init_max_m: float = field(default=0.16, metadata=rng(gt=0))  # initial d grid [0, this] [m]
+    alpha_scale_rad: float = field(default=math.pi, metadata=rng(gt=0))  # input scaling of M [rad]
+    d_scale_m: float = field(default=0.16, metadata=rng(gt=0))  # input scaling of M [m]
+    gamma_alpha: float = field(default=1.0, metadata=rng(min=0))  # Eq. 3 [1/rad²]
+    gamma_d: float = field(default=400.0, metadata=rng(min=0))  # Eq. 3 [1/m²]
+    alpha_tolerance_rad: float = field(default=0.05, metadata=rng(min=0))  # Eq. 4 set A(alpha) [rad]
+    eta_start: float = field(default=0.5, metadata=rng(gt=0, max=1))  # learning rate at step 0
+    eta_end: float = field(default=0.02, metadata=rng(gt=0, max=1))  # ... at schedule_steps
+    sigma_start: float = field(default=2.0, metadata=rng(gt=0))  # Gaussian width [lattice units]
+    sigma_end: float = field(default=0.5, metadata=rng(gt=0))
+    schedule_steps: int = field(default=100_000, metadata=rng(min=1))  # exponential decay length
+    neighbourhood_cutoff: float = field(default=1e-3, metadata=rng(min=0, lt=1))  # G below -> 0
+    init_output_std: float = field(default=2.0, metadata=rng(min=0))  # M_i or c_i ~ N(0, std²) [units]
+    learn_alpha_min_d_m: float = field(default=0.0, metadata=rng(min=0))  # displacements shorter than this do not train w's alpha [m]
+
+
+class EKM:
+    """An Extended Kohonen Map, indirect (``M_i``) or direct (``c_i``) output.
+
+    Args:
+        config: hyper-parameters.
+        method: ``"indirect"`` or ``"direct"``.
+        c_star: realisable command limit c* [speed units] of Eq. 5.
+        rng: Generator for the output-weight initialisation (not kept).
+    """
+
+    def __init__(self, config: EKMConfig, method: Method, c_star: float, rng: np.random.Generator):
+        if method not in ("indirect", "direct"):
+            raise ValueError(f"method must be 'indirect' or 'direct', got {method!r}")
+        self.config = config
+        self.method = method
+        self.c_star = float(c_star)
+        self.step = 0  # training updates applied
+        n = config.rows * config.cols
+        rr, cc = np.meshgrid(np.arange(config.rows), np.arange(config.cols), indexing="ij")
+        self.lattice = np.stack([rr.ravel(), cc.ravel()], axis=1).astype(float)  # (n, 2)
+        diff = self.lattice[:, None, :] - self.lattice[None, :, :]
+        self._lat_d2 = (diff**2).sum(-1)  # squared lattice distances (n, n)
+        # w_i on a regular grid over alpha in [-pi, pi] (columns) and d in [0, d_max] (rows)
+        alphas = np.linspace(-math.pi, math.pi, config.cols)
+        ds = np.linspace(0.0, config.d_init_max_m, config.rows)
+        self.w = np.stack([alphas[cc.ravel()], ds[rr.ravel()]], axis=1)  # (n, 2)
+        s = config.init_output_std
+        if method == "indirect":
+            self.M = rng.normal(0.0, s, size=(n, 2, 2)) if s > 0 else np.zeros((n, 2, 2))
+            self.c = None
+        else:
+            self.M = None
+            self.c = rng.normal(0.0, s, size=(n, 2)) if s > 0 else np.zeros((n, 2))
+        self._scale = np.array([1.0 / config.alpha_scale_rad, 1.0 / config.d_scale_m])
+
+    # ------------------------------------------------------------------ Eqs. 2-4
+    def winner(self, alpha: float, d: float) -> int:
+        """Index k of the winning neuron for input (alpha [rad], d [m]) (Eqs. 2-4).
+
+        A(alpha) holds the neurons whose |alpha - alpha_i| is within
+        ``alpha_tolerance_rad`` of the smallest one (direction has priority); the winner
+        minimises gamma_alpha (alpha - alpha_i)² + gamma_d (d - d_i)² over A(alpha).
+        """
+        w = self.w
+        da = np.abs(w[:, 0] - alpha)
+        in_a = da <= da.min() + self.config.alpha_tolerance_rad
+        score = self.config.gamma_alpha * da * da + self.config.gamma_d * (w[:, 1] - d) ** 2
+        score[~in_a] = np.inf
+        return int(np.argmin(score))
+
+    # ------------------------------------------------------------------ Eq. 5
+    def control(self, alpha: float, d: float) -> tuple[np.ndarray, int]:
+        """Motor command c_p [speed units] for input u_p = (alpha, d), and the winner k."""
+        k = self.winner(alpha, d)
+        if self.method == "direct":
+            return self.c[k].copy(), k
+        Mk = self.M[k]
+        u = np.array([alpha, d]) * self._scale
+        c_p = Mk @ u
+        if np.all(np.abs(c_p) <= self.c_star):
+            return c_p, k
+        return Mk @ (self.w[k] * self._scale), k  # Eq. 5 fallback: M_k w_k
+
+    # ------------------------------------------------------------------ Eqs. 6-8
+    def schedule(self, step: int | None = None) -> tuple[float, float]:
+        """(eta, sigma) at a training step: exponential from start to end values."""
+        cfg = self.config
+        f = min(1.0, (self.step if step is None else step) / cfg.schedule_steps)
+        eta = cfg.eta_start * (cfg.eta_end / cfg.eta_start) ** f
+        sigma = cfg.sigma_start * (cfg.sigma_end / cfg.sigma_start) ** f
+        return eta, sigma
+
+    def train(self, v_alpha: float, v_d: float, c_p: np.ndarray) -> int:
+        """One online update from displacement v = (v_alpha, v_d) produced by command c_p.
+
+        Eq. 6: Δw_i = η G(k,i) (v − w_i); Eq. 8 (indirect): ΔM_i = η G(k,i) (c_p − M_i v) vᵀ;
+        direct: Δc_i = η G(k,i) (c_p − c_i). Returns the winner k for v.
+        """
+        eta, sigma = self.schedule()
+        k = self.winner(v_alpha, v_d)
+        g = np.exp(-self._lat_d2[k] / (2.0 * sigma * sigma))
+        idx = np.nonzero(g >= self.config.neighbourhood_cutoff)[0]
+        eg = eta * g[idx]  # (m,)
+        v = np.array([v_alpha, v_d])
+        dw = eg[:, None] * (v - self.w[idx])
+        if v_d < self.config.learn_alpha_min_d_m:
+            dw[:, 0] = 0.0  # a near-zero move has no meaningful bearing
+        self.w[idx] += dw  # Eq. 6
+        c_p = np.asarray(c_p, dtype=float)
+        if self.method == "indirect":
+            vs = v * self._scale
+            Mi = self.M[idx]  # (m, 2, 2)
+            err = c_p - Mi @ vs  # (m, 2)
+            self.M[idx] = Mi + (eg[:, None] * err)[:, :, None] * vs[None, None, :]  # Eq. 8
+        else:
+            self.c[idx] += eg[:, None] * (c_p - self.c[idx])
+        self.step += 1
+        return k
+
+    # ------------------------------------------------------------------ persistence
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {"w": self.w, "lattice": self.lattice}
+        if self.method == "indirect":
+            out["M"] = self.M
+        else:
+            out["c"] = self.c
+        return out
+
+    def save(self, path: str | Path, meta: dict | None = None) -> None:
+        """Write a snapshot atomically (tmp + rename), byte-identical for identical state."""
+        path = Path(path)
+        header = {
+            "method": self.method,
+            "step": self.step,
+            "c_star": self.c_star,
+            "ekm": to_dict(self.config),
+            "meta": meta or {},
+        }
+        arrays = {**self.arrays(), "header": np.frombuffer(json.dumps(header, sort_keys=True).encode(), dtype=np.uint8)}
+        tmp = path.with_name(path.name + ".tmp")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            for name in sorted(arrays):
+                buf = io.BytesIO()
+                np.lib.format.write_array(buf, np.ascontiguousarray(arrays[name]), allow_pickle=False)
+                info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                zf.writestr(info, buf.getvalue())
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> tuple[EKM, dict]:
+        """Read a snapshot; returns (map, its header). DataError if missing or corrupt."""
+        path = Path(path)
+        if not path.is_file():
+            raise DataError(f"{path}: snapshot not found")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                header = json.loads(bytes(z["header"]).decode())
+                arrays = {k: z[k] for k in z.files if k != "header"}
+            config = from_dict(EKMConfig, header["ekm"], f"{path}: ekm")
+            ekm = cls(config, header["method"], header["c_star"], np.random.default_rng(0))
+            n = config.rows * config.cols
+            ekm.w = np.array(arrays["w"], dtype=float).reshape(n, 2)
+            if ekm.method == "indirect":
+                ekm.M = np.array(arrays["M"], dtype=float).reshape(n, 2, 2)
+            else:
+                ekm.c = np.array(arrays["c"], dtype=float).reshape(n, 2)
+            ekm.step = int(header["step"])
+        except DataError:
+            raise
+        except Exception as e:  # zip, npy or JSON damage: one clear line
+            raise DataError(
+                f"{path}: not a readable EKM snapshot ({type(e).__name__}: {e})".splitlines()[0]
+            ) from None
+        return ekm, header

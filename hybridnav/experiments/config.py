@@ -1,0 +1,137 @@
+"""The experiment config (configs/paper.yaml): what to run, with which parameters.
+
+Paths inside (``robot``, ``train_world``, ``scenario_world``) are relative to the config
+file's directory, so a config works from any working directory.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from hybridnav.config import load_yaml, rng, to_dict
+from hybridnav.control.ekm import EKMConfig
+from hybridnav.errors import ConfigError
+from hybridnav.params import RobotConfig, WorldConfig, load_robot, load_world
+
+Region = tuple[float, float, float, float]  # xmin, ymin, xmax, ymax [m]
+
+
+@dataclass(frozen=True)
+class ArchitectureConfig:
+    """Module rates and fusion (paper §2.1, §2.5)."""
+
+    target_reaching_period_s: float = field(default=1.024, metadata=rng(gt=0))
+    avoidance_period_s: float = field(default=0.128, metadata=rng(gt=0))
+    planner_delay_s: float = field(default=0.256, metadata=rng(min=0))  # world change -> new plan
+    planner_period_s: float = field(default=0.0, metadata=rng(min=0))  # 0: only on change
+    beta: float = field(default=0.8, metadata=rng(min=0, max=1))  # Eq. 10
+    use_planner: bool = True  # False: decapitated, straight for the goal
+    checkpoint_reach_m: float = field(default=0.005, metadata=rng(gt=0))  # §3.2: within 5 mm
+
+
+@dataclass(frozen=True)
+class TrainingConfig:
+    steps: int = field(default=100_000, metadata=rng(min=1))  # target-reaching steps
+    snapshot_every: int = field(default=10_000, metadata=rng(min=1))
+    region: Region = (-0.5, -0.5, 0.5, 0.5)  # training checkpoints uniform in here [m]
+    step_cap: int = field(default=30, metadata=rng(min=1))  # steps before a checkpoint is dropped
+    exploration_noise_units: float = field(default=0.0, metadata=rng(min=0))  # N(0, s²) added to c_p
+    log_every: int = field(default=1, metadata=rng(min=0))  # MCAP decimation (0: no log)
+
+
+@dataclass(frozen=True)
+class TestConfig:
+    seed: int = field(default=20020715, metadata=rng(min=0))  # the one fixed test seed
+    n_targets: int = field(default=50, metadata=rng(min=1))
+    region: Region = (-0.5, -0.5, 0.5, 0.5)  # test targets uniform in here [m]
+    step_cap: int = field(default=60, metadata=rng(min=1))  # steps before "not stopped"
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    robot: str = "robots/khepera.yaml"
+    train_world: str = "worlds/free.yaml"
+    scenario_world: str = "worlds/three_rooms.yaml"
+    methods: list[Literal["indirect", "direct"]] = field(
+        default_factory=lambda: ["indirect", "direct"], metadata=rng(min_len=1)
+    )
+    seeds: list[int] = field(default_factory=lambda: [0, 1, 2, 3, 4], metadata=rng(min_len=1, min=0))
+    scenarios: list[str] = field(
+        default_factory=lambda: ["static_obstacle", "moving_obstacle", "changed_environment"]
+    )
+    scenario_methods: list[Literal["indirect", "direct"]] = field(
+        default_factory=lambda: ["indirect", "direct"]
+    )
+    scenario_variants: int = field(default=20, metadata=rng(min=0))
+    architecture: ArchitectureConfig = field(default_factory=ArchitectureConfig)
+    ekm: EKMConfig = field(default_factory=EKMConfig)
+    training: TrainingConfig = field(default_factory=TrainingConfig)
+    test: TestConfig = field(default_factory=TestConfig)
+    validation: TestConfig = field(default_factory=lambda: TestConfig(seed=777))
+    epsilons_m: list[float] = field(
+        default_factory=lambda: [0.002, 0.003, 0.005, 0.0075, 0.01, 0.015, 0.02, 0.025, 0.03, 0.04, 0.05],
+        metadata=rng(min_len=1, gt=0),
+    )
+    base_dir: str = ""  # set by load_experiment: the config file's directory
+
+    def validate(self, where: str) -> None:
+        if len(set(self.seeds)) != len(self.seeds):
+            raise ConfigError(f"{where}.seeds: seeds must be distinct, got {self.seeds}")
+        if self.training.snapshot_every > self.training.steps:
+            raise ConfigError(
+                f"{where}.training.snapshot_every: {self.training.snapshot_every} exceeds "
+                f"training.steps {self.training.steps}"
+            )
+
+    def path(self, rel: str) -> Path:
+        p = Path(rel)
+        return p if p.is_absolute() else Path(self.base_dir) / p
+
+    def load_robot(self) -> RobotConfig:
+        return load_robot(self.path(self.robot))
+
+    def load_train_world(self) -> WorldConfig:
+        return load_world(self.path(self.train_world))
+
+    def load_scenario_world(self) -> WorldConfig:
+        return load_world(self.path(self.scenario_world))
+
+    def snapshot_steps(self) -> list[int]:
+        t = self.training
+        return list(range(0, t.steps + 1, t.snapshot_every)) + (
+            [t.steps] if t.steps % t.snapshot_every else []
+        )
+
+    def as_dict(self) -> dict[str, Any]:
+        d = to_dict(self)
+        d.pop("base_dir", None)
+        return d
+
+
+def load_experiment(path: str | Path, overrides: dict[str, Any] | None = None) -> ExperimentConfig:
+    """Load and validate an experiment config (and the robot and world files it names)."""
+    path = Path(path)
+    cfg = load_yaml(ExperimentConfig, path, overrides)
+    import dataclasses
+
+    cfg = dataclasses.replace(cfg, base_dir=str(path.parent))
+    for rel in (cfg.robot, cfg.train_world, cfg.scenario_world):
+        if not cfg.path(rel).is_file():
+            raise ConfigError(f"{path}: file {rel!r} not found (relative to {path.parent})")
+    arch = cfg.architecture
+    robot = cfg.load_robot()
+    cfg.load_train_world()
+    cfg.load_scenario_world()
+    for key in ("target_reaching_period_s", "avoidance_period_s"):
+        ratio = getattr(arch, key) / robot.physics_dt_s
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ConfigError(
+                f"{path}: architecture.{key}: {getattr(arch, key)} is not a whole number of "
+                f"physics steps of {robot.physics_dt_s} s"
+            )
+    if not math.isfinite(arch.beta) or arch.beta <= 0:
+        raise ConfigError(f"{path}: architecture.beta: must be > 0 (target reaching needs a say)")
+    return cfg

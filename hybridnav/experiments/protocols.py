@@ -1,0 +1,150 @@
+"""The protocols of §3.1: online training and the fixed 50-target test.
+
+Both run through the same architecture (target reaching + avoidance + fusion) that the
+scenarios use, in the free world, so beta and the motor path are the ones deployed.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from hybridnav.architecture import Architecture, TargetSequence
+from hybridnav.control.ekm import EKM
+from hybridnav.experiments.config import ExperimentConfig, TestConfig
+from hybridnav.sim import Simulation
+
+# Sub-streams of one seed: each purpose gets its own generator, so that changing how
+# much noise one consumes does not shift another (numpy SeedSequence spawning).
+STREAM_INIT, STREAM_SIM, STREAM_TARGETS, STREAM_EXPLORE = 0, 1, 2, 3
+
+
+def seed_streams(seed: int, n: int = 4) -> list[np.random.Generator]:
+    return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(n)]
+
+
+def uniform_targets(rng: np.random.Generator, region, n: int | None = None):
+    """Targets uniform in region (xmin, ymin, xmax, ymax); endless when n is None."""
+    xmin, ymin, xmax, ymax = region
+    i = 0
+    while n is None or i < n:
+        block = rng.random((256, 2))
+        for u, v in block:
+            if n is not None and i >= n:
+                return
+            yield (xmin + u * (xmax - xmin), ymin + v * (ymax - ymin))
+            i += 1
+
+
+def test_targets(test: TestConfig) -> list[tuple[float, float]]:
+    """The fixed test targets: the same for every method, seed and snapshot."""
+    return list(uniform_targets(np.random.default_rng(test.seed), test.region, test.n_targets))
+
+
+def new_ekm(cfg: ExperimentConfig, method: str, seed: int) -> EKM:
+    robot = cfg.load_robot()
+    c_star = robot.speed_limit_units / cfg.architecture.beta
+    return EKM(cfg.ekm, method, c_star, seed_streams(seed)[STREAM_INIT])
+
+
+def progress(total: int, desc: str, unit: str = "step"):
+    """A tqdm bar on a terminal (rate and ETA); silent in logs and pipes."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, disable=not sys.stderr.isatty(),
+                smoothing=0.05, mininterval=0.5)
+
+
+def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
+          logger_factory=None, show_progress: bool = True) -> list[Path]:
+    """The training trial: ``training.steps`` target-reaching steps from the origin,
+    random checkpoints in sequence, an EKM update after every step, snapshots at 0,
+    ``snapshot_every``, ... Returns the snapshot paths (``snap_<step>.npz``)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    robot, world = cfg.load_robot(), cfg.load_train_world()
+    streams = seed_streams(seed)
+    ekm = new_ekm(cfg, method, seed)
+    t = cfg.training
+    targets = uniform_targets(streams[STREAM_TARGETS], t.region)
+    mission = TargetSequence(targets, t.step_cap, settle=False, start_xy=world.start.xy)
+    meta = {"method": method, "seed": seed, "config": cfg.as_dict()}
+    paths = []
+    snaps = cfg.snapshot_steps()
+    with Simulation(world, robot, streams[STREAM_SIM]) as sim:
+        logger = logger_factory(sim) if logger_factory else None
+        arch = Architecture(sim, ekm, cfg.architecture, mission, rng=streams[STREAM_EXPLORE],
+                            train=True, exploration_units=t.exploration_noise_units, logger=logger)
+        bar = progress(t.steps, f"train {method} seed {seed}") if show_progress else None
+        done = 0
+        try:
+            for target_step in snaps:
+                if target_step > done:
+                    arch.run(max_steps=target_step, stop_when_done=False)
+                    if bar is not None:
+                        bar.update(target_step - done)
+                    done = target_step
+                p = out_dir / f"snap_{target_step:06d}.npz"
+                ekm.save(p, {**meta, "targets_done": len(mission.records)})
+                paths.append(p)
+        finally:
+            if bar is not None:
+                bar.close()
+            if logger is not None:
+                logger.close()
+    return paths
+
+
+def evaluate(cfg: ExperimentConfig, ekm: EKM, test: TestConfig | None = None, seed: int = 0,
+             logger_factory=None) -> pd.DataFrame:
+    """The fixed test: from the origin, the test targets in sequence, no learning.
+
+    Returns one row per target: index, x, y, l_m, stopped, reason, final_error_m, steps,
+    dist_min_m (list: closest approach during each step), dist_end_m (list).
+    """
+    test = test or cfg.test
+    robot, world = cfg.load_robot(), cfg.load_train_world()
+    targets = test_targets(test)
+    mission = TargetSequence(targets, test.step_cap, settle=True, start_xy=world.start.xy)
+    sim_rng = seed_streams(test.seed + 7919 * seed)[STREAM_SIM]
+    with Simulation(world, robot, sim_rng) as sim:
+        logger = logger_factory(sim) if logger_factory else None
+        try:
+            arch = Architecture(sim, ekm, cfg.architecture, mission, rng=np.random.default_rng(0),
+                                train=False, logger=logger)
+            max_steps = test.n_targets * (test.step_cap + 2) + 2
+            arch.run(max_steps=max_steps)
+        finally:
+            if logger is not None:
+                logger.close()
+    return records_frame(mission.records)
+
+
+def records_frame(records) -> pd.DataFrame:
+    rows = [
+        {
+            "target": r.index, "x": r.x, "y": r.y, "l_m": r.l_m, "stopped": r.stopped,
+            "reason": r.reason, "final_error_m": r.final_error_m, "steps": len(r.dist_min_m),
+            "dist_min_m": list(map(float, r.dist_min_m)),
+            "dist_end_m": list(map(float, r.dist_end_m)),
+        }
+        for r in records
+    ]
+    return pd.DataFrame(rows)
+
+
+def write_parquet(df: pd.DataFrame, path: str | Path) -> None:
+    """Write atomically: a finished path is always a complete table."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    df.to_parquet(tmp, index=False)
+    tmp.replace(path)
+
+
+def finite(x: float) -> float | None:
+    return x if math.isfinite(x) else None
