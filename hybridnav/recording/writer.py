@@ -183,7 +183,7 @@ class _UnbufferedFile:
 class _ScanLayout:
     """Regular-grid placement of irregular sensor bearings for ``foxglove.LaserScan``."""
 
-    __slots__ = ("start", "end", "nbins", "order")
+    __slots__ = ("start", "end", "nbins", "order", "zeros")
 
     def __init__(self, angles: Sequence[float]) -> None:
         n = len(angles)
@@ -196,6 +196,7 @@ class _ScanLayout:
         if span <= 0.0:
             self.start, self.end, self.nbins = start, end, 1
             self.order = [(i, 0) for i in ordered]
+            self.zeros = ["0.0"]
             return
         steps = _SCAN_MAX_BINS
         for k in range(max(1, n - 1), _SCAN_MAX_BINS + 1):
@@ -209,6 +210,7 @@ class _ScanLayout:
         step = span / steps
         self.start, self.end, self.nbins = start, end, steps + 1
         self.order = [(i, round((float(angles[i]) - start) / step)) for i in ordered]
+        self.zeros = ["0.0"] * self.nbins
 
 
 class Recorder:
@@ -406,13 +408,15 @@ class Recorder:
         layout = self._scan_layouts.get(key)
         if layout is None:
             layout = self._scan_layouts[key] = _ScanLayout(key)
-        rng = [0.0] * layout.nbins
-        inten = [0.0] * layout.nbins
+        rng = layout.zeros.copy()  # list of "0.0" strings, one per bin
+        inten = layout.zeros.copy()
         for i, b in layout.order:
             r = float(ranges_m[i])
-            rng[b] = r if _isfinite(r) else 0.0
+            if _isfinite(r):
+                rng[b] = repr(r)
             v = float(readings[i])
-            inten[b] = v if _isfinite(v) else 0.0
+            if _isfinite(v):
+                inten[b] = repr(v)
         if frame_id == "robot":
             px = py = qz = 0.0
             qw = 1.0
@@ -422,7 +426,7 @@ class Recorder:
         sec, nsec = divmod(ns, _NS)
         data = _SCAN_TEMPLATE % (
             sec, nsec, frame_id, px, py, qz, qw, layout.start, layout.end,
-            ",".join(map(repr, rng)), ",".join(map(repr, inten)),
+            ",".join(rng), ",".join(inten),
         )
         self._emit("/sensors/ir", ns, data.encode())
 

@@ -1,0 +1,531 @@
+"""Tests for hybridnav.recording: MCAP writer, schemas, reader, recovery, inspect."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import jsonschema
+import pytest
+from mcap.reader import make_reader
+from mcap.records import Chunk, Message
+from mcap.stream_reader import StreamReader, breakup_chunk
+
+from hybridnav.errors import DataError, UserError
+from hybridnav.recording import (
+    TOPIC_SCHEMAS,
+    Recorder,
+    inspect_main,
+    iter_messages,
+    provenance,
+    read_topic,
+    summarize,
+    validate_file,
+)
+from hybridnav.recording.schemas_registry import schema_dict
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_SCHEMAS = REPO.parent / "shared" / "foxglove-schemas"
+IR_ANGLES = [math.radians(a) for a in (-90, -45, -10, 10, 45, 90, 170, -170)]
+STEPS = 300
+DT = 0.01
+CONFIG = {"robot": {"radius_m": 0.0265, "dynamics": "planar"}, "dt_s": DT, "goals": [[1, 2]]}
+
+
+def _write_run(path: Path, chunk_size: int = 4096, steps: int = STEPS) -> dict[str, int]:
+    """A synthetic run on every topic; returns the expected message count per topic."""
+    counts = dict.fromkeys(TOPIC_SCHEMAS, 0)
+    meta = {"config": CONFIG, "seed": 1234, **provenance()}
+    with Recorder(path, meta, chunk_size=chunk_size) as rec:
+        rec.scene(0.0, [
+            {"id": "wall-0", "kind": "cube", "x": 0.5, "y": 0.0, "yaw": 0.3,
+             "size": [1.0, 0.02, 0.05], "color": [0.5, 0.5, 0.5, 1.0], "frame_id": "world"},
+            {"id": "robot", "kind": "cylinder", "x": 0.0, "y": 0.0, "z": 0.015,
+             "size": [0.053, 0.053, 0.03], "color": [0.1, 0.3, 0.9, 1.0]},
+            {"id": "goal", "kind": "sphere", "x": 1.0, "y": 2.0, "size": [0.02, 0.02, 0.02],
+             "color": [0.0, 1.0, 0.0, 0.6], "metadata": {"role": "goal"}},
+        ])
+        counts["/scene"] += 1
+        x = y = th = 0.0
+        for k in range(steps):
+            t = k * DT
+            x += 0.01 * math.cos(th)
+            y += 0.01 * math.sin(th)
+            th += 0.02
+            rec.frame_transform(t, x, y, th)
+            rec.pose(t, x, y, th)
+            rec.laser_scan(t, x, y, th, [0.01 * (i + 1) for i in range(8)], IR_ANGLES,
+                           [100.0 + i + k for i in range(8)])
+            rec.controller(t, {
+                "u_p": [0.1 * math.sin(t), 2.0 - t / 10], "winner": k % 17,
+                "winner_w": [0.1, 1.9], "winner_M": [[0.1, 0.2], [0.3, 0.4]],
+                "c_p": [0.05, 0.06], "c_o": [0.0, -0.01 * (k % 3)],
+                "c": [0.05, 0.06 - 0.01 * (k % 3)], "wheel_speeds_m_s": [0.05, 0.055],
+            })
+            counts["/tf"] += 1
+            counts["/robot/pose"] += 1
+            counts["/sensors/ir"] += 1
+            counts["/controller"] += 1
+            if k % 10 == 0:
+                rec.log(t, ["DEBUG", "INFO", "WARNING", "ERROR"][k // 10 % 4], f"step {k}: x={x:.3f}")
+                counts["/log"] += 1
+            if k == steps // 2:
+                rec.scene(t, [{"id": "goal", "kind": "sphere", "x": 1.5, "y": 2.0,
+                               "size": [0.02, 0.02, 0.02]}], deletions=["wall-0"])
+                counts["/scene"] += 1
+        rec.add_metadata("result", {"reached": True, "steps": steps, "note": "synthetic"})
+    return counts
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, int]]:
+    path = tmp_path_factory.mktemp("rec") / "run.mcap"
+    counts = _write_run(path)
+    return path, counts
+
+
+# -- writing and schemas ------------------------------------------------------------------
+
+
+def test_every_message_validates_against_its_schema(run):
+    path, counts = run
+    assert validate_file(path) == []
+    # independently, against the official Foxglove schema files (required fields included)
+    official = {}
+    for topic, name in TOPIC_SCHEMAS.items():
+        if name.startswith("foxglove."):
+            src = SHARED_SCHEMAS / f"{name.split('.', 1)[1]}.json"
+            official[topic] = json.loads(src.read_text()) if src.exists() else schema_dict(name)
+        else:
+            official[topic] = schema_dict(name)
+    n = 0
+    for topic, _schema, _t, msg in iter_messages(path):
+        jsonschema.Draft202012Validator(official[topic]).validate(msg)
+        for req in official[topic]["required"]:
+            assert req in msg, (topic, req)
+        n += 1
+    assert n == sum(counts.values())
+
+
+def test_bundled_foxglove_schemas_are_the_official_ones():
+    if not SHARED_SCHEMAS.exists():
+        pytest.skip("shared Foxglove schemas not available")
+    for name in TOPIC_SCHEMAS.values():
+        if name.startswith("foxglove."):
+            official = json.loads((SHARED_SCHEMAS / f"{name.split('.', 1)[1]}.json").read_text())
+            assert schema_dict(name) == official
+            assert official["title"] == name
+    assert (REPO / "hybridnav/recording/schemas/LICENSE").exists()
+
+
+def test_validate_file_reports_bad_messages(tmp_path):
+    path = tmp_path / "bad.mcap"
+    with Recorder(path, {}) as rec:
+        rec.write("/tf", 0.0, {"parent_frame_id": "world"})  # missing required fields
+        rec.write("/log", 0.5, {"level": 9, "message": "x", "name": "n", "file": "", "line": 0})
+    problems = validate_file(path)
+    assert any("/tf message 0" in p and "child_frame_id" in p for p in problems)
+    assert any("/log message 0" in p for p in problems)
+
+
+def test_channels_schemas_and_encodings(run):
+    path, _ = run
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    topics = {}
+    for ch in summary.channels.values():
+        schema = summary.schemas[ch.schema_id]
+        assert ch.message_encoding == "json"
+        assert schema.encoding == "jsonschema"
+        assert json.loads(schema.data)["title"] == schema.name
+        topics[ch.topic] = schema.name
+    assert topics == TOPIC_SCHEMAS
+    assert all(ci.compression == "zstd" for ci in summary.chunk_indexes)
+    assert len(summary.chunk_indexes) > 5
+
+
+def test_crcs_validate_and_times_are_simulated_ns(run):
+    path, counts = run
+    n = 0
+    with open(path, "rb") as f:
+        for _schema, channel, msg in make_reader(f, validate_crcs=True).iter_messages():
+            assert msg.publish_time == msg.log_time
+            body = json.loads(msg.data)
+            ts = body["timestamp"] if "timestamp" in body else body["entities"][0]["timestamp"]
+            assert ts["sec"] * 1_000_000_000 + ts["nsec"] == msg.log_time
+            assert 0 <= ts["nsec"] < 1_000_000_000
+            n += 1
+    assert n == sum(counts.values())
+    with open(path, "rb") as f:  # whole-stream CRCs (chunk + data section)
+        assert sum(isinstance(r, Message)
+                   for r in StreamReader(f, validate_crcs=True).records) == n
+
+
+def test_counts_match_summary_statistics(run):
+    path, counts = run
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    stats = {summary.channels[c].topic: k for c, k in summary.statistics.channel_message_counts.items()}
+    assert stats == counts
+    s = summarize(path)
+    assert s["complete"] and not s["truncated"] and s["status"] == "complete"
+    assert s["message_counts"] == counts
+    assert s["message_count"] == s["recovered_messages"] == sum(counts.values())
+    assert s["schemas"] == TOPIC_SCHEMAS
+    assert s["topics"] == sorted(TOPIC_SCHEMAS)
+    assert s["start_time_s"] == 0.0
+    assert s["end_time_s"] == pytest.approx((STEPS - 1) * DT)
+
+
+def test_metadata_round_trips(run):
+    path, _ = run
+    meta = summarize(path)["metadata"]
+    hn = meta["hybridnav"]
+    assert hn["config"] == CONFIG
+    assert hn["seed"] == 1234
+    prov = provenance()
+    for key in ("hybridnav", "python", "numpy", "pybullet", "mcap", "git_revision"):
+        assert hn[key] == prov[key]
+        assert isinstance(hn[key], str)  # versions like "2.0" stay strings
+    assert meta["result"] == {"reached": True, "steps": STEPS, "note": "synthetic"}
+
+
+def test_provenance_does_not_import_pybullet():
+    code = ("import sys; from hybridnav.recording import provenance, Recorder; "
+            "p = provenance(); assert 'pybullet' not in sys.modules; "
+            "assert set(p) >= {'hybridnav','python','numpy','pybullet','mcap','git_revision'}; "
+            "assert all(isinstance(v, str) and v for v in p.values())")
+    subprocess.run([sys.executable, "-c", code], cwd=REPO, check=True, timeout=60)
+
+
+# -- the .partial protocol ------------------------------------------------------------------
+
+
+def test_final_path_appears_only_on_clean_exit(tmp_path):
+    path = tmp_path / "r.mcap"
+    with Recorder(path, {"seed": 1}) as rec:
+        rec.pose(0.0, 0, 0, 0)
+        assert not path.exists()
+        assert (tmp_path / "r.mcap.partial").exists()
+    assert path.exists() and not (tmp_path / "r.mcap.partial").exists()
+    assert summarize(path)["message_counts"] == {"/robot/pose": 1}
+
+
+def test_exception_leaves_finished_partial_and_no_final_path(tmp_path):
+    path = tmp_path / "r.mcap"
+    with pytest.raises(RuntimeError, match="boom"):
+        with Recorder(path, {}) as rec:
+            for k in range(50):
+                rec.pose(k * 0.1, k, 0, 0)
+            raise RuntimeError("boom")
+    assert not path.exists()
+    partial = tmp_path / "r.mcap.partial"
+    s = summarize(partial)
+    assert s["complete"] and s["partial_name"]
+    assert s["message_counts"] == {"/robot/pose": 50}
+
+
+def test_killed_process_leaves_recoverable_partial(tmp_path):
+    path = tmp_path / "k.mcap"
+    code = textwrap.dedent(f"""
+        import os, signal
+        from hybridnav.recording import Recorder
+        rec = Recorder({str(path)!r}, {{"seed": 7}}, chunk_size=2048)
+        rec.__enter__()
+        for k in range(3000):
+            rec.pose(k * 0.01, k * 0.001, 0.0, 0.0)
+        os.kill(os.getpid(), signal.SIGKILL)
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], cwd=REPO, timeout=60)
+    assert proc.returncode != 0
+    assert not path.exists()
+    s = summarize(tmp_path / "k.mcap.partial")
+    assert s["truncated"] and not s["complete"]
+    assert 2000 < s["recovered_messages"] < 3000  # all but the chunk in progress
+    assert s["metadata"]["hybridnav"]["seed"] == 7
+    df = read_topic(tmp_path / "k.mcap.partial", "/robot/pose")
+    assert len(df) == s["recovered_messages"]
+    assert df["pose.position.x"].iloc[-1] == pytest.approx((len(df) - 1) * 0.001)
+
+
+def test_write_outside_with_is_an_error(tmp_path):
+    rec = Recorder(tmp_path / "x.mcap", {})
+    with pytest.raises(RuntimeError, match="not open"):
+        rec.pose(0.0, 0, 0, 0)
+
+
+def test_unknown_topic_needs_a_schema(tmp_path):
+    with Recorder(tmp_path / "x.mcap", {}) as rec:
+        with pytest.raises(ValueError, match="no schema known"):
+            rec.write("/nope", 0.0, {"a": 1})
+        rec.write("/robot/goal", 0.0, {"frame_id": "world", "pose": {
+            "position": {"x": 1, "y": 2, "z": 0}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}},
+            schema="foxglove.PoseInFrame")
+    assert validate_file(tmp_path / "x.mcap") == []
+
+
+# -- truncated files ------------------------------------------------------------------------
+
+
+def _messages_in_complete_chunks(path: Path, cut: int) -> int:
+    """Messages in the chunks of a complete file that lie entirely before byte ``cut``."""
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+        n = 0
+        for ci in summary.chunk_indexes:
+            if ci.chunk_start_offset + ci.chunk_length > cut:
+                continue
+            f.seek(ci.chunk_start_offset)
+            chunk = next(iter(StreamReader(f, skip_magic=True, emit_chunks=True).records))
+            assert isinstance(chunk, Chunk)
+            n += sum(isinstance(r, Message) for r in breakup_chunk(chunk, validate_crc=True))
+    return n
+
+
+@pytest.fixture(scope="module")
+def truncated(run, tmp_path_factory) -> tuple[Path, int]:
+    path, _ = run
+    data = path.read_bytes()
+    cut = int(len(data) * 0.6)
+    out = tmp_path_factory.mktemp("trunc") / "cut.mcap"
+    out.write_bytes(data[:cut])
+    return out, _messages_in_complete_chunks(path, cut)
+
+
+def test_truncated_file_is_recovered_up_to_last_complete_chunk(truncated, run):
+    path, expected = truncated
+    s = summarize(path)
+    assert s["truncated"] and not s["complete"]
+    assert expected > 0
+    assert s["recovered_messages"] == expected == sum(s["message_counts"].values())
+    assert s["recovered_messages"] < sum(run[1].values())
+    assert s["status"].startswith(f"truncated: recovered {expected} messages up to t=")
+    assert s["metadata"]["hybridnav"]["config"] == CONFIG
+    assert s["end_time_s"] > 0
+    # the recovered messages are exactly the first ones of the complete file
+    full = list(iter_messages(run[0]))
+    got = list(iter_messages(path))
+    assert len(got) == expected
+    key = sorted((t, tt, json.dumps(m, sort_keys=True)) for t, _s, tt, m in got)
+    full_keys = {(t, tt, json.dumps(m, sort_keys=True)) for t, _s, tt, m in full}
+    assert set(key) <= full_keys
+
+
+def test_truncated_at_every_point_never_crashes(run, tmp_path):
+    data = run[0].read_bytes()
+    out = tmp_path / "c.mcap"
+    last = -1
+    for frac in (0.001, 0.01, 0.1, 0.25, 0.5, 0.75, 0.9, 0.99, 0.999):
+        out.write_bytes(data[: max(8, int(len(data) * frac))])
+        s = summarize(out)
+        assert s["truncated"]
+        assert s["recovered_messages"] >= last
+        last = s["recovered_messages"]
+    out.write_bytes(data[:-1])  # footer magic cut
+    assert summarize(out)["truncated"]
+
+
+def test_corrupt_chunk_stops_recovery(run, tmp_path):
+    path = run[0]
+    with open(path, "rb") as f:
+        ci = make_reader(f).get_summary().chunk_indexes[3]
+    data = bytearray(path.read_bytes()[: int(path.stat().st_size * 0.8)])
+    mid = ci.chunk_start_offset + ci.chunk_length // 2
+    data[mid] ^= 0xFF
+    out = tmp_path / "corrupt.mcap"
+    out.write_bytes(bytes(data))
+    s = summarize(out)
+    assert s["truncated"]
+    assert s["recovered_messages"] == _messages_in_complete_chunks(path, ci.chunk_start_offset)
+    assert "corrupt" in s["problem"]
+
+
+def test_inspect_truncated_exit_codes(truncated, capsys):
+    path, expected = truncated
+    assert inspect_main([str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "truncated" in out
+    assert f"recovered {expected} messages" in out
+    assert inspect_main([str(path), "--strict"]) == 1
+    assert "truncated" in capsys.readouterr().out
+
+
+def test_read_topic_on_truncated_file(truncated):
+    path, _ = truncated
+    s = summarize(path)
+    df = read_topic(path, "/controller")
+    assert len(df) == s["message_counts"]["/controller"]
+
+
+# -- bad input ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("content", [b"", b"hello world, not an mcap file\n" * 10, b"\x89MCAP0"])
+def test_non_mcap_file_is_a_data_error(tmp_path, content, capsys):
+    p = tmp_path / "bad.mcap"
+    p.write_bytes(content)
+    with pytest.raises(DataError, match="bad.mcap"):
+        summarize(p)
+    with pytest.raises(DataError):
+        read_topic(p, "/tf")
+    assert issubclass(DataError, UserError)
+    assert inspect_main([str(p)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hybridnav: error: ") and "bad.mcap" in err
+    assert err.count("\n") == 1
+
+
+def test_missing_file_is_a_data_error(tmp_path, capsys):
+    p = tmp_path / "nope.mcap"
+    with pytest.raises(DataError, match="nope.mcap"):
+        summarize(p)
+    assert inspect_main([str(p)]) == 2
+    assert "nope.mcap" in capsys.readouterr().err
+
+
+# -- tables ---------------------------------------------------------------------------------
+
+
+def test_read_topic_columns_and_rows(run):
+    path, counts = run
+    df = read_topic(path, "/controller")
+    assert len(df) == counts["/controller"]
+    assert list(df.columns[:3]) == ["t_s", "timestamp.sec", "timestamp.nsec"]
+    for col in ("u_p.0", "u_p.1", "winner", "winner_w.0", "winner_M.1.0", "c_p.0", "c_p.1",
+                "c_o.0", "c_o.1", "c.0", "c.1", "wheel_speeds_m_s.0", "wheel_speeds_m_s.1"):
+        assert col in df.columns, col
+    assert df["t_s"].iloc[5] == pytest.approx(5 * DT)
+    assert df["winner"].iloc[20] == 20 % 17
+    assert df["c_o.1"].iloc[2] == pytest.approx(-0.02)
+
+    tf = read_topic(path, "/tf")
+    assert len(tf) == counts["/tf"]
+    assert {"translation.x", "translation.y", "rotation.z", "rotation.w",
+            "parent_frame_id", "child_frame_id"} <= set(tf.columns)
+    yaw = 2 * tf["rotation.z"].iloc[10] / abs(tf["rotation.z"].iloc[10]) * math.acos(
+        tf["rotation.w"].iloc[10])
+    assert yaw == pytest.approx(0.02 * 11)
+
+    scene = read_topic(path, "/scene")
+    assert len(scene) == 2
+    ents = json.loads(scene["entities"].iloc[0])  # lists of dicts stay JSON strings
+    assert {e["id"] for e in ents} == {"wall-0", "robot", "goal"}
+    assert json.loads(scene["deletions"].iloc[1])[0]["id"] == "wall-0"
+
+
+def test_unknown_topic_lists_available(run):
+    with pytest.raises(DataError, match="topics available: /controller, /log"):
+        read_topic(run[0], "/nope")
+
+
+def test_scene_entities_are_foxglove_primitives(run):
+    msgs = [m for t, _s, _tt, m in iter_messages(run[0], ["/scene"])]
+    ents = {e["id"]: e for e in msgs[0]["entities"]}
+    assert len(ents["wall-0"]["cubes"]) == 1 and not ents["wall-0"]["cylinders"]
+    cube = ents["wall-0"]["cubes"][0]
+    assert cube["size"] == {"x": 1.0, "y": 0.02, "z": 0.05}
+    assert cube["pose"]["position"]["z"] == pytest.approx(0.025)  # default z = height / 2
+    assert cube["pose"]["orientation"]["z"] == pytest.approx(math.sin(0.15))
+    cyl = ents["robot"]["cylinders"][0]
+    assert cyl["bottom_scale"] == cyl["top_scale"] == 1.0
+    assert ents["goal"]["spheres"][0]["color"]["a"] == 0.6
+    assert ents["goal"]["metadata"] == [{"key": "role", "value": "goal"}]
+    assert msgs[1]["deletions"][0]["type"] == 0
+
+
+def test_laser_scan_places_sensors_on_a_regular_grid(run):
+    msg = next(m for _t, _s, _tt, m in iter_messages(run[0], ["/sensors/ir"]))
+    ranges, inten = msg["ranges"], msg["intensities"]
+    assert len(ranges) == len(inten)
+    assert msg["frame_id"] == "robot"
+    n = len(ranges)
+    step = (msg["end_angle"] - msg["start_angle"]) / (n - 1)
+    found = {}
+    for b, r in enumerate(ranges):
+        if r:
+            found[round(math.degrees(msg["start_angle"] + b * step))] = (r, inten[b])
+    expected = {round(math.degrees(a)): (0.01 * (i + 1), 100.0 + i)
+                for i, a in enumerate(IR_ANGLES)}
+    assert found.keys() == expected.keys()
+    for k, (r, v) in expected.items():
+        assert found[k][0] == pytest.approx(r) and found[k][1] == v
+
+
+def test_log_levels_and_non_finite_controller_values(tmp_path):
+    path = tmp_path / "l.mcap"
+    with Recorder(path, {}) as rec:
+        for i, lvl in enumerate(["DEBUG", "INFO", "WARNING", "ERROR", "FATAL", "weird"]):
+            rec.log(i, lvl, f'msg "{lvl}"\n', name="test")
+        rec.controller(1.0, {"u_p": [float("nan"), 1.0], "winner": None, "c_p": [0, 0],
+                             "c_o": [float("inf"), 0], "c": [0, 0], "wheel_speeds_m_s": [0, 0]})
+        with pytest.raises(ValueError):
+            rec.pose(1.0, float("nan"), 0, 0)
+        with pytest.raises(ValueError):
+            rec.pose(-1.0, 0, 0, 0)
+    logs = read_topic(path, "/log")
+    assert logs["level"].tolist() == [1, 2, 3, 4, 5, 0]
+    assert logs["message"].iloc[2] == 'msg "WARNING"\n'
+    ctrl = next(m for _t, _s, _tt, m in iter_messages(path, ["/controller"]))
+    assert ctrl["u_p"] == [None, 1.0] and ctrl["c_o"] == [None, 0]
+    assert validate_file(path) == []
+
+
+# -- inspect --------------------------------------------------------------------------------
+
+
+def test_inspect_prints_summary(run, capsys):
+    path, counts = run
+    assert inspect_main([str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "status:     complete" in out
+    for topic, schema in TOPIC_SCHEMAS.items():
+        line = next(ln for ln in out.splitlines() if ln.startswith(topic + " "))
+        assert schema in line and line.split()[-1] == str(counts[topic])
+    assert "seed: 1234" in out and "git_revision" in out
+    assert "truncated" not in out
+
+
+def test_inspect_json(run, capsys):
+    path, counts = run
+    assert inspect_main([str(path), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["message_counts"] == counts and doc["complete"] is True
+
+
+def test_inspect_csv_export(run, tmp_path, capsys):
+    path, counts = run
+    out = tmp_path / "ctrl.csv"
+    assert inspect_main([str(path), "--topic", "/controller", "--csv", str(out)]) == 0
+    assert f"wrote {counts['/controller']} rows" in capsys.readouterr().out
+    import pandas as pd
+
+    df = pd.read_csv(out)
+    assert len(df) == counts["/controller"]
+    assert {"t_s", "c_p.0", "c_p.1", "c_o.0", "c.1", "u_p.0"} <= set(df.columns)
+    assert sorted(os.listdir(tmp_path)) == ["ctrl.csv"]  # no temp file left behind
+    assert inspect_main([str(path), "--topic", "/nope", "--csv", str(tmp_path / "x.csv")]) == 2
+    assert "topics available" in capsys.readouterr().err
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_inspect_validate_and_usage(run, capsys):
+    assert inspect_main([str(run[0]), "--validate"]) == 0
+    assert "every message matches its schema" in capsys.readouterr().out
+    assert inspect_main([]) == 2
+    assert inspect_main([str(run[0]), "--csv", "x.csv"]) == 2
+
+
+def test_module_is_runnable(run, tmp_path):
+    cut = tmp_path / "copy.mcap"
+    shutil.copy(run[0], cut)
+    proc = subprocess.run([sys.executable, "-m", "hybridnav.recording.reader", str(cut)],
+                          cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "foxglove.SceneUpdate" in proc.stdout
+    assert "RuntimeWarning" not in proc.stderr
