@@ -1,0 +1,5 @@
+"""pytest set-up: headless matplotlib (no display in CI)."""
+
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")
