@@ -154,7 +154,7 @@ def test_crcs_validate_and_times_are_simulated_ns(run):
     path, counts = run
     n = 0
     with open(path, "rb") as f:
-        for _schema, channel, msg in make_reader(f, validate_crcs=True).iter_messages():
+        for _schema, _channel, msg in make_reader(f, validate_crcs=True).iter_messages():
             assert msg.publish_time == msg.log_time
             body = json.loads(msg.data)
             ts = body["timestamp"] if "timestamp" in body else body["entities"][0]["timestamp"]
@@ -529,3 +529,32 @@ def test_module_is_runnable(run, tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "foxglove.SceneUpdate" in proc.stdout
     assert "RuntimeWarning" not in proc.stderr
+
+
+def test_repair_truncated_file(truncated, tmp_path, capsys):
+    path, expected = truncated
+    out = tmp_path / "fixed.mcap"
+    assert inspect_main([str(path), "--repair", str(out)]) == 0
+    assert f"wrote {expected} messages" in capsys.readouterr().out
+    s = summarize(out)
+    assert s["complete"] and s["message_count"] == expected
+    assert s["metadata"]["hybridnav"]["config"] == CONFIG
+    assert validate_file(out) == []
+
+
+def test_layout_refers_to_recorded_topics():
+    layout = json.loads((REPO / "workflow/foxglove/hybridnav-layout.json").read_text())
+    cfg = layout["configById"]
+    three_d = next(v for k, v in cfg.items() if k.startswith("3D!"))
+    assert three_d["followTf"] == "world"
+    assert set(three_d["topics"]) == {"/scene", "/tf", "/robot/pose", "/sensors/ir"}
+    plot = next(v for k, v in cfg.items() if k.startswith("Plot!"))
+    assert [p["value"] for p in plot["paths"]] == [
+        f"/controller.{f}[{i}]" for f in ("c_p", "c_o", "c") for i in (0, 1)]
+    log = next(v for k, v in cfg.items() if k.startswith("RosOut!"))
+    assert log["topicToRender"] == "/log"
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(cfg)

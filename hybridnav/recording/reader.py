@@ -32,6 +32,7 @@ __all__ = [
     "validate_file",
     "inspect_main",
     "flatten_message",
+    "repair_file",
 ]
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -479,6 +480,57 @@ def validate_file(path: str | os.PathLike[str], max_problems: int = 200) -> list
     return problems
 
 
+def repair_file(path: str | os.PathLike[str], out: str | os.PathLike[str]) -> int:
+    """Rewrite the recoverable messages of ``path`` as a complete, indexed MCAP file ``out``.
+
+    Use it on a truncated or ``.partial`` recording so Foxglove (which wants a summary to
+    seek) can open it. Schemas, channels, metadata and messages are copied unchanged; ``out``
+    is written under a temporary name and renamed. Returns the number of messages copied.
+    """
+    from mcap.writer import Writer
+
+    from hybridnav.recording.writer import _UnbufferedFile
+
+    target = Path(out)
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+    n = 0
+    try:
+        with _Source(path) as src:
+            stream = _UnbufferedFile(tmp)
+            try:
+                w = Writer(stream)
+                w.start(profile="", library=getattr(src.header, "library", "") or "")
+                schema_ids: dict[int, int] = {}
+                channel_ids: dict[int, int] = {}
+                for schema, channel, msg in src.messages():
+                    cid = channel_ids.get(channel.id)
+                    if cid is None:
+                        sid = 0
+                        if schema is not None:
+                            sid = schema_ids.get(schema.id) or w.register_schema(
+                                schema.name, schema.encoding, schema.data)
+                            schema_ids[schema.id] = sid
+                        cid = channel_ids[channel.id] = w.register_channel(
+                            channel.topic, channel.message_encoding, sid, channel.metadata)
+                    w.add_message(cid, msg.log_time, msg.data, msg.publish_time, msg.sequence)
+                    n += 1
+                records = (list(src._reader.iter_metadata()) if src.complete
+                           else src.metadata_records)
+                for rec in records:
+                    w.add_metadata(rec.name, rec.metadata)
+                w.finish()
+            finally:
+                stream.close()
+        os.replace(tmp, target)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise DataError(f"{target}: cannot write: {e.strerror or e}") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return n
+
+
 # -- inspect CLI ----------------------------------------------------------------------------
 
 
@@ -554,13 +606,16 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--validate", action="store_true",
                    help="validate every message against its JSON schema (exit 1 on problems)")
+    p.add_argument("--repair", metavar="OUT",
+                   help="write the recoverable messages to OUT as a complete MCAP file")
     p.add_argument("--strict", action="store_true",
                    help="exit 1 if the file is truncated (default: report it and exit 0)")
     return p
 
 
 def inspect_main(argv: list[str] | None = None) -> int:
-    """``hybridnav inspect FILE [--topic T --csv OUT] [--json] [--validate] [--strict]``.
+    """``hybridnav inspect FILE [--topic T --csv OUT] [--json] [--validate] [--repair OUT]
+    [--strict]``.
 
     Exit status: 0 ok (also for a truncated file, unless ``--strict``), 1 truncated with
     ``--strict`` or validation problems with ``--validate``, 2 unreadable input/bad usage.
@@ -578,6 +633,7 @@ def inspect_main(argv: list[str] | None = None) -> int:
         if args.csv:
             _write_csv(df, args.csv)
         problems = validate_file(args.file) if args.validate else None
+        repaired = repair_file(args.file, args.repair) if args.repair else None
     except DataError as e:
         print(f"hybridnav: error: {e}", file=sys.stderr)
         return 2
@@ -598,6 +654,8 @@ def inspect_main(argv: list[str] | None = None) -> int:
                 out.write(f"\n{args.topic}: {len(df)} rows, columns: "
                           f"{', '.join(map(str, df.columns))}\n")
                 out.write(df.head(10).to_string(index=False) + "\n")
+        if repaired is not None:
+            out.write(f"\nwrote {repaired} messages to {args.repair} (complete MCAP file)\n")
         if problems is not None:
             if problems:
                 out.write(f"\nvalidation: {len(problems)} problem(s)\n")

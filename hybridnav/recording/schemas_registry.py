@@ -9,7 +9,7 @@ uses to recognise a well-known message type. ``hybridnav.ControllerState.json`` 
 from __future__ import annotations
 
 import json
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 from typing import Any
 
@@ -30,7 +30,7 @@ def available_schemas() -> list[str]:
     return sorted(p.name[: -len(".json")] for p in root.iterdir() if p.name.endswith(".json"))
 
 
-@lru_cache(maxsize=None)
+@cache
 def schema_bytes(name: str) -> bytes:
     """The bundled schema ``name`` as compact UTF-8 JSON (what is stored in the MCAP file)."""
     root = resources.files("hybridnav.recording").joinpath("schemas")

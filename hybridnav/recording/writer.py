@@ -82,6 +82,10 @@ _SCAN_TEMPLATE = (
     '"start_angle":%r,"end_angle":%r,"ranges":[%s],"intensities":[%s]}'
 )
 
+_LOG_TEMPLATE = (
+    '{"timestamp":{"sec":%d,"nsec":%d},"level":%d,"message":%s,"name":%s,"file":%s,"line":%d}'
+)
+
 _SCAN_TOL_RAD = math.radians(0.25)
 _SCAN_MAX_BINS = 720
 
@@ -459,11 +463,9 @@ class Recorder:
             if not 0 <= lvl <= 5:
                 lvl = 0
         sec, nsec = divmod(ns, _NS)
-        data = (
-            '{"timestamp":{"sec":%d,"nsec":%d},"level":%d,"message":%s,"name":%s,'
-            '"file":%s,"line":%d}'
-            % (sec, nsec, lvl, json.dumps(str(message)), json.dumps(str(name)),
-               json.dumps(str(file)), max(0, int(line)))
+        data = _LOG_TEMPLATE % (  # %-formatting is the fastest way to build these
+            sec, nsec, lvl, json.dumps(str(message)), json.dumps(str(name)),
+            json.dumps(str(file)), max(0, int(line)),
         )
         self._emit("/log", ns, data.encode())
 
