@@ -18,7 +18,9 @@ from hybridnav.recording.provenance import provenance
 from hybridnav.recording.schemas_registry import TOPIC_SCHEMAS
 from hybridnav.recording.writer import Recorder
 
-_READER_NAMES = ("summarize", "read_topic", "iter_messages", "validate_file", "inspect_main")
+_READER_NAMES = (
+    "summarize", "read_topic", "iter_messages", "validate_file", "inspect_main", "repair_file",
+)
 
 __all__ = ["Recorder", "TOPIC_SCHEMAS", "provenance", *_READER_NAMES]
 
