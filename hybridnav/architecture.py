@@ -278,6 +278,7 @@ class Architecture:
         self.closed_doors: set[str] = {n for n, d in sim.arena.doors.items() if not d.open}
         self.events: list[dict] = []
         self._pending_plan: int | None = None
+        self._clock: tuple | None = None  # next target-reaching, avoidance, planner step
         self._door_events = sorted(
             (round(t / dt), name, open_) for t, name, open_ in (door_events or [])
         )
@@ -393,8 +394,12 @@ class Architecture:
         limit = None if time_limit_s is None else round(time_limit_s / sim.dt)
         if self.planner is not None and self.tr_ticks == 0:
             self.replan()
-        next_tr = next_av = sim.steps
-        next_plan = sim.steps + self.plan_period if self.plan_period else None
+        # resume the module clocks of a previous run() call, so that a second call does not
+        # tick target reaching again at the step the first one returned on
+        if self._clock is None:
+            self._clock = (sim.steps, sim.steps,
+                           sim.steps + self.plan_period if self.plan_period else None)
+        next_tr, next_av, next_plan = self._clock
         while True:
             now = sim.steps
             # world events (doors at given times)
@@ -413,6 +418,7 @@ class Architecture:
             if next_tr <= now:
                 self.target_reaching_tick()
                 next_tr += self.tr_period
+            self._clock = (next_tr, next_av, next_plan)
             if stop_when_done and self.mission.done and sim.stopped:
                 return "done"
             if max_steps is not None and self.tr_ticks >= max_steps and next_tr - self.tr_period == now:

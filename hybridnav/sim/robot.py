@@ -272,6 +272,15 @@ class Simulation:
             )
             self._synced = True
 
+    def clearance(self, horizon_m: float = CLEARANCE_HORIZON_M) -> float:
+        """Smallest surface distance [m] from the robot, at its current pose, to any
+        obstacle (walls, boxes, cylinders, closed doors, movers at time t), capped at
+        ``horizon_m``; negative while penetrating. Syncs the PyBullet body first (it is
+        left stale while the free-space shortcut runs)."""
+        self._sync()
+        self.arena.place_movers(self.t)
+        return self.arena.clearance(self.body, horizon_m)
+
     def _refresh_clearance(self) -> None:
         """Measure clearance and grant the steps that cannot reach any obstacle."""
         self._sync()
