@@ -287,6 +287,10 @@ class Recorder:
         try:
             writer.finish()
             finished = True
+        except Exception:
+            if success:
+                raise
+            # already failing: keep the original exception; the .partial stays recoverable
         finally:
             stream.close()
             self._stream = None
