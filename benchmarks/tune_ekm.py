@@ -1,0 +1,90 @@
+"""Hyper-parameter search for the EKM, on the VALIDATION targets (never the test set).
+
+Each trial trains both methods for one or more seeds with the given overrides of
+configs/paper.yaml (ekm.* and training.*), evaluates the final map on the validation
+targets (config `validation`, seed 777, drawn apart from the test seed) and appends one
+row per method and seed to the results CSV. The same values always serve both methods.
+
+    python benchmarks/tune_ekm.py --steps 30000 --seeds 0 \
+        --trial '{"ekm.sigma_start": 1.0}' --trial '{"ekm.sigma_start": 0.5}' \
+        --out benchmarks/tune_ekm_results.csv
+
+Rerunning the recorded search: benchmarks/tune_ekm_results.csv holds every trial's
+overrides (JSON), steps, seed, method and validation metrics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from tempfile import TemporaryDirectory
+
+from hybridnav import metrics
+from hybridnav.control.ekm import EKM
+from hybridnav.experiments import protocols
+from hybridnav.experiments.config import load_experiment
+
+
+def apply(cfg, overrides: dict):
+    groups: dict[str, dict] = {}
+    for key, val in overrides.items():
+        g, k = key.split(".", 1)
+        groups.setdefault(g, {})[k] = val
+    for g, kv in groups.items():
+        cfg = dataclasses.replace(cfg, **{g: dataclasses.replace(getattr(cfg, g), **kv)})
+    return cfg
+
+
+def one(args):
+    config, overrides, steps, seed, method = args
+    cfg = load_experiment(config)
+    cfg = apply(cfg, {"training.steps": steps, "training.snapshot_every": steps,
+                      "ekm.schedule_steps": steps, **overrides})
+    t0 = time.perf_counter()
+    with TemporaryDirectory() as tmp:
+        paths = protocols.train(cfg, method, seed, tmp, show_progress=False)
+        ekm, _ = EKM.load(paths[-1])
+    df = protocols.evaluate(cfg, ekm, cfg.validation, seed=seed)
+    s = metrics.summary(df, [0.005, 0.01, 0.025])
+    return {"overrides": json.dumps(overrides, sort_keys=True), "steps": steps, "seed": seed,
+            "method": method, "E_mm": round(s["E_m"] * 1e3, 3),
+            "E_stopped_mm": round(s["E_stopped_m"] * 1e3, 3),
+            "stopped": round(s["stopped_frac"], 3), "P10": round(s["P_10mm"], 3),
+            "T10": round(s["T_10mm"], 2), "P25": round(s["P_25mm"], 3), "T25": round(s["T_25mm"], 2),
+            "d_max_m": round(float(ekm.w[:, 1].max()), 4),
+            "wall_s": round(time.perf_counter() - t0, 1)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default="configs/paper.yaml")
+    ap.add_argument("--steps", type=int, default=30000)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0])
+    ap.add_argument("--methods", nargs="+", default=["indirect", "direct"])
+    ap.add_argument("--trial", action="append", default=[], help="JSON overrides")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default="benchmarks/tune_ekm_results.csv")
+    a = ap.parse_args()
+    trials = [json.loads(t) for t in a.trial] or [{}]
+    jobs = [(a.config, t, a.steps, s, m) for t in trials for s in a.seeds for m in a.methods]
+    out = Path(a.out)
+    new = not out.exists()
+    with ProcessPoolExecutor(a.jobs) as ex, out.open("a", newline="") as f:
+        w = None
+        for row in ex.map(one, jobs):
+            if w is None:
+                w = csv.DictWriter(f, fieldnames=list(row))
+                if new:
+                    w.writeheader()
+            w.writerow(row)
+            f.flush()
+            print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,182 @@
+"""MCAP logging of runs: what the architecture's modules did, for Foxglove and pandas.
+
+A :class:`RunLogger` is the ``logger`` the :class:`~hybridnav.architecture.Architecture`
+calls. Topics (see :mod:`hybridnav.recording`): ``/tf`` and ``/robot/pose`` (robot pose),
+``/scene`` (walls, obstacles, doors as they open or close, checkpoints, the moving
+obstacle), ``/sensors/ir`` (the 8 IR readings), ``/log`` (checkpoint reached, replan,
+door, contact, target ended) and ``/controller`` (u_p, winner and its weights, c_p, c_o,
+c, wheel speeds). All stamps are simulated time.
+
+Training logs at the target-reaching rate only, every ``training.log_every``-th step
+(no IR or avoidance messages), which keeps a 100,000-step log small; evaluations and
+scenarios log every module tick.
+"""
+
+from __future__ import annotations
+
+import math
+
+from hybridnav.recording import Recorder, provenance
+
+WALL_RGBA = [0.35, 0.35, 0.38, 1.0]
+OBSTACLE_RGBA = [0.1, 0.1, 0.1, 1.0]
+DOOR_RGBA = [0.6, 0.3, 0.1, 1.0]
+CHECKPOINT_RGBA = [0.1, 0.6, 0.1, 1.0]
+MOVER_RGBA = [0.8, 0.2, 0.2, 1.0]
+
+
+def world_entities(world, closed_doors=(), checkpoints=()) -> list[dict]:
+    """Scene entities (hybridnav.recording.Recorder.scene format) for a world."""
+    h = world.wall_height_m
+    out = []
+    for w in world.walls:
+        (x0, y0), (x1, y1) = w.from_, w.to
+        out.append({"id": f"wall/{w.name}", "kind": "cube", "x": 0.5 * (x0 + x1), "y": 0.5 * (y0 + y1),
+                    "yaw": math.atan2(y1 - y0, x1 - x0),
+                    "size": [math.hypot(x1 - x0, y1 - y0) + w.thickness_m, w.thickness_m, h],
+                    "color": WALL_RGBA})
+    for b in world.boxes:
+        if world.is_enabled(b):
+            out.append({"id": f"box/{b.name}", "kind": "cube", "x": b.center[0], "y": b.center[1],
+                        "yaw": math.radians(b.yaw_deg), "size": [b.size[0], b.size[1], h],
+                        "color": OBSTACLE_RGBA})
+    for c in world.cylinders:
+        if world.is_enabled(c):
+            out.append({"id": f"cylinder/{c.name}", "kind": "cylinder", "x": c.center[0],
+                        "y": c.center[1], "size": [2 * c.radius_m, 2 * c.radius_m, h],
+                        "color": OBSTACLE_RGBA})
+    for d in world.doors:
+        if world.is_enabled(d) and d.name in closed_doors:
+            (x0, y0), (x1, y1) = d.from_, d.to
+            out.append({"id": f"door/{d.name}", "kind": "cube", "x": 0.5 * (x0 + x1),
+                        "y": 0.5 * (y0 + y1), "yaw": math.atan2(y1 - y0, x1 - x0),
+                        "size": [math.hypot(x1 - x0, y1 - y0), d.thickness_m, h], "color": DOOR_RGBA})
+    for i, (x, y) in enumerate(checkpoints):
+        out.append({"id": f"checkpoint/{i}", "kind": "sphere", "x": x, "y": y, "z": 0.005,
+                    "size": [0.01, 0.01, 0.01], "color": CHECKPOINT_RGBA})
+    return out
+
+
+class RunLogger:
+    """Logs an Architecture run to a Recorder. ``every`` decimates target-reaching logs;
+    ``full`` also logs every avoidance tick (pose, IR) and the moving obstacles."""
+
+    def __init__(self, recorder: Recorder, sim, *, every: int = 1, full: bool = True):
+        self.rec = recorder
+        self.sim = sim
+        self.every = max(1, every)
+        self.full = full
+        self._contacts = 0
+        self._records = 0
+        self._n_tr = 0
+        self._scene_ids: set[str] = set()
+        self.angles = [math.radians(a) for a in sim.robot.ir.directions_deg]
+        self.rec.open()
+
+    def close(self) -> None:
+        self.rec.close(success=True)
+
+    def log_event(self, t, level, kind, message) -> None:
+        self.rec.log(t, level, message, name=kind)
+
+    def log_world(self, t, arch) -> None:
+        cps = [(c.x, c.y) for c in getattr(arch.mission, "pending", [])]
+        ents = world_entities(self.sim.world, arch.closed_doors, cps)
+        ids = {e["id"] for e in ents}
+        self.rec.scene(t, ents, deletions=sorted(self._scene_ids - ids))
+        self._scene_ids = ids
+
+    def _pose(self, t) -> None:
+        x, y, th = self.sim.pose
+        self.rec.frame_transform(t, x, y, th)
+        self.rec.pose(t, x, y, th)
+
+    def log_avoidance(self, t, arch, readings) -> None:
+        sim = self.sim
+        if sim.contacts > self._contacts:
+            for tc, name in sim.contact_events[self._contacts:]:
+                self.rec.log(tc, "WARNING", f"contact with {name}", name="contact")
+            self._contacts = sim.contacts
+        if not self.full:
+            return
+        self._pose(t)
+        ir = sim.robot.ir
+        ranges = [
+            ir.range_m * (1.0 - (r / ir.max_reading) ** (1.0 / ir.response_exponent))
+            if r > ir.background_max else math.inf
+            for r in readings
+        ]
+        self.rec.laser_scan(t, *sim.pose, ranges, self.angles, readings)
+        if sim.arena.movers:
+            from hybridnav.sim.world import mover_state
+
+            ents = []
+            for m in sim.arena.movers:
+                mx, my, myaw, _, _ = mover_state(m.spec, t)
+                d = 2 * m.spec.body_radius_m
+                ents.append({"id": f"mover/{m.spec.name}", "kind": "cylinder", "x": mx, "y": my,
+                             "yaw": myaw, "size": [d, d, 0.03], "color": MOVER_RGBA})
+            self.rec.scene(t, ents)
+
+    def log_target_reaching(self, t, arch, target, applied) -> None:
+        if self._n_tr == 0:
+            self.log_world(t, arch)
+        self._n_tr += 1
+        records = getattr(arch.mission, "records", None)
+        if records is not None and len(records) > self._records:
+            for r in records[self._records:]:
+                err = r.final_error_m
+                self.rec.log(t, "INFO", f"target {r.index} ended ({r.reason}): error {err * 1000:.1f} mm "
+                             f"after {len(r.dist_min_m)} steps", name="target_ended")
+            self._records = len(records)
+        if (self._n_tr - 1) % self.every:
+            return
+        ekm, k = arch.ekm, arch.winner
+        state = {
+            "u_p": list(arch.u_p), "winner": int(k) if k >= 0 else None,
+            "c_p": [float(v) for v in arch.c_p], "c_o": [float(v) for v in arch.c_o],
+            "c": [float(v) for v in arch.c], "wheel_speeds_m_s": list(self.sim.wheel_speeds),
+        }
+        if k >= 0:
+            state["winner_w"] = [float(v) for v in ekm.w[k]]
+            if ekm.method == "indirect":
+                state["winner_M"] = ekm.M[k].tolist()
+            else:
+                state["winner_c"] = [float(v) for v in ekm.c[k]]
+        self.rec.controller(t, state)
+        if not self.full:
+            self._pose(t)
+
+
+def _metadata(cfg, **extra) -> dict:
+    return {"config": cfg.as_dict(), **{k: v for k, v in extra.items()}, **provenance()}
+
+
+def training_logger_factory(path, cfg, method, seed):
+    every = cfg.training.log_every
+
+    def make(sim):
+        if every <= 0:
+            return None
+        return RunLogger(Recorder(path, _metadata(cfg, method=method, seed=seed, run="train")),
+                         sim, every=every, full=False)
+
+    return make
+
+
+def evaluation_logger_factory(path, cfg, header, snapshot):
+    def make(sim):
+        meta = _metadata(cfg, run="evaluate", snapshot=str(snapshot),
+                         method=header.get("method"), seed=header.get("meta", {}).get("seed"),
+                         snapshot_step=header.get("step"))
+        return RunLogger(Recorder(path, meta), sim, every=1, full=True)
+
+    return make
+
+
+def scenario_logger_factory(path, cfg, world, name, seed):
+    def make(sim):
+        return RunLogger(Recorder(path, _metadata(cfg, run="scenario", scenario=name, seed=seed,
+                                                  world=world.name)), sim, every=1, full=True)
+
+    return make
