@@ -29,7 +29,7 @@ import numpy as np
 import pybullet as pb
 
 from hybridnav.params import RobotConfig, WorldConfig
-from hybridnav.sim.kinematics import arc_step, quantize_command, ramp
+from hybridnav.sim.kinematics import arc_step, quantize_command
 from hybridnav.sim.world import Arena, mover_state, yaw_quat
 
 CLEARANCE_HORIZON_M = 0.25  # how far one clearance query looks [m]
@@ -138,7 +138,7 @@ class Simulation:
                 math.radians(p),
                 math.radians(d),
             )
-            for p, d in zip(ir.positions_deg, ir.directions_deg)
+            for p, d in zip(ir.positions_deg, ir.directions_deg, strict=True)
         ]
         self.ir_readings = [0.0] * len(self._ir)
         self.ir_offset_m = 5e-4  # rays start this far outside the body (no self-hit) [m]
@@ -238,7 +238,7 @@ class Simulation:
                 self._free_steps -= 1
                 if v != 0.0 or w != 0.0:
                     self._synced = False
-                    if w == 0.0:
+                    if -1e-12 < w < 1e-12:  # as arc_step: round-off turns, no arc
                         x += v * math.cos(th) * dt
                         y += v * math.sin(th) * dt
                     else:
@@ -348,7 +348,7 @@ class Simulation:
                 to.append((wx + (off + rng_m) * ca, wy + (off + rng_m) * sa, z))
             hits = pb.rayTestBatch(frm, to, physicsClientId=self.client)
             out = []
-            mx, ex, nz, bg = ir.max_reading, ir.response_exponent, ir.noise, ir.background_max + 1.0
+            mx, nz, bg = ir.max_reading, ir.noise, ir.background_max + 1.0
             for h in hits:
                 if h[0] < 0 or h[0] == self.body:
                     out.append(float(int(u.next() * bg)))
