@@ -1,15 +1,24 @@
-"""hybridnav aggregate (placeholder until its issue lands)."""
+"""hybridnav aggregate: tidy CSV tables and metrics.json from a run (hybridnav/aggregate.py)."""
 
 from __future__ import annotations
 
-from hybridnav.commands.common import not_ready
+from hybridnav.commands.common import add_config, load_config
 
-HELP = "aggregate (not implemented yet)"
+HELP = "aggregate evaluations, final maps and scenarios into tidy CSVs and metrics.json"
 
 
 def configure(p) -> None:
-    p.add_argument("rest", nargs="*")
+    add_config(p)
+    p.add_argument("--evals", default="results/eval", help="evaluation parquet tree")
+    p.add_argument("--train", default="results/train", help="training snapshot tree")
+    p.add_argument("--scenarios", default="results/scenarios", help="scenario output tree")
+    p.add_argument("--out", default="results/aggregate", help="output directory")
 
 
 def run(args) -> int:
-    return not_ready("aggregate", "see the issue tracker")
+    from hybridnav.aggregate import aggregate
+
+    cfg = load_config(args)
+    written = aggregate(cfg, args.evals, args.train, args.scenarios, args.out)
+    print(f"wrote {len(written)} files to {args.out}")
+    return 0

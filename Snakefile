@@ -1,0 +1,34 @@
+# The reproduction DAG of Low, Leow & Ang (AAMAS 2002): `snakemake -j2` on a fresh clone.
+#
+# train {method} x {seed} -> evaluate every snapshot -> scenarios (first seed's final map)
+# -> aggregate -> figures -> check table -> REPORT.md -> check (final target, exit code).
+# Seeds, methods and scenarios come from the config, so `--config seeds=[0,1,...,19]` or
+# `--configfile configs/ci_small.yaml` rescales the study. See workflow/README.md.
+
+import os
+
+from snakemake.utils import min_version, validate
+
+min_version("8.0")
+
+
+configfile: "configs/paper.yaml"
+
+
+validate(config, "workflow/schemas/config.schema.yaml")
+
+
+report: "workflow/report/workflow.rst"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/train.smk"
+include: "workflow/rules/scenarios.smk"
+include: "workflow/rules/aggregate.smk"
+include: "workflow/rules/report.smk"
+
+
+rule all:
+    input:
+        "results/check.txt",
+    default_target: True

@@ -1,0 +1,271 @@
+"""Aggregation: tidy CSV tables and the headline metrics of a run (``hybridnav aggregate``).
+
+Inputs (the DAG's layout; methods, seeds and snapshot steps come from the config):
+``EVALS/{method}/seed{seed}/step{step}.parquet`` (``hybridnav evaluate``),
+``TRAIN/{method}/seed{seed}/snap_{step:06d}.npz`` (final snapshots only) and, if present,
+``SCENARIOS/{method}/{scenario}/summary.json`` and ``.../variants/variants.json``.
+
+Outputs in ``OUT/`` (written atomically; columns exactly in this order):
+
+- ``E.csv``: method, seed, snapshot_step, E_m, E_stopped_m, stopped_frac, P_10mm, T_10mm
+  (one row per method, seed and snapshot; E in m, T in steps/m).
+- ``E_summary.csv``: method, snapshot_step, E_mean_m, E_std_m, E_min_m, E_max_m, n_seeds.
+- ``PT.csv``: method, seed, eps_m, P, T (final snapshot, every eps of config epsilons_m).
+- ``PT_summary.csv``: method, eps_m, P_mean, P_std, T_mean, T_std.
+- ``neurons.csv``: method, seed, neuron, row, col, alpha_rad, d_m (final map of every
+  seed; neuron i sits at row i // cols, col i % cols of the lattice).
+- ``neurons_summary.csv``: method, seed, d_max_m.
+- ``scenarios.csv``: method, scenario, success, contacts, final_error_m, time_to_goal_s,
+  path_length_m, min_clearance_m, replans, n_checkpoints_reached, n_checkpoints,
+  variants_success_rate, n_variants (the last two empty when no variants.json).
+- ``metrics.json``: ``{"meta": {...}, "methods": {method: {key: float}}}``; the keys per
+  method are listed in :data:`METRIC_KEYS` (see :func:`headline`).
+
+Spread across seeds: ``*_std`` is the sample standard deviation (ddof = 1) over the
+per-seed values, and 0.0 when there is one seed. Means are over the per-seed values (for
+E and P this equals the paper's mean over all R·N targets, the seeds having the same N
+targets; for T, which leaves out unreached targets, it can differ slightly).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from hybridnav import metrics
+from hybridnav.errors import DataError
+
+E_COLUMNS = ["method", "seed", "snapshot_step", "E_m", "E_stopped_m", "stopped_frac", "P_10mm", "T_10mm"]
+E_SUMMARY_COLUMNS = ["method", "snapshot_step", "E_mean_m", "E_std_m", "E_min_m", "E_max_m", "n_seeds"]
+PT_COLUMNS = ["method", "seed", "eps_m", "P", "T"]
+PT_SUMMARY_COLUMNS = ["method", "eps_m", "P_mean", "P_std", "T_mean", "T_std"]
+NEURON_COLUMNS = ["method", "seed", "neuron", "row", "col", "alpha_rad", "d_m"]
+NEURON_SUMMARY_COLUMNS = ["method", "seed", "d_max_m"]
+SCENARIO_COLUMNS = [
+    "method", "scenario", "success", "contacts", "final_error_m", "time_to_goal_s",
+    "path_length_m", "min_clearance_m", "replans", "n_checkpoints_reached", "n_checkpoints",
+    "variants_success_rate", "n_variants",
+]
+HEADLINE_EPS_M = (0.005, 0.01, 0.025)
+# Per method in metrics.json (each with a "<key>_std" twin where a spread exists, except
+# the scenario keys): see headline().
+METRIC_KEYS = [
+    "E_final_m", "E_50k_m", "E_50k_step",
+    "P_5mm", "P_10mm", "P_25mm", "T_5mm", "T_10mm", "T_25mm",
+    "d_max_m", "d_max_mean_m",
+    "scenario_success_<scenario>", "scenario_success_rate_<scenario>",
+]
+
+
+def _std(x: pd.Series | np.ndarray) -> float:
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    return float(np.std(x, ddof=1)) if len(x) >= 2 else 0.0
+
+
+def _mean(x: pd.Series | np.ndarray) -> float:
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    return float(np.mean(x)) if len(x) else math.nan
+
+
+def eps_key(eps_m: float) -> str:
+    """0.01 -> '10mm' (the suffix metrics.summary uses)."""
+    return f"{eps_m * 1000:g}mm"
+
+
+def read_evals(evals: Path, methods: list[str], seeds: list[int], steps: list[int]) -> dict:
+    """{(method, seed, step): per-target DataFrame}; DataError naming the first missing file."""
+    out = {}
+    for m in methods:
+        for s in seeds:
+            for step in steps:
+                p = evals / m / f"seed{s}" / f"step{step}.parquet"
+                if not p.is_file():
+                    raise DataError(f"{p}: evaluation not found (run hybridnav evaluate)")
+                try:
+                    out[(m, s, step)] = pd.read_parquet(p)
+                except Exception as e:  # noqa: BLE001 - any parse failure is a data error
+                    raise DataError(f"{p}: cannot read parquet ({e})") from e
+    return out
+
+
+def e_table(records: dict) -> pd.DataFrame:
+    rows = []
+    for (m, s, step), df in records.items():
+        sm = metrics.summary(df, [0.01])
+        rows.append([m, s, step, sm["E_m"], sm["E_stopped_m"], sm["stopped_frac"], sm["P_10mm"], sm["T_10mm"]])
+    return pd.DataFrame(rows, columns=E_COLUMNS)
+
+
+def e_summary(e: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for (m, step), g in e.groupby(["method", "snapshot_step"], sort=False):
+        rows.append([m, int(step), _mean(g["E_m"]), _std(g["E_m"]), float(g["E_m"].min()),
+                     float(g["E_m"].max()), int(len(g))])
+    return pd.DataFrame(rows, columns=E_SUMMARY_COLUMNS)
+
+
+def pt_table(records: dict, final_step: int, epsilons: list[float]) -> pd.DataFrame:
+    rows = []
+    for (m, s, step), df in records.items():
+        if step != final_step:
+            continue
+        for eps in epsilons:
+            rows.append([m, s, float(eps), metrics.P(df, eps), metrics.T(df, eps)])
+    return pd.DataFrame(rows, columns=PT_COLUMNS)
+
+
+def pt_summary(pt: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for (m, eps), g in pt.groupby(["method", "eps_m"], sort=False):
+        rows.append([m, float(eps), _mean(g["P"]), _std(g["P"]), _mean(g["T"]), _std(g["T"])])
+    return pd.DataFrame(rows, columns=PT_SUMMARY_COLUMNS)
+
+
+def neuron_table(train: Path, methods: list[str], seeds: list[int], final_step: int) -> pd.DataFrame:
+    from hybridnav.control.ekm import EKM
+
+    frames = []
+    for m in methods:
+        for s in seeds:
+            ekm, _ = EKM.load(train / m / f"seed{s}" / f"snap_{final_step:06d}.npz")
+            n, cols = ekm.w.shape[0], ekm.config.cols
+            i = np.arange(n)
+            frames.append(pd.DataFrame({
+                "method": m, "seed": s, "neuron": i, "row": i // cols, "col": i % cols,
+                "alpha_rad": ekm.w[:, 0].astype(float), "d_m": ekm.w[:, 1].astype(float),
+            }, columns=NEURON_COLUMNS))
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=NEURON_COLUMNS)
+
+
+def neuron_summary(neurons: pd.DataFrame) -> pd.DataFrame:
+    g = neurons.groupby(["method", "seed"], sort=False)["d_m"].max().reset_index()
+    return g.rename(columns={"d_m": "d_max_m"})[NEURON_SUMMARY_COLUMNS]
+
+
+def _read_json(p: Path) -> dict:
+    try:
+        return json.loads(p.read_text())
+    except (OSError, ValueError) as e:
+        raise DataError(f"{p}: cannot read JSON ({e})") from e
+
+
+def _num(s: dict, key: str) -> float:
+    x = s.get(key)
+    return math.nan if x is None else float(x)
+
+
+def scenario_table(scen: Path, methods: list[str], scenarios: list[str]) -> pd.DataFrame:
+    """One row per scenario run found under scen/ (missing runs are left out)."""
+    rows = []
+    for m in methods:
+        for name in scenarios:
+            p = scen / m / name / "summary.json"
+            if not p.is_file():
+                continue
+            s = _read_json(p)
+            reached = list(s.get("checkpoints_reached") or [])
+            rate, n_var = math.nan, math.nan
+            for vp in (scen / m / name / "variants" / "variants.json", scen / m / name / "variants.json"):
+                if vp.is_file():
+                    v = _read_json(vp)
+                    rate = float(v.get("success_rate", math.nan))
+                    n_var = len(v.get("variants") or [])
+                    break
+
+            rows.append([m, name, bool(s.get("success", False)), _num(s, "contacts"), _num(s, "final_error_m"),
+                         _num(s, "time_to_goal_s"), _num(s, "path_length_m"), _num(s, "min_clearance_m"),
+                         _num(s, "replans"), int(sum(bool(r) for r in reached)), len(reached), rate, n_var])
+    return pd.DataFrame(rows, columns=SCENARIO_COLUMNS)
+
+
+def nearest_step(steps: list[int], target: float) -> int:
+    """The snapshot step nearest target (the lower one on a tie)."""
+    return min(steps, key=lambda s: (abs(s - target), s))
+
+
+def headline(e: pd.DataFrame, pt: pd.DataFrame, ns: pd.DataFrame, sc: pd.DataFrame,
+             methods: list[str], seeds: list[int], steps: list[int],
+             scenarios: list[str] = (), scenario_methods: list[str] = ()) -> dict[str, Any]:
+    """metrics.json: per method, floats (NaN written as null)."""
+    final = steps[-1]
+    mid = nearest_step(steps, final / 2)
+    out: dict[str, Any] = {
+        "meta": {"seeds": [int(s) for s in seeds], "n_seeds": len(seeds), "final_step": int(final),
+                 "E_50k_step": int(mid), "scenarios": list(scenarios),
+                 "scenario_methods": list(scenario_methods), "std": "sample std over seeds (ddof=1); 0 for one seed"},
+        "methods": {},
+    }
+    for m in methods:
+        d: dict[str, float] = {}
+        for key, step in (("E_final_m", final), ("E_50k_m", mid)):
+            v = e[(e["method"] == m) & (e["snapshot_step"] == step)]["E_m"]
+            d[key], d[key.replace("_m", "_std_m")] = _mean(v), _std(v)
+        d["E_50k_step"] = float(mid)
+        pm = pt[pt["method"] == m]
+        for eps in HEADLINE_EPS_M:
+            g = pm[np.isclose(pm["eps_m"], eps)]
+            if not len(g):  # eps not in the config grid: compute is not possible here
+                continue
+            k = eps_key(eps)
+            d[f"P_{k}"], d[f"P_{k}_std"] = _mean(g["P"]), _std(g["P"])
+            d[f"T_{k}"], d[f"T_{k}_std"] = _mean(g["T"]), _std(g["T"])
+        nm = ns[ns["method"] == m]
+        first = nm[nm["seed"] == seeds[0]]["d_max_m"]
+        d["d_max_m"] = float(first.iloc[0]) if len(first) else math.nan
+        d["d_max_mean_m"], d["d_max_std_m"] = _mean(nm["d_max_m"]), _std(nm["d_max_m"])
+        for _, r in sc[sc["method"] == m].iterrows():
+            d[f"scenario_success_{r['scenario']}"] = float(bool(r["success"]))
+            if np.isfinite(r["variants_success_rate"]):
+                d[f"scenario_success_rate_{r['scenario']}"] = float(r["variants_success_rate"])
+        out["methods"][m] = d
+    return out
+
+
+def _clean(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_clean(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def write_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def aggregate(cfg, evals: Path, train: Path, scenarios: Path, out: Path) -> dict[str, Path]:
+    """Read a run's outputs, write every table into out/; returns {name: path}."""
+    methods, seeds, steps = list(cfg.methods), [int(s) for s in cfg.seeds], cfg.snapshot_steps()
+    records = read_evals(Path(evals), methods, seeds, steps)
+    e = e_table(records)
+    pt = pt_table(records, steps[-1], list(cfg.epsilons_m))
+    neurons = neuron_table(Path(train), methods, seeds, steps[-1])
+    ns = neuron_summary(neurons)
+    sc = scenario_table(Path(scenarios), list(dict.fromkeys(list(cfg.scenario_methods) + methods)),
+                        list(cfg.scenarios))
+    tables = {"E": e, "E_summary": e_summary(e), "PT": pt, "PT_summary": pt_summary(pt),
+              "neurons": neurons, "neurons_summary": ns, "scenarios": sc}
+    out = Path(out)
+    written = {}
+    for name, df in tables.items():
+        p = out / f"{name}.csv"
+        write_atomic(p, df.to_csv(index=False, float_format="%.9g", lineterminator="\n"))
+        written[name] = p
+    m = headline(e, pt, ns, sc, methods, seeds, steps, list(cfg.scenarios), list(cfg.scenario_methods))
+    p = out / "metrics.json"
+    write_atomic(p, json.dumps(_clean(m), indent=2, sort_keys=True) + "\n")
+    written["metrics"] = p
+    return written

@@ -1,0 +1,151 @@
+# Shared values: the effective config, snapshot steps, config-file inputs.
+#
+# The CLI reads the *effective* config (the config file in use, plus any `--config`
+# overrides) from files written here at parse time, only when their content changes (so
+# their mtime, and hence the DAG, is stable across invocations):
+#   results/config.yaml      the whole effective config (aggregate, figures, check, report)
+#   results/config_run.yaml  the same without the DAG-shape keys (seeds, methods,
+#                            scenarios, scenario_methods, scenario_variants), read by
+#                            train/evaluate/scenario jobs, which get method and seed on
+#                            their command line: adding seeds does not rerun old jobs.
+# Relative paths inside the config (robot, worlds) are relative to the config file's
+# directory; they are rewritten relative to results/, where the CLI now looks for them.
+
+import copy
+
+import yaml
+
+RESULTS = "results"
+DAG_KEYS = ("seeds", "methods", "scenarios", "scenario_methods", "scenario_variants")
+PATH_KEYS = ("robot", "train_world", "scenario_world")
+
+# The config file in use: the last --configfile, else the Snakefile's default.
+CONFIG_PATH = (
+    str(workflow.overwrite_configfiles[-1])
+    if workflow.overwrite_configfiles
+    else "configs/paper.yaml"
+)
+CONFIG_DIR = os.path.dirname(os.path.abspath(CONFIG_PATH))
+
+
+def _resolved(rel):
+    return rel if os.path.isabs(rel) else os.path.normpath(os.path.join(CONFIG_DIR, rel))
+
+
+# The robot and world files the config names (absolute), inputs of every job.
+CONFIG_FILES = [_resolved(config[k]) for k in PATH_KEYS]
+
+
+def _write_if_changed(path, data):
+    text = (
+        "# Written by the Snakefile: the effective config of this run. Do not edit.\n"
+        + yaml.safe_dump(data, sort_keys=False)
+    )
+    if os.path.exists(path):
+        with open(path) as f:
+            if f.read() == text:
+                return
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = f"{path}.{os.getpid()}.tmp"
+    with open(tmp, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _effective_config():
+    c = copy.deepcopy(dict(config))
+    for k in PATH_KEYS:
+        c[k] = os.path.relpath(_resolved(c[k]), os.path.abspath(RESULTS))
+    return c
+
+
+EFFECTIVE = _effective_config()
+CONFIG = f"{RESULTS}/config.yaml"
+CONFIG_RUN = f"{RESULTS}/config_run.yaml"
+_write_if_changed(CONFIG, EFFECTIVE)
+_write_if_changed(CONFIG_RUN, {k: v for k, v in EFFECTIVE.items() if k not in DAG_KEYS})
+
+METHODS = list(config["methods"])
+SEEDS = [int(s) for s in config["seeds"]]
+SCENARIOS = list(config["scenarios"])
+SCENARIO_METHODS = list(config["scenario_methods"])
+SCENARIO_SEED = SEEDS[0]
+VARIANTS = int(config.get("scenario_variants", 0))
+
+
+def snapshot_steps(steps, every):
+    """Exactly ExperimentConfig.snapshot_steps(): 0, every, 2 every, ..., and steps."""
+    return list(range(0, steps + 1, every)) + ([steps] if steps % every else [])
+
+
+SNAP_STEPS = snapshot_steps(int(config["training"]["steps"]), int(config["training"]["snapshot_every"]))
+FINAL_STEP = SNAP_STEPS[-1]
+
+
+wildcard_constraints:
+    method="|".join(METHODS + SCENARIO_METHODS),
+    seed=r"\d+",
+    step=r"\d+",
+    scenario="|".join(SCENARIOS),
+
+
+def snapshot(method, seed, step):
+    return f"{RESULTS}/train/{method}/seed{seed}/snap_{int(step):06d}.npz"
+
+
+EVALS = expand(
+    f"{RESULTS}/eval/{{method}}/seed{{seed}}/step{{step}}.parquet",
+    method=METHODS,
+    seed=SEEDS,
+    step=SNAP_STEPS,
+)
+FINAL_SNAPSHOTS = [snapshot(m, s, FINAL_STEP) for m in METHODS for s in SEEDS]
+SCENARIO_FILES = ("summary.json", "trajectory.parquet", "events.json", "run.mcap")
+SCENARIO_OUTPUTS = expand(
+    f"{RESULTS}/scenarios/{{method}}/{{scenario}}/{{f}}",
+    method=SCENARIO_METHODS,
+    scenario=SCENARIOS,
+    f=SCENARIO_FILES,
+)
+VARIANT_OUTPUTS = (
+    expand(
+        f"{RESULTS}/scenarios/{{method}}/{{scenario}}/variants/variants.json",
+        method=SCENARIO_METHODS,
+        scenario=SCENARIOS,
+    )
+    if VARIANTS > 0
+    else []
+)
+AGGREGATE_CSVS = [
+    f"{RESULTS}/aggregate/{n}.csv"
+    for n in ("E", "E_summary", "PT", "PT_summary", "neurons", "neurons_summary", "scenarios")
+]
+AGGREGATE = AGGREGATE_CSVS + [f"{RESULTS}/aggregate/metrics.json"]
+FIGURE_NUMBERS = list(range(1, 10))
+REFERENCE_METRICS = f"{RESULTS}/reference/metrics.json"
+TARGETS = "configs/paper_targets.yaml"
+
+# `hybridnav report` once "report" is in hybridnav.cli.COMMANDS; the module until then.
+from hybridnav.cli import COMMANDS as _COMMANDS  # noqa: E402
+
+REPORT_CMD = "hybridnav report" if "report" in _COMMANDS else "python -m hybridnav.commands.report"
+
+
+def up(name, levels, default=None):
+    """A params function: the directory `levels` above the first file of input `name`."""
+
+    def f(wildcards, input):
+        files = list(input[name]) if not isinstance(input[name], str) else [input[name]]
+        if not files:
+            return default
+        p = files[0]
+        for _ in range(levels):
+            p = os.path.dirname(p)
+        return p
+
+    return f
+
+
+def out_dir(wildcards, output):
+    """A params function: the directory of the first output."""
+    return os.path.dirname(output[0])

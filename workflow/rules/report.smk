@@ -1,0 +1,147 @@
+# Figures 1-9, the check table, REPORT.md, the final check and the reference refresh.
+
+
+rule figures:
+    """Every figure of the paper as PNG and PDF, with the numbers it plots as JSON."""
+    input:
+        config=CONFIG,
+        files=CONFIG_FILES,
+        aggregate=AGGREGATE,
+        scenarios=SCENARIO_OUTPUTS,
+        variants=VARIANT_OUTPUTS,
+        snapshots=[snapshot(m, SCENARIO_SEED, FINAL_STEP) for m in METHODS],
+    output:
+        [
+            report(
+                f"{RESULTS}/figures/fig{n}.png",
+                caption=f"../report/fig{n}.rst",
+                category="Figures",
+                labels={"figure": f"Fig. {n}"},
+            )
+            for n in FIGURE_NUMBERS
+        ],
+        expand(f"{RESULTS}/figures/fig{{n}}.{{ext}}", n=FIGURE_NUMBERS, ext=("pdf", "json")),
+    params:
+        aggregate=up("aggregate", 1),
+        scenarios=up("scenarios", 3, default=f"{RESULTS}/scenarios"),
+        out=out_dir,
+    log:
+        f"{RESULTS}/logs/figures.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/figures.tsv"
+    threads: 1
+    conda:
+        "../envs/hybridnav.yaml"
+    resources:
+        mem_mb=2000,
+        runtime=15,
+    shell:
+        "hybridnav figures --config {input.config} --aggregate {params.aggregate} "
+        "--scenarios {params.scenarios} --out {params.out} > {log} 2>&1"
+
+
+rule check_table:
+    """Every check (paper bands, regression, qualitative claims) as JSON; never fails."""
+    input:
+        metrics=f"{RESULTS}/aggregate/metrics.json",
+        targets=TARGETS,
+        reference=[REFERENCE_METRICS] if os.path.exists(REFERENCE_METRICS) else [],
+    output:
+        f"{RESULTS}/check.json",
+    params:
+        reference=lambda wc: os.path.dirname(REFERENCE_METRICS),
+    log:
+        f"{RESULTS}/logs/check_table.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/check_table.tsv"
+    threads: 1
+    conda:
+        "../envs/hybridnav.yaml"
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "hybridnav check --metrics {input.metrics} --targets {input.targets} "
+        "--reference {params.reference} --write {output} --exit-zero > {log} 2>&1"
+
+
+rule report_md:
+    """results/REPORT.md: the paper beside the reproduction, figures, provenance."""
+    input:
+        config=CONFIG,
+        aggregate=AGGREGATE,
+        figures=expand(f"{RESULTS}/figures/fig{{n}}.{{ext}}", n=FIGURE_NUMBERS, ext=("png", "json")),
+        check=f"{RESULTS}/check.json",
+    output:
+        report(f"{RESULTS}/REPORT.md", caption="../report/report_md.rst", category="Report"),
+    params:
+        cmd=REPORT_CMD,
+        aggregate=up("aggregate", 1),
+        figures=up("figures", 1),
+        benchmarks=f"{RESULTS}/benchmarks",
+    log:
+        f"{RESULTS}/logs/report.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/report.tsv"
+    threads: 1
+    conda:
+        "../envs/hybridnav.yaml"
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "{params.cmd} --config {input.config} --aggregate {params.aggregate} "
+        "--figures {params.figures} --check {input.check} --benchmarks {params.benchmarks} "
+        "--out {output} > {log} 2>&1"
+
+
+rule check:
+    """The final target: exits non-zero on a failed regression, claim or strict band."""
+    input:
+        metrics=f"{RESULTS}/aggregate/metrics.json",
+        targets=TARGETS,
+        reference=[REFERENCE_METRICS] if os.path.exists(REFERENCE_METRICS) else [],
+        report=f"{RESULTS}/REPORT.md",
+    output:
+        f"{RESULTS}/check.txt",
+    params:
+        reference=lambda wc: os.path.dirname(REFERENCE_METRICS),
+    log:
+        f"{RESULTS}/logs/check.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/check.tsv"
+    threads: 1
+    conda:
+        "../envs/hybridnav.yaml"
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "hybridnav check --metrics {input.metrics} --targets {input.targets} "
+        "--reference {params.reference} > {output} 2> {log} || (cat {output} >> {log}; exit 1)"
+
+
+rule reference:
+    """`snakemake -j2 reference`: copy this run's results into results/reference/."""
+    input:
+        aggregate=AGGREGATE,
+        figures=expand(f"{RESULTS}/figures/fig{{n}}.png", n=FIGURE_NUMBERS),
+        report=f"{RESULTS}/REPORT.md",
+        check=f"{RESULTS}/check.txt",
+    params:
+        dest=lambda wc: os.path.dirname(REFERENCE_METRICS),
+        aggregate=up("aggregate", 1),
+        figures=up("figures", 1),
+    log:
+        f"{RESULTS}/logs/reference.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/reference.tsv"
+    threads: 1
+    conda:
+        "../envs/hybridnav.yaml"
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "hybridnav check --update-reference {params.dest} --aggregate {params.aggregate} "
+        "--figures {params.figures} --report {input.report} > {log} 2>&1"

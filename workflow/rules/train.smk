@@ -1,0 +1,48 @@
+# Training trials (§3.1) and the fixed target test on every snapshot.
+
+
+rule train:
+    """One online training trial: every snapshot of one method and seed."""
+    input:
+        config=CONFIG_RUN,
+        files=CONFIG_FILES,
+    output:
+        expand(f"{RESULTS}/train/{{{{method}}}}/seed{{{{seed}}}}/snap_{{step:06d}}.npz", step=SNAP_STEPS),
+    params:
+        out=out_dir,
+    log:
+        f"{RESULTS}/logs/train/{{method}}/seed{{seed}}.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/train/{{method}}/seed{{seed}}.tsv"
+    threads: 1
+    conda:
+        "../envs/hybridnav.yaml"
+    resources:
+        mem_mb=1000,
+        runtime=30,
+    shell:
+        "hybridnav train --config {input.config} --method {wildcards.method} "
+        "--seed {wildcards.seed} --out {params.out} > {log} 2>&1"
+
+
+rule evaluate:
+    """The fixed 50-target test (§3.1) of one frozen snapshot."""
+    input:
+        config=CONFIG_RUN,
+        files=CONFIG_FILES,
+        snapshot=lambda wc: snapshot(wc.method, wc.seed, wc.step),
+    output:
+        f"{RESULTS}/eval/{{method}}/seed{{seed}}/step{{step}}.parquet",
+    log:
+        f"{RESULTS}/logs/eval/{{method}}/seed{{seed}}/step{{step}}.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/eval/{{method}}/seed{{seed}}/step{{step}}.tsv"
+    threads: 1
+    conda:
+        "../envs/hybridnav.yaml"
+    resources:
+        mem_mb=500,
+        runtime=10,
+    shell:
+        "hybridnav evaluate --config {input.config} --snapshot {input.snapshot} "
+        "--out {output} > {log} 2>&1"
