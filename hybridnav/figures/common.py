@@ -55,9 +55,10 @@ STYLE = {
 
 
 def figure(*args, **kwargs):
-    """``plt.subplots`` under the shared style."""
-    with plt.rc_context(STYLE):
-        return plt.subplots(*args, **kwargs)
+    """``plt.subplots`` under the shared style (applied to rcParams, since text made
+    after the figure reads them at creation)."""
+    matplotlib.rcParams.update(STYLE)
+    return plt.subplots(*args, **kwargs)
 
 
 # --------------------------------------------------------------------------- numbers
@@ -121,9 +122,8 @@ def savefig(fig, out_dir: str | Path, n: int, numbers: dict) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     data = clean({"figure": n, **numbers})
     text = dumps(data)
-    with plt.rc_context(STYLE):
-        _atomic(out / f"fig{n}.png", lambda p: fig.savefig(p, format="png", dpi=DPI, metadata=PNG_METADATA))
-        _atomic(out / f"fig{n}.pdf", lambda p: fig.savefig(p, format="pdf", metadata=PDF_METADATA))
+    _atomic(out / f"fig{n}.png", lambda p: fig.savefig(p, format="png", dpi=DPI, metadata=PNG_METADATA))
+    _atomic(out / f"fig{n}.pdf", lambda p: fig.savefig(p, format="pdf", metadata=PDF_METADATA))
     _atomic(out / f"fig{n}.json", lambda p: p.write_text(text, encoding="utf-8"))
     plt.close(fig)
     return data
