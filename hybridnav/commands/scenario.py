@@ -1,15 +1,75 @@
-"""hybridnav scenario (placeholder until its issue lands)."""
+"""hybridnav scenario: run a scenario of §3.2 (Figs. 7-9) or a world file with a snapshot."""
 
 from __future__ import annotations
 
-from hybridnav.commands.common import not_ready
+from hybridnav.commands.common import add_config, existing_file, load_config
 
-HELP = "scenario (not implemented yet)"
+HELP = "run a scenario (static_obstacle, moving_obstacle, changed_environment, or custom --world FILE)"
 
 
 def configure(p) -> None:
-    p.add_argument("rest", nargs="*")
+    add_config(p)
+    p.add_argument("name", metavar="NAME",
+                   help="a registered scenario, or 'custom' with --world FILE")
+    p.add_argument("--model", required=True, help="EKM snapshot (snap_<step>.npz from hybridnav train)")
+    p.add_argument("--out", required=True, help="output directory (summary.json, trajectory.parquet, ...)")
+    p.add_argument("--world", default=None,
+                   help="world file to run instead of the config's scenario world; with a "
+                        "registered NAME, that scenario's elements are enabled in it")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument("--variants", type=int, default=0,
+                   help="run K seeded variants and write DIR/variants.json (default: one run)")
+
+
+def _fmt_mm(v) -> str:
+    return "-" if v is None else f"{v * 1000:.1f}"
+
+
+def one_line(s: dict) -> str:
+    n_ok = sum(s["checkpoints_reached"])
+    dist = ", ".join(_fmt_mm(d) for d in s["checkpoint_distances_m"])
+    ttg = "not reached" if s["time_to_goal_s"] is None else f"{s['time_to_goal_s']:.1f} s"
+    return (f"{s['scenario']} seed {s['seed']}: {'SUCCESS' if s['success'] else 'FAIL'}; "
+            f"checkpoints {n_ok}/{len(s['checkpoints_reached'])} (closest {dist} mm), "
+            f"{'stopped' if s['stopped_at_goal'] else 'not stopped'} at goal "
+            f"(error {_fmt_mm(s['final_error_m'])} mm, time {ttg}), {s['contacts']} contacts, "
+            f"{s['replans']} replans, {s['end_reason']}")
 
 
 def run(args) -> int:
-    return not_ready("scenario", "see the issue tracker")
+    from hybridnav.control.ekm import EKM
+    from hybridnav.errors import UserError
+    from hybridnav.experiments import scenarios as S
+    from hybridnav.params import load_world
+
+    name = args.name
+    if name == "custom":
+        if args.world is None:
+            raise UserError("scenario custom needs --world FILE")
+    else:
+        S.get_scenario(name)  # unknown name: one-line error listing the names
+    if args.seed < 0:
+        raise UserError(f"--seed: {args.seed} is negative (allowed: >= 0)")
+    if args.variants < 0:
+        raise UserError(f"--variants: {args.variants} (allowed: >= 0)")
+    cfg = load_config(args)
+    ekm, _header = EKM.load(existing_file(args.model, "snapshot"))
+    if args.world is not None:
+        world = load_world(existing_file(args.world, "world file"))
+        if name != "custom":
+            world = S.get_scenario(name).world(world)
+    else:
+        world = S.scenario_world(cfg, name)
+    label = world.name if name == "custom" else name
+
+    if args.variants:
+        def show(i, s):
+            print(f"  variant {i}: {one_line(s)}")
+
+        res = S.run_variants(cfg, label if name != "custom" else "custom", ekm, args.variants,
+                             seed=args.seed, out_dir=args.out, world=world, progress=show)
+        print(f"{label}: {res['n']} variants, success rate {res['success_rate']:.2f} -> {args.out}/variants.json")
+        return 0
+    s = S.run_scenario(cfg, world, ekm, seed=args.seed, out_dir=args.out, name=label)
+    print(f"{one_line(s)} -> {args.out}")
+    return 0
