@@ -32,8 +32,9 @@ def _resolved(rel):
     return rel if os.path.isabs(rel) else os.path.normpath(os.path.join(CONFIG_DIR, rel))
 
 
-# The robot and world files the config names (absolute), inputs of every job.
-CONFIG_FILES = [_resolved(config[k]) for k in PATH_KEYS]
+# The robot and world files the config names (relative to the working directory when
+# inside it), inputs of every job.
+CONFIG_FILES = [os.path.relpath(_resolved(config[k])) for k in PATH_KEYS]
 
 
 def _write_if_changed(path, data):

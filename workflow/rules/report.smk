@@ -72,6 +72,7 @@ rule report_md:
         aggregate=AGGREGATE,
         figures=expand(f"{RESULTS}/figures/fig{{n}}.{{ext}}", n=FIGURE_NUMBERS, ext=("png", "json")),
         check=f"{RESULTS}/check.json",
+        targets=TARGETS,
     output:
         report(f"{RESULTS}/REPORT.md", caption="../report/report_md.rst", category="Report"),
     params:
@@ -91,7 +92,7 @@ rule report_md:
         runtime=5,
     shell:
         "{params.cmd} --config {input.config} --aggregate {params.aggregate} "
-        "--figures {params.figures} --check {input.check} --benchmarks {params.benchmarks} "
+        "--figures {params.figures} --check {input.check} --targets {input.targets} --benchmarks {params.benchmarks} "
         "--out {output} > {log} 2>&1"
 
 

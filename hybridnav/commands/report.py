@@ -1,0 +1,47 @@
+"""hybridnav report: the generated results/REPORT.md (hybridnav/report.py).
+
+Until "report" is listed in hybridnav.cli.COMMANDS, run it as
+``python -m hybridnav.commands.report ...`` (the Snakefile picks whichever exists).
+"""
+
+from __future__ import annotations
+
+from hybridnav.commands.common import add_config
+
+HELP = "write REPORT.md: the paper beside the reproduction, figures, scenarios, provenance"
+
+
+def configure(p) -> None:
+    add_config(p)
+    p.add_argument("--aggregate", default="results/aggregate", help="hybridnav aggregate output")
+    p.add_argument("--figures", default="results/figures", help="directory of figN.png")
+    p.add_argument("--check", default="results/check.json", help="hybridnav check --write output")
+    p.add_argument("--targets", default="configs/paper_targets.yaml", help="the claims' wording")
+    p.add_argument("--benchmarks", default="results/benchmarks", help="Snakemake benchmark TSVs")
+    p.add_argument("--out", default="results/REPORT.md")
+
+
+def run(args) -> int:
+    from hybridnav.commands.common import existing_file
+    from hybridnav.report import write_report
+
+    existing_file(args.config, "config")
+    out = write_report(args.config, args.aggregate, args.figures, args.check, args.out,
+                       targets=args.targets, benchmarks=args.benchmarks)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    import argparse
+    import sys
+
+    from hybridnav.errors import UserError
+
+    parser = argparse.ArgumentParser(prog="hybridnav report", description=HELP)
+    configure(parser)
+    try:
+        sys.exit(run(parser.parse_args()))
+    except UserError as e:
+        print(f"hybridnav: error: {e}", file=sys.stderr)
+        sys.exit(e.exit_code)
