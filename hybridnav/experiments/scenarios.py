@@ -283,7 +283,8 @@ def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM, *, seed: int,
             arch = Architecture(sim, ekm, arch_cfg, mission, rng=streams[STREAM_EXPLORE], train=False,
                                 planner=planner, logger=probe, door_events=events, door_triggers=triggers)
             end_reason = arch.run(time_limit_s=world.time_limit_s)
-            probe.sample(sim.t, arch)  # the final pose
+            if not probe.rows or probe.rows[-1]["t_s"] < round(sim.t, 9):
+                probe.sample(sim.t, arch)  # the final pose
         finally:
             if inner is not None:
                 inner.close()

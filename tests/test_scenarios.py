@@ -1,0 +1,250 @@
+"""The scenarios of §3.2: every registered scenario runs and writes a complete summary,
+the planner's first plan and replan, the CLI (--world, errors), variants, determinism.
+
+Most tests drive the robot with an inverse-kinematics stand-in for a trained map, so the
+scenario machinery is tested independently of the EKM; ``test_trained_indirect_map_*``
+(slow) runs the real thing with a paper-scale indirect map.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from hybridnav.cli import main
+from hybridnav.experiments import protocols
+from hybridnav.experiments import scenarios as S
+from hybridnav.experiments.config import load_experiment
+from hybridnav.params import load_world
+
+CONFIG = "configs/paper.yaml"
+CUSTOM = "configs/worlds/custom_example.yaml"
+THREE = ["static_obstacle", "moving_obstacle", "changed_environment"]
+
+
+class InverseKinematicsMap:
+    """Stand-in for a trained map: turn on the spot toward a target more than
+    ``turn_rad`` off the heading, else the constant-speed arc through it in one step
+    (fused through beta, clipped at c* = limit / beta). Not the paper's controller."""
+
+    method = "direct"
+    step = 0
+    w = np.zeros((1, 2))
+    c = np.zeros((1, 2))
+
+    def __init__(self, robot, beta, period_s=1.024, turn_rad=0.3):
+        self.robot, self.beta, self.T, self.turn = robot, beta, period_s, turn_rad
+        self.c_star = robot.speed_limit_units / beta
+
+    def control(self, alpha, d):
+        r = self.robot
+        if abs(alpha) > self.turn:
+            v, w = 0.0, alpha / self.T
+        else:
+            s = d if abs(alpha) < 1e-9 else d * alpha / math.sin(alpha)
+            v, w = s / self.T, 2.0 * alpha / self.T
+        half = 0.5 * r.axle_length_m
+        c = np.array([v - w * half, v + w * half]) / r.speed_unit_m_s / self.beta
+        m = np.max(np.abs(c))
+        if m > self.c_star:
+            c *= self.c_star / m
+        return c, 0
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_experiment(CONFIG)
+
+
+@pytest.fixture(scope="module")
+def ik(cfg):
+    return InverseKinematicsMap(cfg.load_robot(), cfg.architecture.beta)
+
+
+@pytest.fixture(scope="module")
+def runs(cfg, ik, tmp_path_factory):
+    out = tmp_path_factory.mktemp("scenarios")
+    return {n: (S.run_scenario(cfg, S.scenario_world(cfg, n), ik, seed=0, out_dir=out / n, name=n),
+                out / n) for n in THREE}
+
+
+@pytest.fixture(scope="module")
+def snapshot(cfg, tmp_path_factory):
+    """A (barely trained) snapshot file for the CLI tests."""
+    p = tmp_path_factory.mktemp("snap") / "snap.npz"
+    protocols.new_ekm(cfg, "indirect", 0).save(p, {"method": "indirect", "seed": 0})
+    return p
+
+
+def test_registry_has_the_three_scenarios():
+    assert set(THREE) <= set(S.SCENARIOS)
+    for n in THREE:
+        assert S.SCENARIOS[n].doc  # variant ranges documented
+
+
+@pytest.mark.parametrize("name", THREE)
+def test_scenario_writes_complete_summary(runs, name):
+    s, out = runs[name]
+    on_disk = json.loads((out / "summary.json").read_text())
+    assert on_disk == json.loads(json.dumps(s))
+    assert set(S.SUMMARY_KEYS) <= set(on_disk)
+    assert on_disk["scenario"] == name
+    n = len(on_disk["checkpoints"])
+    assert len(on_disk["checkpoints_reached"]) == n == len(on_disk["checkpoint_distances_m"])
+    assert on_disk["success"] == (all(on_disk["checkpoints_reached"]) and on_disk["stopped_at_goal"]
+                                  and on_disk["contacts"] == 0)
+    traj = pd.read_parquet(out / "trajectory.parquet")
+    for col in ("t_s", "x", "y", "theta", "c_l", "c_r", "contacts", "clearance_m"):
+        assert col in traj
+    assert np.all(np.diff(traj["t_s"]) > 0)
+    assert on_disk["min_clearance_m"] == pytest.approx(traj["clearance_m"].min())
+    assert isinstance(json.loads((out / "events.json").read_text()), list)
+    assert not list(out.glob("*.tmp")) and not list(out.glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("name", THREE)
+def test_first_plan_is_doorway_lower_doorway_goal(runs, name):
+    s, _ = runs[name]
+    assert np.allclose(s["first_plan"], [(-0.17, 0.0), (0.17, -0.11), (0.36, -0.04)], atol=1e-9)
+
+
+def test_moving_obstacle_is_in_the_trajectory(runs):
+    traj = pd.read_parquet(runs["moving_obstacle"][1] / "trajectory.parquet")
+    r = np.hypot(traj["circler_x"] - 0.0, traj["circler_y"] + 0.02)
+    assert np.allclose(r, 0.08)
+
+
+def test_changed_environment_replans_through_the_upper_doorway(runs):
+    s, out = runs["changed_environment"]
+    assert s["replans"] >= 1
+    assert any(np.allclose(c["xy"], (0.17, -0.11)) for c in s["replaced_checkpoints"])
+    assert any(np.allclose(c, (0.17, 0.11)) for c in s["checkpoints"])
+    kinds = [e["kind"] for e in json.loads((out / "events.json").read_text())]
+    i_cp, i_door, i_plan = kinds.index("checkpoint_reached"), kinds.index("door"), kinds.index("replan")
+    assert i_cp <= i_door < i_plan  # checkpoint 0 -> the door closes -> a replan
+
+
+def test_stand_in_map_completes_the_scenarios(runs):
+    """With a good controller, static and moving obstacle scenarios succeed."""
+    for n in ("static_obstacle", "moving_obstacle"):
+        s, _ = runs[n]
+        assert s["success"], (n, s["checkpoint_distances_m"], s["contacts"])
+
+
+def test_door_rules_from_the_world_file(cfg):
+    w = S.scenario_world(cfg, "changed_environment")
+    events, triggers = S.door_rules(w)
+    assert events == [] and triggers == {0: [("lower_door", False)]}
+    events, triggers = S.door_rules(load_world(CUSTOM))
+    assert events == [(1.0, "lower_gate", False)] and triggers == {}
+
+
+def test_planner_hides_unknown_obstacles(cfg):
+    w = S.scenario_world(cfg, "static_obstacle")
+    p = S.make_planner(w, 0.0275)
+    # the static box sits on the straight line between the doorways; the planner ignores it
+    assert np.allclose(p((-0.17, 0.0), frozenset()), [(0.17, -0.11), (0.36, -0.04)])
+
+
+def test_same_seed_same_run(cfg, ik):
+    w = S.scenario_world(cfg, "moving_obstacle")
+    a = S.simulate(cfg, w, ik, seed=5)
+    b = S.simulate(cfg, w, ik, seed=5)
+    for s in (a.summary, b.summary):
+        s.pop("wall_time_s")
+    assert a.summary == b.summary
+    pd.testing.assert_frame_equal(a.trajectory, b.trajectory)
+
+
+def test_decapitated_heads_for_the_goal(cfg, ik):
+    import dataclasses
+
+    c = dataclasses.replace(cfg, architecture=dataclasses.replace(cfg.architecture, use_planner=False))
+    s = S.simulate(c, S.scenario_world(cfg, "changed_environment"), ik, seed=0).summary
+    assert s["first_plan"] == [[0.36, -0.04]] and s["replans"] == 0
+
+
+def test_variants(cfg, ik, tmp_path):
+    res = S.run_variants(cfg, "moving_obstacle", ik, 2, seed=3, out_dir=tmp_path)
+    on_disk = json.loads((tmp_path / "variants.json").read_text())
+    assert on_disk["n"] == 2 and len(on_disk["variants"]) == 2
+    assert on_disk["success_rate"] == res["success_rate"]
+    assert set(on_disk["ranges"]) >= {"phase_deg", "speed_factor"}
+    ps = [v["params"] for v in on_disk["variants"]]
+    assert ps[0] != ps[1]
+    for p in ps:
+        assert 0 <= p["phase_deg"] < 360 and 0.75 <= p["speed_factor"] <= 1.25
+    assert (tmp_path / "variant_000" / "summary.json").is_file()
+
+
+def test_static_variant_jitter_within_range(cfg):
+    w = S.scenario_world(cfg, "static_obstacle")
+    for vw, params, _ in S.variant_worlds(w, S.SCENARIOS["static_obstacle"].sample, 10, seed=0):
+        box = next(b for b in vw.boxes if b.name == "static_box")
+        assert abs(box.center[0] - 0.0) <= 0.02 and abs(box.center[1] + 0.055) <= 0.02
+        assert box.center == pytest.approx((params["box_dx_m"], -0.055 + params["box_dy_m"]))
+
+
+# ------------------------------------------------------------------ the CLI
+
+
+def test_cli_custom_world(snapshot, tmp_path, capsys):
+    out = tmp_path / "custom"
+    rc = main(["scenario", "custom", "--world", CUSTOM, "--model", str(snapshot), "--out", str(out)])
+    assert rc == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["world"] == "custom_example" and set(S.SUMMARY_KEYS) <= set(s)
+    assert "custom_example seed 0" in capsys.readouterr().out
+
+
+def test_custom_world_with_stand_in_map_replans(cfg, ik):
+    s = S.simulate(cfg, load_world(CUSTOM), ik, seed=0, name="custom").summary
+    assert s["replans"] >= 1 and any(np.allclose(c, (0.0, 0.1)) for c in s["checkpoints"])
+
+
+def test_cli_unknown_scenario(snapshot, tmp_path, capsys):
+    rc = main(["scenario", "nowhere", "--model", str(snapshot), "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1
+    for n in THREE:
+        assert n in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_cli_missing_snapshot(tmp_path, capsys):
+    rc = main(["scenario", "static_obstacle", "--model", str(tmp_path / "none.npz"), "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "snapshot not found" in err and err.count("\n") == 1
+
+
+def test_cli_custom_needs_world(snapshot, tmp_path, capsys):
+    assert main(["scenario", "custom", "--model", str(snapshot), "--out", str(tmp_path / "x")]) == 2
+
+
+# ------------------------------------------------------------------ with a trained map
+
+
+@pytest.fixture(scope="session")
+def paper_indirect(tmp_path_factory):
+    cfg = load_experiment(CONFIG)
+    out = tmp_path_factory.mktemp("paper_indirect")
+    paths = protocols.train(cfg, "indirect", 0, out, show_progress=False)
+    from hybridnav.control.ekm import EKM
+
+    return EKM.load(paths[-1])[0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", THREE)
+def test_trained_indirect_map_completes_scenario(cfg, paper_indirect, name, tmp_path):
+    """Paper-scale indirect map: every checkpoint reached, stopped at the goal, no contact."""
+    s = S.run_scenario(cfg, S.scenario_world(cfg, name), paper_indirect, seed=0, out_dir=tmp_path, name=name)
+    assert all(s["checkpoints_reached"]), s["checkpoint_distances_m"]
+    assert s["stopped_at_goal"], s["final_error_m"]
+    assert s["contacts"] == 0, s["contact_events"]
+    assert s["success"]
