@@ -1,0 +1,278 @@
+"""Figs. 7-9: one scenario run of §3.2 drawn to scale (shared by fig7, fig8 and fig9).
+
+Reads ``<scenarios>/<method>/<scenario>/``: ``trajectory.parquet`` (t_s, x, y, theta and
+``<mover>_x``/``<mover>_y`` per moving obstacle), ``summary.json`` (``first_plan``,
+``checkpoints``, ``replaced_checkpoints``, ``enabled``) and, if present, ``events.json``
+(``door`` and ``replan`` events). Draws the rooms, the obstacles (a moving obstacle's
+circular path and its body at a few times), the checkpoints (black dots; a new
+checkpoint as a triangle and a replaced one hollow), the robot's path and its body
+outline (gray) every target-reaching period.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.lines import Line2D
+
+from hybridnav.errors import DataError
+from hybridnav.figures.common import (
+    ROBOT_GRAY,
+    draw_bodies,
+    draw_body,
+    draw_world,
+    figure,
+    mover_xy,
+    need,
+    sample_times,
+    savefig,
+    style_of,
+)
+
+SCENARIO_OF_FIGURE = {7: "static_obstacle", 8: "moving_obstacle", 9: "changed_environment"}
+#: elements each scenario enables, when summary.json does not say (experiments/scenarios.py)
+DEFAULT_ENABLE = {"static_obstacle": ["static_box"], "moving_obstacle": ["circler"],
+                  "changed_environment": ["lower_door"]}
+N_MOVER_BODIES = 6  # moving-obstacle bodies drawn at evenly spaced times
+SAME_POINT_M = 1e-6  # checkpoints closer than this are the same checkpoint
+TICKS_X = (-0.5, -0.25, 0.0, 0.25, 0.5)  # [m] the paper's axes
+TICKS_Y = (-0.25, 0.0, 0.25)
+
+
+def run_dir(scenarios: str | Path, method: str, scenario: str) -> Path:
+    return Path(scenarios) / method / scenario
+
+
+def inputs(scenarios: str | Path, method: str, scenario: str) -> list[Path]:
+    d = run_dir(scenarios, method, scenario)
+    return [d / "trajectory.parquet", d / "summary.json"]
+
+
+def _xy(p: Any) -> tuple[float, float]:
+    """A checkpoint as (x, y): from [x, y], {"x", "y"} or {"xy": [x, y]}."""
+    if isinstance(p, dict):
+        if "xy" in p:
+            p = p["xy"]
+        elif "x" in p and "y" in p:
+            return float(p["x"]), float(p["y"])
+        else:
+            raise DataError(f"checkpoint {p!r}: needs x, y or xy")
+    return float(p[0]), float(p[1])
+
+
+def _contains(pts: list[tuple[float, float]], p: tuple[float, float]) -> bool:
+    return any(math.dist(p, q) <= SAME_POINT_M for q in pts)
+
+
+def _read_json(path: Path, what: str):
+    try:
+        return json.loads(need(path, what).read_text())
+    except json.JSONDecodeError as e:
+        raise DataError(f"{path}: not valid JSON ({e.msg} at line {e.lineno})") from None
+
+
+def load_run(scenarios: str | Path, method: str, scenario: str) -> dict:
+    """The run's trajectory (DataFrame), summary and events; DataError naming a missing file."""
+    import pandas as pd
+
+    traj_path, summary_path = inputs(scenarios, method, scenario)
+    need(traj_path, f"{scenario} trajectory ({method})")
+    summary = _read_json(summary_path, f"{scenario} summary ({method})")
+    try:
+        traj = pd.read_parquet(traj_path)
+    except Exception as e:
+        raise DataError(f"{traj_path}: not a readable parquet table ({type(e).__name__})") from None
+    missing = [c for c in ("t_s", "x", "y") if c not in traj.columns]
+    if missing:
+        raise DataError(f"{traj_path}: missing column(s) {', '.join(missing)}")
+    ev_path = summary_path.with_name("events.json")
+    events = _read_json(ev_path, "events") if ev_path.is_file() else []
+    return {"trajectory": traj.sort_values("t_s").reset_index(drop=True), "summary": summary,
+            "events": events}
+
+
+def checkpoint_sets(summary: dict, events: list[dict], world) -> dict:
+    """First plan, executed, replaced and new checkpoints [m] of a run."""
+    executed = [_xy(p) for p in summary.get("checkpoints", [])]
+    replaced = [_xy(p) for p in summary.get("replaced_checkpoints", [])]
+    if summary.get("first_plan"):
+        first = [_xy(p) for p in summary["first_plan"]]
+    else:  # older summaries: what the planner plans in the initial world
+        from hybridnav.planning import plan
+
+        try:
+            first = [tuple(map(float, p)) for p in plan(world, world.start.xy, world.goal).checkpoints]
+        except Exception:
+            first = [p for p in executed]
+    replanned = [_xy(p) for e in events if e.get("kind") == "replan" for p in e.get("checkpoints", [])]
+    new: list[tuple[float, float]] = []
+    for p in executed + replanned:
+        if not _contains(first, p) and not _contains(replaced, p) and not _contains(new, p):
+            new.append(p)
+    kept = [p for p in dict.fromkeys(first + executed)
+            if not _contains(replaced, p) and not _contains(new, p)]
+    return {"first_plan": first, "executed": executed, "replaced": replaced, "new": new, "kept": kept,
+            "reached": summary.get("checkpoints_reached", [])}
+
+
+def door_states(world, events: list[dict], t_end: float) -> dict[str, dict]:
+    """Each enabled door's state at the end of the run and when it changed [s]."""
+    out = {}
+    for d in world.doors:
+        if not world.is_enabled(d):
+            continue
+        is_open, changes = d.open, []
+        for e in events:
+            if e.get("kind") == "door" and e.get("door") == d.name:
+                is_open = bool(e.get("open", not is_open))
+                changes.append({"t_s": float(e["t_s"]), "open": is_open})
+        out[d.name] = {"open_at_end": is_open, "changes": changes,
+                       "toggle_after_checkpoint": d.toggle_after_checkpoint, "toggle_at_s": d.toggle_at_s,
+                       "t_end_s": t_end}
+    return out
+
+
+def _mover_track(traj, m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, x, y) of moving obstacle ``m``: from the trajectory's ``<name>_x``/``_y``
+    (or ``mover_x``/``mover_y``) columns, else from its circle."""
+    t = traj["t_s"].to_numpy(float)
+    for cx, cy in ((f"{m.name}_x", f"{m.name}_y"), ("mover_x", "mover_y")):
+        if cx in traj.columns and cy in traj.columns:
+            return t, traj[cx].to_numpy(float), traj[cy].to_numpy(float)
+    xy = np.array([mover_xy(m, float(ti)) for ti in t]).reshape(-1, 2)
+    return t, xy[:, 0], xy[:, 1]
+
+
+def make(n: int, cfg, scenarios: str | Path, out_dir: str | Path, method: str = "indirect",
+         overlay: str | None = "direct") -> dict:
+    """Draw Fig. ``n`` (7, 8 or 9) from the ``method`` run of its scenario; overlay the
+    ``overlay`` method's path in a light colour when its run exists. Returns the numbers."""
+    scenario = SCENARIO_OF_FIGURE[n]
+    run = load_run(scenarios, method, scenario)
+    traj, summary, events = run["trajectory"], run["summary"], run["events"]
+    robot = cfg.load_robot()
+    base = cfg.load_scenario_world()
+    enable = summary.get("enabled") or DEFAULT_ENABLE.get(scenario, [])
+    try:
+        world = base.with_enabled(list(enable))
+    except Exception as e:
+        raise DataError(f"{inputs(scenarios, method, scenario)[1]}: enabled {enable}: {e}") from None
+    period = cfg.architecture.target_reaching_period_s
+    t = traj["t_s"].to_numpy(float)
+    x, y = traj["x"].to_numpy(float), traj["y"].to_numpy(float)
+    theta = traj["theta"].to_numpy(float) if "theta" in traj.columns else None
+    t_end = float(t[-1]) if t.size else 0.0
+    doors = door_states(world, events, t_end)
+    # Fig. 9 shows the lower doorway closed (it closes en route); draw each door as it ends
+    closed_now = [name for name, s in doors.items() if not s["open_at_end"]]
+    flip = [name for name in closed_now if next(d for d in world.doors if d.name == name).open]
+
+    fig, ax = figure(figsize=(5.6, 3.3))
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.2, top=0.97)
+    geo = draw_world(ax, world, closed_doors=flip)
+    handles = [Line2D([], [], color=ROBOT_GRAY, marker="o", markerfacecolor="none", markersize=6,
+                      linewidth=0.8, label=f"robot ({method}), every {period:g} s")]
+    # the other method's path, light, underneath
+    overlay_numbers = None
+    if overlay and overlay != method and all(p.is_file() for p in inputs(scenarios, overlay, scenario)):
+        other = load_run(scenarios, overlay, scenario)["trajectory"]
+        st = style_of(overlay)
+        ax.plot(other["x"], other["y"], color=st["color"], alpha=0.45, linewidth=0.7, zorder=3)
+        handles.append(Line2D([], [], color=st["color"], alpha=0.45, linewidth=0.7, label=f"path ({overlay})"))
+        overlay_numbers = {"method": overlay, "t_s": other["t_s"].to_numpy(float),
+                           "x": other["x"].to_numpy(float), "y": other["y"].to_numpy(float)}
+    # the robot: path and body outlines every target-reaching period
+    idx = sample_times(t, period)
+    draw_bodies(ax, x, y, theta, idx, robot.body_radius_m, lw=0.45)
+    ax.plot(x, y, color="0.35", linewidth=0.7, zorder=5)
+    # moving obstacles: bodies at a few times, the closest approach in black
+    movers = []
+    for m in world.moving_obstacles:
+        if not world.is_enabled(m) or t.size == 0:
+            continue
+        mt, mx, my = _mover_track(traj, m)
+        gap = np.hypot(mx - x, my - y)
+        k_close = int(np.argmin(gap))
+        picks = np.unique(np.linspace(0, len(mt) - 1, N_MOVER_BODIES).round().astype(int))
+        for k in picks:
+            draw_body(ax, float(mx[k]), float(my[k]), None, m.body_radius_m, color="black", lw=0.6, zorder=6)
+            ax.text(float(mx[k]), float(my[k]), f"{mt[k]:.0f}", ha="center", va="center", fontsize=5, zorder=7)
+        draw_body(ax, float(mx[k_close]), float(my[k_close]), None, m.body_radius_m, color="black", fill=True,
+                  zorder=6)
+        draw_body(ax, float(x[k_close]), float(y[k_close]), None if theta is None else float(theta[k_close]),
+                  robot.body_radius_m, color="0.2", lw=0.9, zorder=6)
+        movers.append({"name": m.name, "t_s": mt[picks], "x": mx[picks], "y": my[picks],
+                       "closest": {"t_s": mt[k_close], "x": mx[k_close], "y": my[k_close],
+                                   "robot_x": x[k_close], "robot_y": y[k_close],
+                                   "centre_distance_m": gap[k_close]}})
+        handles.append(Line2D([], [], color="black", marker="o", markerfacecolor="none", linestyle=(0, (3, 2)),
+                              linewidth=0.6, label="moving obstacle (t in s), filled: closest"))
+    # checkpoints
+    cps = checkpoint_sets(summary, events, base)
+    dot = {"linestyle": "none", "zorder": 8}
+    if cps["kept"]:
+        k = np.array(cps["kept"])
+        ax.plot(k[:, 0], k[:, 1], marker="o", markersize=3, color="black", **dot)
+    handles.append(Line2D([], [], marker="o", markersize=3, color="black", linestyle="none", label="checkpoints"))
+    if cps["replaced"]:
+        r = np.array(cps["replaced"])
+        ax.plot(r[:, 0], r[:, 1], marker="o", markersize=4.5, markerfacecolor="white", markeredgecolor="black",
+                markeredgewidth=0.8, **dot)
+        handles.append(Line2D([], [], marker="o", markersize=4.5, markerfacecolor="white", markeredgecolor="black",
+                              linestyle="none", label="replaced checkpoint"))
+    if cps["new"]:
+        q = np.array(cps["new"])
+        ax.plot(q[:, 0], q[:, 1], marker="^", markersize=5, color="black", **dot)
+        handles.append(Line2D([], [], marker="^", markersize=5, color="black", linestyle="none",
+                              label="new checkpoint"))
+    # doors: a note where one changed
+    for name, s in doors.items():
+        d = next(dd for dd in world.doors if dd.name == name)
+        mx_, my_ = 0.5 * (d.from_[0] + d.to[0]), 0.5 * (d.from_[1] + d.to[1])
+        if s["changes"]:
+            last = s["changes"][-1]
+            note = f"{name.replace('_', ' ')} {'opened' if last['open'] else 'closed'}\nat t = {last['t_s']:.1f} s"
+        elif d.toggle_after_checkpoint is not None:
+            note = f"{name.replace('_', ' ')}: closes after\ncheckpoint {d.toggle_after_checkpoint + 1} (not in this run)"
+        else:
+            continue
+        ax.annotate(note, xy=(mx_, my_), xytext=(mx_ + 0.045, my_ - 0.035), fontsize=5.5, ha="left", va="top",
+                    arrowprops={"arrowstyle": "-", "linewidth": 0.4, "color": "0.3"}, zorder=9)
+    ax.set_xticks(TICKS_X)
+    ax.set_yticks(TICKS_Y)
+    ax.tick_params(length=2)
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=3, frameon=False,
+              fontsize=6, handlelength=1.6, columnspacing=1.2)
+    numbers = {
+        "scenario": scenario, "method": method, "enabled": list(world.enable),
+        "success": summary.get("success"), "stopped_at_goal": summary.get("stopped_at_goal"),
+        "contacts": summary.get("contacts"),
+        "checkpoints": cps, "doors": doors, "movers": movers, "world": geo,
+        "robot_body_radius_m": robot.body_radius_m, "outline_period_s": period,
+        "outlines": {"t_s": t[idx], "x": x[idx], "y": y[idx],
+                     "theta": theta[idx] if theta is not None else None},
+        "trajectory": {"t_s": t, "x": x, "y": y},
+        "overlay": overlay_numbers,
+    }
+    return savefig(fig, out_dir, n, numbers)
+
+
+def main_for(n: int, doc: str, argv=None) -> int:
+    from hybridnav.figures.common import parser, run_main
+
+    def body(argv):
+        from hybridnav.experiments.config import load_experiment
+
+        p = parser(n, doc)
+        p.add_argument("--config", default="configs/paper.yaml")
+        p.add_argument("--scenarios", default="results/scenarios")
+        p.add_argument("--method", default="indirect", choices=["indirect", "direct"])
+        p.add_argument("--overlay", default="direct", help="method whose path is overlaid lightly ('' for none)")
+        a = p.parse_args(argv)
+        make(n, load_experiment(a.config), a.scenarios, a.out, a.method, a.overlay or None)
+
+    return run_main(body, argv)
