@@ -1,0 +1,101 @@
+"""The whole DAG on configs/ci_small.yaml in a temporary copy of the workflow."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from hybridnav import aggregate, check
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _not_ready(command: str) -> bool:
+    r = subprocess.run(["hybridnav", command, "--help"], capture_output=True, text=True)
+    return r.returncode != 0 or "not implemented yet" in r.stdout + r.stderr
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    missing = [c for c in ("scenario", "figures") if _not_ready(c)]
+    if missing:
+        pytest.skip(f"'hybridnav {' / '.join(missing)}' not implemented yet: the DAG cannot finish")
+    tmp = tmp_path_factory.mktemp("dag")
+    shutil.copy(ROOT / "Snakefile", tmp / "Snakefile")
+    for d in ("workflow", "configs"):
+        shutil.copytree(ROOT / d, tmp / d)
+    r = subprocess.run(["snakemake", "-j2", "--configfile", "configs/ci_small.yaml"], cwd=tmp,
+                       capture_output=True, text=True)
+    # The final `check` job may fail on the tiny config's metrics (it is a real check);
+    # everything upstream of it must be there.
+    if r.returncode != 0 and not (tmp / "results" / "REPORT.md").is_file():
+        pytest.fail(f"snakemake failed:\n{r.stdout[-3000:]}\n{r.stderr[-6000:]}")
+    return tmp
+
+
+def test_every_figure_and_the_report(run_dir):
+    res = run_dir / "results"
+    for n in range(1, 10):
+        for ext in ("png", "pdf", "json"):
+            assert (res / "figures" / f"fig{n}.{ext}").is_file(), f"fig{n}.{ext}"
+    text = (res / "REPORT.md").read_text()
+    assert "![Fig. 4](figures/fig4.png)" in text
+    assert "E_final_indirect" in text
+
+
+def test_aggregate_tables(run_dir):
+    agg = run_dir / "results" / "aggregate"
+    cols = {"E": aggregate.E_COLUMNS, "E_summary": aggregate.E_SUMMARY_COLUMNS,
+            "PT": aggregate.PT_COLUMNS, "PT_summary": aggregate.PT_SUMMARY_COLUMNS,
+            "neurons": aggregate.NEURON_COLUMNS, "neurons_summary": aggregate.NEURON_SUMMARY_COLUMNS,
+            "scenarios": aggregate.SCENARIO_COLUMNS}
+    for name, c in cols.items():
+        assert list(pd.read_csv(agg / f"{name}.csv").columns) == c, name
+    e = pd.read_csv(agg / "E.csv")
+    assert len(e) == 2 * 2 * 4  # methods x seeds x snapshots (0, 1000, 2000, 3000)
+    assert len(pd.read_csv(agg / "neurons.csv")) == 2 * 2 * 15 * 15
+    sc = pd.read_csv(agg / "scenarios.csv")
+    assert len(sc) == 3 and set(sc["method"]) == {"indirect"}
+    assert (sc["n_variants"] == 2).all()
+    m = json.loads((agg / "metrics.json").read_text())
+    assert set(m["methods"]) == {"indirect", "direct"} and m["meta"]["E_50k_step"] == 1000
+
+
+def test_check_json_shape(run_dir):
+    checks = json.loads((run_dir / "results" / "check.json").read_text())
+    assert checks and all(tuple(c) == check.CHECK_KEYS for c in checks)
+
+
+def test_dry_run_after_completion_has_nothing_but_the_check(run_dir):
+    r = subprocess.run(["snakemake", "-n", "--configfile", "configs/ci_small.yaml"], cwd=run_dir,
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    out = r.stdout + r.stderr
+    for rule in ("train", "evaluate", "aggregate", "figures"):
+        assert f"rule {rule}:" not in out, out[-3000:]
+
+
+def job_counts(out: str) -> dict[str, int]:
+    """The 'Job stats' table of a dry run as {rule: count}."""
+    counts = {}
+    for line in out.split("Job stats:")[1].splitlines()[3:]:
+        parts = line.split()
+        if len(parts) != 2 or parts[0] == "total":
+            break
+        counts[parts[0]] = int(parts[1])
+    return counts
+
+
+def test_seeds_override_runs_only_the_new_seed(run_dir):
+    r = subprocess.run(["snakemake", "-n", "--configfile", "configs/ci_small.yaml",
+                        "--config", "seeds=[0,1,2]"], cwd=run_dir, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    counts = job_counts(r.stdout + r.stderr)
+    assert counts["train"] == 2  # seed 2 of both methods; seeds 0 and 1 are not rerun
+    assert counts["evaluate"] == 2 * 4
+    assert "scenario" not in counts  # the scenarios use the first seed only
