@@ -41,14 +41,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from hybridnav.architecture import Architecture, CheckpointMission
 from hybridnav.control.ekm import EKM
 from hybridnav.errors import UserError
 from hybridnav.experiments.config import ExperimentConfig
 from hybridnav.experiments.protocols import STREAM_EXPLORE, STREAM_SIM, seed_streams, write_parquet
 from hybridnav.params import WorldConfig
 from hybridnav.planning import plan
-from hybridnav.sim import Simulation
 
 XY = tuple[float, float]
 Sampler = Callable[[WorldConfig, np.random.Generator], tuple[WorldConfig, dict[str, Any]]]
@@ -263,6 +261,8 @@ def default_logger_factory(path: Path, cfg: ExperimentConfig, world: WorldConfig
 def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM, *, seed: int,
              name: str | None = None, logger_factory=None) -> ScenarioRun:
     """Run ``world`` (its enabled elements, start, goal and door rules) once; no files."""
+    from hybridnav.architecture import Architecture, CheckpointMission  # PyBullet: import late
+    from hybridnav.sim import Simulation
     if not isinstance(seed, (int, np.integer)) or seed < 0:
         raise UserError(f"seed: {seed!r} (allowed: an integer >= 0)")
     name = name or world.name
