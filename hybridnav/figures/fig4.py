@@ -8,7 +8,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hybridnav.figures.common import figure, method_order, parser, read_csv, run_main, savefig, style_of
+from hybridnav.figures.common import (
+    figure,
+    method_order,
+    parser,
+    read_csv,
+    run_main,
+    savefig,
+    style_of,
+)
 
 N = 4
 STEP_UNIT = 10_000  # x-axis unit [steps], as in the paper

@@ -7,7 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
-from hybridnav.figures.common import figure, method_order, parser, read_csv, run_main, savefig, style_of
+from hybridnav.figures.common import (
+    figure,
+    method_order,
+    parser,
+    read_csv,
+    run_main,
+    savefig,
+    style_of,
+)
 
 N = 5
 
