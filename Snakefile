@@ -15,6 +15,22 @@ min_version("8.0")
 configfile: "configs/paper.yaml"
 
 
+def _as_int(value, key):
+    # `--config seeds=[0,1,2]` arrives as a list of strings
+    try:
+        return int(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"config {key}: {value!r} is not an integer") from None
+
+
+config["seeds"] = [_as_int(s, "seeds") for s in config.get("seeds", [])]
+for _key in ("steps", "snapshot_every"):
+    if _key in config.get("training", {}):
+        config["training"][_key] = _as_int(config["training"][_key], f"training.{_key}")
+if "scenario_variants" in config:
+    config["scenario_variants"] = _as_int(config["scenario_variants"], "scenario_variants")
+
+
 validate(config, "workflow/schemas/config.schema.yaml")
 
 
