@@ -15,20 +15,15 @@ min_version("8.0")
 configfile: "configs/paper.yaml"
 
 
-def _as_int(value, key):
-    # `--config seeds=[0,1,2]` arrives as a list of strings
-    try:
-        return int(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"config {key}: {value!r} is not an integer") from None
-
-
-config["seeds"] = [_as_int(s, "seeds") for s in config.get("seeds", [])]
+# `--config seeds=[0,1,2]` arrives as strings: make integer-looking values integers (the
+# schema then rejects anything else with a message naming the key).
+config["seeds"] = [int(s) if str(s).isdigit() else s for s in config.get("seeds", [])]
 for _key in ("steps", "snapshot_every"):
-    if _key in config.get("training", {}):
-        config["training"][_key] = _as_int(config["training"][_key], f"training.{_key}")
-if "scenario_variants" in config:
-    config["scenario_variants"] = _as_int(config["scenario_variants"], "scenario_variants")
+    _v = config.get("training", {}).get(_key)
+    if isinstance(_v, str) and _v.isdigit():
+        config["training"][_key] = int(_v)
+if isinstance(config.get("scenario_variants"), str) and config["scenario_variants"].isdigit():
+    config["scenario_variants"] = int(config["scenario_variants"])
 
 
 validate(config, "workflow/schemas/config.schema.yaml")
