@@ -114,6 +114,8 @@ def convert(tp: Any, value: Any, where: str, meta: dict[str, Any] | None = None)
                 return convert(a, value, where, meta)
             except ConfigError as e:
                 errors.append(str(e))
+        if len(errors) == 1:  # an optional value (X | None): X's own message, e.g. its range
+            raise ConfigError(errors[0])
         raise ConfigError(f"{where}: expected {_type_name(tp)}, got {value!r}")
     if origin is Literal:
         if value not in get_args(tp):
@@ -130,7 +132,7 @@ def convert(tp: Any, value: Any, where: str, meta: dict[str, Any] | None = None)
         if origin is tuple and args and args[-1] is not Ellipsis:
             if len(value) != len(args):
                 raise ConfigError(f"{where}: expected {_type_name(tp)}, got {value!r}")
-            out = tuple(convert(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+            out = tuple(convert(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
         else:
             inner = args[0] if args else Any
             out = [convert(inner, v, f"{where}[{i}]") for i, v in enumerate(value)]

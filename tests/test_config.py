@@ -1,0 +1,174 @@
+"""Bad robot and world files: each gets a one-line error naming the file and the key."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from hybridnav.errors import ConfigError, UserError
+from hybridnav.params import load_robot, load_world
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+ROOT = CONFIGS.parent
+
+WORLD_OK = """\
+name: t
+bounds: [-0.5, -0.5, 0.5, 0.5]
+walls:
+  - {name: w, from: [-0.5, 0.0], to: [0.5, 0.0]}
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "bad.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(textwrap.dedent(text))
+    return p
+
+
+def message(loader, path: Path) -> str:
+    with pytest.raises(ConfigError) as e:
+        loader(path)
+    msg = str(e.value)
+    assert "\n" not in msg, msg
+    assert msg.startswith(str(path)), msg
+    assert isinstance(e.value, UserError) and e.value.exit_code == 2
+    return msg
+
+
+def test_shipped_configs_load():
+    r = load_robot(CONFIGS / "robots" / "khepera.yaml")
+    assert r.speed_limit_units == 20 and r.physics_dt_s == 0.016
+    for w in ("free", "three_rooms"):
+        assert load_world(CONFIGS / "worlds" / f"{w}.yaml").name == w
+
+
+def test_world_ok_loads(tmp_path):
+    w = load_world(write(tmp_path, WORLD_OK))
+    assert w.walls[0].from_ == (-0.5, 0.0)
+
+
+ROBOT_CASES = {
+    "unknown key": ("mass_kgs: 0.07\n", ["mass_kgs", "unknown key", "allowed:", "mass_kg"]),
+    "unknown nested key": ("ir: {range: 0.05}\n", ["ir.range", "unknown key", "range_m"]),
+    "wrong type": ("mass_kg: heavy\n", ["mass_kg", "expected a number", "heavy"]),
+    "wrong type int": ("speed_limit_units: 2.5\n", ["speed_limit_units", "expected an integer"]),
+    "wrong choice": ("dynamics: tracks\n", ["dynamics", "not allowed", "'planar'", "'wheels'"]),
+    "negative radius": ("body_radius_m: -0.01\n", ["body_radius_m", "out of range", "> 0"]),
+    "out of range nested": ("ir: {noise: 1.5}\n", ["ir.noise", "out of range", "< 1"]),
+    "NaN": ("mass_kg: .nan\n", ["mass_kg", "not a finite number"]),
+    "infinite": ("accel_limit_m_s2: .inf\n", ["accel_limit_m_s2", "not a finite number"]),
+    "bad matrix": ("avoidance_Z: [[1, 2], [3, 4]]\n", ["avoidance_Z", "8 weights"]),
+    "axle wider than body": ("axle_length_m: 0.2\n", ["axle_length_m", "allowed"]),
+    "sensor count mismatch": ("ir: {directions_deg: [0, 1]}\n", ["ir.directions_deg", "positions"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(ROBOT_CASES))
+def test_bad_robot_file(tmp_path, case):
+    text, words = ROBOT_CASES[case]
+    msg = message(load_robot, write(tmp_path, text))
+    for w in words:
+        assert w in msg, (w, msg)
+
+
+WORLD_CASES = {
+    "unknown key": (WORLD_OK + "colour: red\n", ["colour", "unknown key", "allowed:", "walls"]),
+    "unknown key in element": (
+        "name: t\nbounds: [0, 0, 1, 1]\nwalls: [{name: w, from: [0, 0], to: [1, 0], hight: 2}]\n",
+        ["walls[0].hight", "unknown key", "thickness_m"],
+    ),
+    "missing required key": ("name: t\n", ["bounds", "missing required key"]),
+    "wrong type": ("name: t\nbounds: [0, 0, 1, one]\n", ["bounds[3]", "expected a number"]),
+    "wrong length": ("name: t\nbounds: [0, 0, 1]\n", ["bounds", "a list of 4"]),
+    "negative radius": (
+        "name: t\nbounds: [0, 0, 1, 1]\ncylinders: [{name: c, center: [0.5, 0.5], radius_m: -0.1}]\n",
+        ["cylinders[0].radius_m", "out of range"],
+    ),
+    "NaN": ("name: t\nbounds: [0, 0, 1, .nan]\n", ["bounds[3]", "not a finite number"]),
+    "empty bounds": ("name: t\nbounds: [1, 0, 0, 1]\n", ["bounds", "xmin < xmax"]),
+    "zero-length wall": (
+        "name: t\nbounds: [0, 0, 1, 1]\nwalls: [{name: w, from: [0.2, 0.2], to: [0.2, 0.2]}]\n",
+        ["walls[0]", "'w'", "zero length"],
+    ),
+    "door naming a missing wall": (
+        WORLD_OK + "doors: [{name: d, wall: nope, from: [0, 0], to: [0.1, 0]}]\n",
+        ["doors", "'d'", "'nope'", "does not exist", "allowed: w"],
+    ),
+    "door off its wall": (
+        WORLD_OK + "doors: [{name: d, wall: w, from: [0, 0.1], to: [0.1, 0.1]}]\n",
+        ["doors", "'d'", "does not lie on"],
+    ),
+    "goal outside bounds": (WORLD_OK + "goal: [2.0, 0.0]\n", ["goal", "outside the world bounds"]),
+    "start outside bounds": (WORLD_OK + "start: {xy: [0, -3]}\n", ["start.xy", "outside"]),
+    "enable a non-optional element": (WORLD_OK + "enable: [w]\n", ["enable", "'w'", "not an optional"]),
+    "duplicate name": (
+        WORLD_OK + "boxes: [{name: w, center: [0.2, 0.2], size: [0.1, 0.1]}]\n",
+        ["'w'", "used twice"],
+    ),
+    "bad direction": (
+        WORLD_OK + "moving_obstacles: [{name: m, center: [0, 0], radius_m: 0.1, direction: left}]\n",
+        ["moving_obstacles[0].direction", "'ccw'", "'cw'"],
+    ),
+    "negative toggle time": (
+        WORLD_OK + "doors: [{name: d, wall: w, from: [0, 0], to: [0.1, 0], toggle_at_s: -1}]\n",
+        ["doors[0].toggle_at_s", "out of range"],
+    ),
+    "not YAML": ("name: t\nbounds: [0, 0, 1, 1\n", ["not valid YAML", "line"]),
+    "top-level list": ("- name: t\n- bounds: [0, 0, 1, 1]\n", ["expected a mapping at the top level"]),
+    "element not a mapping": ("name: t\nbounds: [0, 0, 1, 1]\nwalls: [w]\n", ["walls[0]", "expected a mapping"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(WORLD_CASES))
+def test_bad_world_file(tmp_path, case):
+    text, words = WORLD_CASES[case]
+    msg = message(load_world, write(tmp_path, text))
+    for w in words:
+        assert w in msg, (w, msg)
+
+
+@pytest.mark.parametrize("loader", [load_robot, load_world])
+def test_missing_file(tmp_path, loader):
+    msg = message(loader, tmp_path / "nope.yaml")
+    assert "file not found" in msg
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hybridnav", *args], capture_output=True, text=True, cwd=ROOT,
+        timeout=120,
+    )
+
+
+@pytest.mark.parametrize(
+    "flag, text, words",
+    [
+        ("--world", "name: t\nbounds: [0, 0, 1, 1]\nwalls: [{name: w, from: [0, 0], to: [0, 0]}]\n",
+         ["walls[0]", "zero length"]),
+        ("--world", "- a\n- b\n", ["expected a mapping at the top level"]),
+        ("--robot", "body_radius_m: -1\n", ["body_radius_m", "out of range"]),
+        ("--robot", "whels: {}\n", ["whels", "unknown key"]),
+    ],
+)
+def test_cli_bad_file_one_line_exit_2(tmp_path, flag, text, words):
+    bad = write(tmp_path, text, "BAD.yaml")
+    p = run_cli("bench", "sim", flag, str(bad), "--seconds", "1")
+    assert p.returncode == 2, p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if not ln.startswith("pybullet build time")]
+    assert len(lines) == 1, p.stderr
+    assert "Traceback" not in p.stderr
+    assert lines[0].startswith(f"hybridnav: error: {bad}")
+    for w in words:
+        assert w in lines[0]
+    assert p.stdout == ""
+
+
+def test_cli_missing_world_file(tmp_path):
+    p = run_cli("bench", "sim", "--world", str(tmp_path / "nope.yaml"))
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines()[-1] == f"hybridnav: error: {tmp_path / 'nope.yaml'}: file not found"
+    assert "Traceback" not in p.stderr
