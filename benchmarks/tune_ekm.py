@@ -41,7 +41,7 @@ def apply(cfg, overrides: dict):
 
 
 def one(args):
-    config, overrides, steps, seed, method = args
+    config, overrides, steps, seed, method, target_set = args
     cfg = load_experiment(config)
     cfg = apply(cfg, {"training.steps": steps, "training.snapshot_every": steps,
                       "ekm.schedule_steps": steps, **overrides})
@@ -49,9 +49,10 @@ def one(args):
     with TemporaryDirectory() as tmp:
         paths = protocols.train(cfg, method, seed, tmp, show_progress=False)
         ekm, _ = EKM.load(paths[-1])
-    df = protocols.evaluate(cfg, ekm, cfg.validation, seed=seed)
+    df = protocols.evaluate(cfg, ekm, getattr(cfg, target_set), seed=seed)
     s = metrics.summary(df, [0.005, 0.01, 0.025])
-    return {"overrides": json.dumps(overrides, sort_keys=True), "steps": steps, "seed": seed,
+    return {"config": config, "set": target_set,
+            "overrides": json.dumps(overrides, sort_keys=True), "steps": steps, "seed": seed,
             "method": method, "E_mm": round(s["E_m"] * 1e3, 3),
             "E_stopped_mm": round(s["E_stopped_m"] * 1e3, 3),
             "stopped": round(s["stopped_frac"], 3), "P10": round(s["P_10mm"], 3),
@@ -68,12 +69,16 @@ def main() -> None:
     ap.add_argument("--methods", nargs="+", default=["indirect", "direct"])
     ap.add_argument("--trial", action="append", default=[], help="JSON overrides")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--set", default="validation", choices=["validation", "test"],
+                    help="target set; the search uses validation only. 'test' is for studies "
+                         "that choose nothing (e.g. benchmarks/sensitivity_accel.sh)")
     ap.add_argument("--out", default="benchmarks/tune_ekm_results.csv")
     a = ap.parse_args()
     trials = [json.loads(t) for t in a.trial] or [{}]
-    jobs = [(a.config, t, a.steps, s, m) for t in trials for s in a.seeds for m in a.methods]
+    jobs = [(a.config, t, a.steps, s, m, a.set) for t in trials for s in a.seeds for m in a.methods]
     out = Path(a.out)
     new = not out.exists()
+    out.parent.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(a.jobs) as ex, out.open("a", newline="") as f:
         w = None
         for row in ex.map(one, jobs):

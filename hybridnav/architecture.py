@@ -244,6 +244,7 @@ class Architecture:
         rng: np.random.Generator,
         train: bool = False,
         exploration_units: float = 0.0,
+        train_target: str = "c_p",
         planner=None,
         logger=None,
         door_events: list[tuple[float, str, bool]] | None = None,
@@ -256,6 +257,7 @@ class Architecture:
         self.rng = rng
         self.train = train
         self.exploration_units = exploration_units
+        self.train_target = train_target
         self.planner = planner
         self.logger = logger
         dt = sim.dt
@@ -367,7 +369,10 @@ class Architecture:
             if cur is before or cur is None or not self.train:
                 break
             target = (cur.x, cur.y)
-        self._prev_pose, self._prev_c_p = pose, c_p
+        c_train = c_p
+        if self.train_target == "executed":
+            c_train = np.array(applied, dtype=float) / self.config.beta
+        self._prev_pose, self._prev_c_p = pose, c_train
         self.tr_ticks += 1
         if len(self.tick_log) < 4096:
             self.tick_log.append(sim.t)

@@ -40,6 +40,10 @@ class TrainingConfig:
     step_cap: int = field(default=30, metadata=rng(min=1))  # steps before a checkpoint is dropped
     exploration_noise_units: float = field(default=0.0, metadata=rng(min=0))  # N(0, s²) added to c_p
     log_every: int = field(default=1, metadata=rng(min=0))  # MCAP decimation (0: no log)
+    # What Eq. 8 (and the direct update) trains toward: the EKM's output c_p (the paper),
+    # or the command the motors executed, divided by beta (c_p after rounding to speed
+    # units and clipping at the motor limit: what actually produced v).
+    train_target: Literal["c_p", "executed"] = "c_p"
 
 
 @dataclass(frozen=True)

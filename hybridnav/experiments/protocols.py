@@ -78,7 +78,8 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
     with Simulation(world, robot, streams[STREAM_SIM]) as sim:
         logger = logger_factory(sim) if logger_factory else None
         arch = Architecture(sim, ekm, cfg.architecture, mission, rng=streams[STREAM_EXPLORE],
-                            train=True, exploration_units=t.exploration_noise_units, logger=logger)
+                            train=True, exploration_units=t.exploration_noise_units,
+                            train_target=t.train_target, logger=logger)
         bar = progress(t.steps, f"train {method} seed {seed}") if show_progress else None
         done = 0
         try:
