@@ -40,14 +40,14 @@ def measure(config=DEFAULT_CONFIG, steps: int | None = None, method: str = "indi
         cfg = dataclasses.replace(cfg, training=t)
     n = cfg.training.steps
     with tempfile.TemporaryDirectory(prefix="bench_train_") as tmp:
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         paths = protocols.train(cfg, method, seed, tmp, show_progress=False)
         t1 = time.perf_counter()
         targets = 0
         for p in paths:
             ekm, _ = EKM.load(p)
             targets += len(protocols.evaluate(cfg, ekm))
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
     train_s, eval_s = t1 - t0, t2 - t1
     return {
         "steps": n,
@@ -59,6 +59,7 @@ def measure(config=DEFAULT_CONFIG, steps: int | None = None, method: str = "indi
         "eval_s_each": eval_s / len(paths),
         "eval_targets": targets,
         "total_s": train_s + eval_s,
+        "cpu_s": c2 - c0,  # total_s >> cpu_s: the machine is busy with other work
         "config": str(config),
         "bar": {"total_s_max_for_100k_and_11_evaluations": 60.0},
     }
@@ -70,7 +71,7 @@ def report(r: dict) -> str:
         f"({r['steps_per_s']:,.0f} steps/s)",
         f"evaluate: {r['evaluations']} snapshots x {r['eval_targets'] // max(r['evaluations'], 1)} "
         f"targets in {r['eval_s']:.1f} s ({r['eval_s_each']:.2f} s each)",
-        f"total: {r['total_s']:.1f} s wall (bar: < 60 s for 100k steps + 11 evaluations)",
+        f"total: {r['total_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU (bar: < 60 s for 100k steps + 11 evaluations)",
     ])
 
 
