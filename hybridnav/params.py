@@ -36,6 +36,8 @@ class IRConfig:
     response_exponent: float = field(default=2.0, metadata=rng(gt=0, max=10))
     noise: float = field(default=0.1, metadata=rng(min=0, lt=1))
     background_max: float = field(default=6.0, metadata=rng(min=0))
+    rays_per_sensor: int = field(default=1, metadata=rng(min=1, max=64))  # rays in a sensor's cone
+    aperture_deg: float = field(default=0.0, metadata=rng(min=0, max=170))  # cone full width [deg]
 
     def validate(self, where: str) -> None:
         if len(self.directions_deg) != len(self.positions_deg):

@@ -26,6 +26,11 @@ ir:
   response_exponent: 2.0   # [-] reading = max · (1 − x/range)^exponent, x = distance to the hit; a monotone fit of the simulator's lookup table
   noise: 0.1               # [-] reading × U[1-n, 1+n] (Khepera simulator)
   background_max: 6        # [-] reading when nothing is in range: uniform integer 0…6 (Khepera simulator)
+  # Each sensor is a cone, not a ray: the SFH 900 emitter/receiver pair sees a wide lobe,
+  # which is why the 8 real sensors leave no blind spot at the body's sides. Modelled as a
+  # fan of rays (all in the same rayTestBatch); the nearest hit sets the reading.
+  rays_per_sensor: 5       # [-]
+  aperture_deg: 60         # [deg] full width of the cone (an approximation of the lobe; Webots DistanceSensor "aperture")
 # Braitenberg type-3C avoidance, c_o = Z u_o (Eq. 9): rows = (left motor, right motor),
 # columns = the 8 sensors above, u_o = reading / max_reading in [0, 1], result in speed
 # units. Forward sensors on one side connect to the opposite motor with large negative

@@ -141,6 +141,12 @@ class Simulation:
             for p, d in zip(ir.positions_deg, ir.directions_deg, strict=True)
         ]
         self.ir_readings = [0.0] * len(self._ir)
+        # each sensor casts a fan of rays over its cone; the nearest hit sets its reading
+        n_rays = ir.rays_per_sensor
+        half = 0.5 * math.radians(ir.aperture_deg)
+        self._ray_offsets = (
+            [0.0] if n_rays == 1 else [-half + 2.0 * half * i / (n_rays - 1) for i in range(n_rays)]
+        )
         self.ir_offset_m = 5e-4  # rays start this far outside the body (no self-hit) [m]
         self.ir_z = 0.5 * r.body_height_m
 
@@ -340,20 +346,27 @@ class Simulation:
             c, s = math.cos(th), math.sin(th)
             frm, to = [], []
             off, rng_m = self.ir_offset_m, ir.range_m
+            offsets = self._ray_offsets
             for px, py, _pa, da in self._ir:
                 wx, wy = x + c * px - s * py, y + s * px + c * py
-                a = th + da
-                ca, sa = math.cos(a), math.sin(a)
-                frm.append((wx + off * ca, wy + off * sa, z))
-                to.append((wx + (off + rng_m) * ca, wy + (off + rng_m) * sa, z))
+                for o in offsets:
+                    a = th + da + o
+                    ca, sa = math.cos(a), math.sin(a)
+                    frm.append((wx + off * ca, wy + off * sa, z))
+                    to.append((wx + (off + rng_m) * ca, wy + (off + rng_m) * sa, z))
             hits = pb.rayTestBatch(frm, to, physicsClientId=self.client)
             out = []
             mx, nz, bg = ir.max_reading, ir.noise, ir.background_max + 1.0
-            for h in hits:
-                if h[0] < 0 or h[0] == self.body:
+            n_rays = len(offsets)
+            for i in range(len(self._ir)):
+                frac = min(
+                    (h[2] for h in hits[i * n_rays:(i + 1) * n_rays] if h[0] >= 0 and h[0] != self.body),
+                    default=None,
+                )
+                if frac is None:
                     out.append(float(int(u.next() * bg)))
                 else:
-                    dist = off + h[2] * rng_m
+                    dist = off + frac * rng_m
                     r = self.ir_response(dist) * (1.0 + nz * (2.0 * u.next() - 1.0))
                     out.append(min(mx, max(r, 0.0)))
         self.ir_readings = out
