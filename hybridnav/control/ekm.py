@@ -92,6 +92,14 @@ class EKM:
             self.M = None
             self.c = rng.normal(0.0, s, size=(n, 2)) if s > 0 else np.zeros((n, 2))
         self._scale = np.array([1.0 / config.alpha_scale_rad, 1.0 / config.d_scale_m])
+        # Neighbours of each neuron within the widest Gaussian's cutoff radius: G(k, i) is
+        # below neighbourhood_cutoff outside it for every sigma of the schedule, so the
+        # update touches only these (the result is the same as over the whole lattice).
+        sig = max(config.sigma_start, config.sigma_end)
+        cut = config.neighbourhood_cutoff
+        r2 = np.inf if cut <= 0 else 2.0 * sig * sig * np.log(1.0 / cut)
+        self._nbr = [np.nonzero(self._lat_d2[k] <= r2)[0] for k in range(n)]
+        self._nbr_d2 = [self._lat_d2[k, idx] for k, idx in enumerate(self._nbr)]
 
     # ------------------------------------------------------------------ Eqs. 2-4
     def winner(self, alpha: float, d: float) -> int:
@@ -138,9 +146,10 @@ class EKM:
         """
         eta, sigma = self.schedule()
         k = self.winner(v_alpha, v_d)
-        g = np.exp(-self._lat_d2[k] / (2.0 * sigma * sigma))
-        idx = np.nonzero(g >= self.config.neighbourhood_cutoff)[0]
-        eg = eta * g[idx]  # (m,)
+        g = np.exp(self._nbr_d2[k] * (-0.5 / (sigma * sigma)))
+        keep = g >= self.config.neighbourhood_cutoff
+        idx = self._nbr[k][keep]
+        eg = eta * g[keep]  # (m,)
         v = np.array([v_alpha, v_d])
         dw = eg[:, None] * (v - self.w[idx])
         if v_d < self.config.learn_alpha_min_d_m:

@@ -1,0 +1,142 @@
+"""The EKM (Eqs. 2-8) on hand-built maps, checked against numbers worked out by hand."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from hybridnav.control.ekm import EKM, EKMConfig
+from hybridnav.errors import DataError
+
+
+def tiny(method="indirect", **kw) -> EKM:
+    cfg = EKMConfig(rows=1, cols=3, init_output_std=0.0, **kw)
+    return EKM(cfg, method, c_star=20.0, rng=np.random.default_rng(0))
+
+
+def test_direction_has_priority_over_distance():
+    ekm = tiny(gamma_alpha=1.0, gamma_d=1.0, alpha_tolerance_rad=0.01)
+    # neuron 0 matches the distance exactly but is 0.3 rad off; neuron 1 is 0.1 rad off
+    # but 0.5 m away in distance. Plain Eq. 3 distance prefers neuron 0 ...
+    ekm.w = np.array([[0.3, 0.1], [0.1, 0.6], [3.0, 0.1]])
+    alpha, d = 0.0, 0.1
+    plain = np.sqrt((ekm.w[:, 0] - alpha) ** 2 + (ekm.w[:, 1] - d) ** 2)
+    assert int(np.argmin(plain)) == 0
+    # ... but A(alpha) (Eq. 4) holds only neuron 1, the best direction match
+    assert ekm.winner(alpha, d) == 1
+
+
+def test_within_the_tolerance_distance_decides():
+    ekm = tiny(gamma_alpha=1.0, gamma_d=1.0, alpha_tolerance_rad=0.25)
+    ekm.w = np.array([[0.3, 0.1], [0.1, 0.6], [3.0, 0.1]])
+    # both 0.1 and 0.3 rad are within 0.25 rad of the best (0.1): Eq. 3 picks neuron 0
+    assert ekm.winner(0.0, 0.1) == 0
+
+
+def test_eq5_linear_inside_and_fallback_outside_c_star():
+    ekm = tiny(alpha_scale_rad=1.0, d_scale_m=1.0)
+    ekm.w = np.array([[0.0, 0.1], [2.0, 0.1], [-2.0, 0.1]])
+    ekm.M[0] = np.array([[0.0, 100.0], [0.0, 100.0]])  # c = 100 d on both wheels
+    c, k = ekm.control(0.0, 0.15)
+    assert k == 0 and np.allclose(c, [15.0, 15.0])  # M_k u_p, within ±20
+    c, k = ekm.control(0.0, 0.5)  # M_k u_p = 50 > c*: fall back to M_k w_k
+    assert k == 0 and np.allclose(c, [10.0, 10.0])
+
+
+def test_direct_mapping_outputs_c_k():
+    ekm = tiny("direct")
+    ekm.w = np.array([[0.0, 0.1], [2.0, 0.1], [-2.0, 0.1]])
+    ekm.c[1] = [3.0, -4.0]
+    c, k = ekm.control(1.9, 0.3)
+    assert k == 1 and np.allclose(c, [3.0, -4.0])
+
+
+def test_one_training_step_by_hand():
+    # 1 x 3 lattice, sigma 1, eta 0.5 (constant), no input scaling
+    ekm = tiny(alpha_scale_rad=1.0, d_scale_m=1.0, eta_start=0.5, eta_end=0.5,
+               sigma_start=1.0, sigma_end=1.0, neighbourhood_cutoff=0.0)
+    ekm.w = np.array([[0.0, 0.0], [1.0, 0.1], [2.0, 0.2]])
+    ekm.M[:] = 0.0
+    ekm.M[0] = [[1.0, 0.0], [0.0, 1.0]]
+    v = (0.1, 0.05)  # winner: neuron 0 (|0.1 - 0| smallest)
+    c_p = np.array([2.0, 1.0])
+    k = ekm.train(*v, c_p)
+    assert k == 0
+    g = np.array([1.0, math.exp(-0.5), math.exp(-2.0)])  # G(0, i), lattice distances 0, 1, 2
+    # Eq. 6: w_i += eta G (v - w_i)
+    w_expect = np.array([[0.0, 0.0], [1.0, 0.1], [2.0, 0.2]])
+    w_expect += 0.5 * g[:, None] * (np.array(v) - w_expect)
+    assert np.allclose(ekm.w, w_expect)
+    # Eq. 8 for neuron 0: M += eta G (c_p - M v) v^T, M v = (0.1, 0.05)
+    err = c_p - np.array([0.1, 0.05])  # (1.9, 0.95)
+    m0 = np.eye(2) + 0.5 * np.outer(err, v)
+    assert np.allclose(ekm.M[0], m0)
+    assert np.allclose(ekm.M[0], [[1.095, 0.0475], [0.0475, 1.02375]])
+    # neuron 2: M = 0, so M v = 0 and the update is eta G c_p v^T
+    assert np.allclose(ekm.M[2], 0.5 * g[2] * np.outer(c_p, v))
+
+
+def test_direct_training_step_by_hand():
+    ekm = tiny("direct", eta_start=0.5, eta_end=0.5, sigma_start=1.0, sigma_end=1.0,
+               neighbourhood_cutoff=0.0)
+    ekm.w = np.array([[0.0, 0.0], [1.0, 0.1], [2.0, 0.2]])
+    ekm.train(1.1, 0.1, np.array([4.0, 2.0]))  # winner 1
+    g1 = math.exp(-0.5)
+    assert np.allclose(ekm.c[1], [2.0, 1.0])  # 0 + 0.5 * 1 * (c_p - 0)
+    assert np.allclose(ekm.c[0], 0.5 * g1 * np.array([4.0, 2.0]))
+
+
+def test_windowed_update_equals_full_lattice():
+    """The neighbour window is an optimisation only: one step equals Eqs. 6 and 8 applied
+    over the whole lattice with G(k, i) below the cutoff taken as 0."""
+    cfg = EKMConfig(init_output_std=1.0, neighbourhood_cutoff=1e-3)
+    rng = np.random.default_rng(4)
+    ekm = EKM(cfg, "indirect", 20.0, np.random.default_rng(3))
+    for _ in range(50):
+        ekm.step = int(rng.integers(0, cfg.schedule_steps))
+        v = np.array([rng.uniform(-3, 3), rng.uniform(0, 0.16)])
+        c = rng.normal(0, 5, 2)
+        w0, M0 = ekm.w.copy(), ekm.M.copy()
+        eta, sigma = ekm.schedule()
+        k = ekm.winner(*v)
+        g = np.exp(-ekm._lat_d2[k] / (2 * sigma**2))
+        g[g < cfg.neighbourhood_cutoff] = 0.0
+        vs = v * ekm._scale
+        w_ref = w0 + eta * g[:, None] * (v - w0)
+        M_ref = M0 + eta * g[:, None, None] * np.einsum("ni,j->nij", c - M0 @ vs, vs)
+        assert ekm.train(*v, c) == k
+        assert np.allclose(ekm.w, w_ref, rtol=0, atol=1e-12)
+        assert np.allclose(ekm.M, M_ref, rtol=0, atol=1e-10)
+
+
+def test_save_load_roundtrip_and_bytes(tmp_path):
+    cfg = EKMConfig()
+    a = EKM(cfg, "indirect", 25.0, np.random.default_rng(1))
+    a.train(0.1, 0.05, np.array([3.0, 3.0]))
+    a.save(tmp_path / "a.npz", {"seed": 1})
+    a.save(tmp_path / "b.npz", {"seed": 1})
+    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    b, header = EKM.load(tmp_path / "a.npz")
+    assert header["meta"]["seed"] == 1 and b.step == 1 and b.method == "indirect"
+    assert np.array_equal(a.w, b.w) and np.array_equal(a.M, b.M)
+    assert b.config == cfg
+
+
+@pytest.mark.parametrize("content", [b"", b"not a zip", b"PK\x03\x04broken"])
+def test_corrupt_snapshot_is_a_data_error(tmp_path, content):
+    p = tmp_path / "bad.npz"
+    p.write_bytes(content)
+    with pytest.raises(DataError, match="bad.npz"):
+        EKM.load(p)
+
+
+def test_truncated_snapshot_is_a_data_error(tmp_path):
+    a = EKM(EKMConfig(), "direct", 25.0, np.random.default_rng(1))
+    a.save(tmp_path / "a.npz")
+    data = (tmp_path / "a.npz").read_bytes()
+    (tmp_path / "t.npz").write_bytes(data[: len(data) // 2])
+    with pytest.raises(DataError, match="t.npz"):
+        EKM.load(tmp_path / "t.npz")

@@ -1,0 +1,63 @@
+"""Training and the fixed test through the architecture: learning helps, runs repeat exactly."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from hybridnav import metrics
+from hybridnav.control.ekm import EKM
+from hybridnav.experiments import protocols
+from hybridnav.experiments.config import load_experiment
+
+
+def small_cfg(steps=3000, n_targets=10):
+    cfg = load_experiment("configs/paper.yaml")
+    return dataclasses.replace(
+        cfg,
+        training=dataclasses.replace(cfg.training, steps=steps, snapshot_every=steps),
+        ekm=dataclasses.replace(cfg.ekm, schedule_steps=steps),
+        test=dataclasses.replace(cfg.test, n_targets=n_targets),
+    )
+
+
+@pytest.mark.parametrize("method", ["indirect", "direct"])
+def test_short_training_lowers_E(tmp_path, method):
+    cfg = small_cfg()
+    paths = protocols.train(cfg, method, 0, tmp_path, show_progress=False)
+    assert [p.name for p in paths] == ["snap_000000.npz", "snap_003000.npz"]
+    E = [metrics.E(protocols.evaluate(cfg, EKM.load(p)[0], seed=0)) for p in paths]
+    assert E[1] < 0.5 * E[0], E
+
+
+def test_same_seed_same_snapshot_bytes_other_seed_differs(tmp_path):
+    cfg = small_cfg(steps=500)
+    a = protocols.train(cfg, "indirect", 7, tmp_path / "a", show_progress=False)[-1]
+    b = protocols.train(cfg, "indirect", 7, tmp_path / "b", show_progress=False)[-1]
+    c = protocols.train(cfg, "indirect", 8, tmp_path / "c", show_progress=False)[-1]
+    assert a.read_bytes() == b.read_bytes()
+    assert a.read_bytes() != c.read_bytes()
+
+
+def test_evaluation_is_deterministic_and_complete(tmp_path):
+    cfg = small_cfg(steps=500, n_targets=5)
+    snap = protocols.train(cfg, "indirect", 1, tmp_path, show_progress=False)[-1]
+    ekm = EKM.load(snap)[0]
+    d1 = protocols.evaluate(cfg, ekm, seed=1)
+    d2 = protocols.evaluate(cfg, EKM.load(snap)[0], seed=1)
+    assert len(d1) == 5 and d1.equals(d2)
+    assert set(d1.reason) <= {"stopped", "step_cap"}
+    # every target's trace has one entry per step and the distances are consistent
+    for _, r in d1.iterrows():
+        assert len(r.dist_min_m) == r.steps == len(r.dist_end_m)
+        assert all(m <= e + 1e-12 for m, e in zip(r.dist_min_m, r.dist_end_m, strict=True))
+
+
+def test_test_targets_fixed_and_validation_differs():
+    cfg = load_experiment("configs/paper.yaml")
+    t = protocols.test_targets(cfg.test)
+    assert t == protocols.test_targets(cfg.test) and len(t) == 50
+    assert t != protocols.test_targets(cfg.validation)
+    xmin, ymin, xmax, ymax = cfg.test.region
+    assert all(xmin <= x <= xmax and ymin <= y <= ymax for x, y in t)
