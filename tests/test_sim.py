@@ -159,7 +159,8 @@ def test_motion_noise_scales_wheel_speeds_within_bounds(robot, free):
 
 @pytest.mark.parametrize("gap", [0.002, 0.005, 0.01, 0.02, 0.035])
 def test_ir_follows_response_curve(quiet, gap):
-    r = quiet
+    # one ray per sensor: the central ray's distance is then the reading's distance
+    r = dataclasses.replace(quiet, ir=dataclasses.replace(quiet.ir, rays_per_sensor=1, aperture_deg=0.0))
     ir = r.ir
     # the front sensors 2 and 3 sit at ±13° on the rim and look at ±10°
     px = r.body_radius_m * math.cos(math.radians(ir.positions_deg[2]))
@@ -176,6 +177,25 @@ def test_ir_follows_response_curve(quiet, gap):
         for i in (0, 5, 6, 7):
             assert 0 <= readings[i] <= ir.background_max
             assert readings[i] == int(readings[i])
+
+
+@pytest.mark.parametrize("gap", [0.005, 0.02])
+def test_ir_cone_reads_its_nearest_ray(quiet, gap):
+    """A sensor's reading comes from the nearest hit within its cone of rays."""
+    ir = quiet.ir
+    assert ir.rays_per_sensor > 1 and ir.aperture_deg > 0
+    px = quiet.body_radius_m * math.cos(math.radians(ir.positions_deg[2]))
+    face = px + gap
+    with sim_of(wall_world(face + 0.005, 0.01), quiet) as s:
+        readings = s.read_ir()
+        half = 0.5 * ir.aperture_deg
+        offs = np.linspace(-half, half, ir.rays_per_sensor)
+        for i in (2, 3):
+            angles = np.radians(ir.directions_deg[i] + offs)
+            angles = angles[np.abs(angles) < math.pi / 2]
+            dist = ((face - px) / np.cos(angles)).min()
+            assert readings[i] == pytest.approx(s.ir_response(dist), abs=0.05)
+            assert readings[i] >= s.ir_response(gap / math.cos(math.radians(10.0))) - 0.05
 
 
 def test_ir_response_curve_shape(quiet):
@@ -199,6 +219,7 @@ def test_ir_nothing_in_range_reads_background(robot, free):
 
 
 def test_ir_noise_is_bounded(robot):
+    robot = dataclasses.replace(robot, ir=dataclasses.replace(robot.ir, rays_per_sensor=1, aperture_deg=0.0))
     ir = robot.ir
     gap = 0.01
     px = robot.body_radius_m * math.cos(math.radians(ir.positions_deg[2]))
