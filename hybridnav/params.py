@@ -75,6 +75,9 @@ class RobotConfig:
     speed_limit_units: int = field(default=20, metadata=rng(min=1, max=1000))
     accel_limit_m_s2: float = field(default=0.2, metadata=rng(gt=0))
     motion_noise: float = field(default=0.1, metadata=rng(min=0, lt=1))
+    # When the wheel-speed noise factors are drawn: every physics step (as Webots' slip
+    # noise and the Khepera Simulator do, per simulation step) or once per motor command.
+    motion_noise_per: Literal["physics_step", "command"] = "physics_step"
     ir: IRConfig = field(default_factory=IRConfig)
     avoidance_Z: list[list[float]] = field(default_factory=lambda: [[0.0] * 8, [0.0] * 8])
     wheels: WheelsConfig = field(default_factory=WheelsConfig)

@@ -16,7 +16,8 @@ wheel_radius_m: 0.0078     # [m] (real robot; KiKS simulator)
 speed_unit_m_s: 0.008      # [m/s per unit] Khepera protocol: 1 speed unit = 8 mm/s (KiKS uses 8.2)
 speed_limit_units: 20      # [units] c* = ±20 units = 0.16 m/s (Khepera simulator "Max 20"; the paper's 0.16 m per step)
 accel_limit_m_s2: 5.0      # [m/s^2] SENSITIVITY STUDY ONLY: 25x the sourced 0.2 m/s^2 (DESIGN.md §9 probe); not a Khepera parameter
-motion_noise: 0.1          # [-] each wheel speed × U[1-n, 1+n], drawn per motor command (Webots slip noise 0.1; Khepera simulator ±10 %)
+motion_noise: 0.1          # [-] each wheel speed × U[1-n, 1+n] (Webots slip noise 0.1; Khepera simulator ±10 %)
+motion_noise_per: physics_step
 ir:
   # Sensor i faces directions_deg[i] and sits on the body edge at positions_deg[i]
   # (0° = forward, positive = left). Order: left side, front-left 45°, front-left 10°,

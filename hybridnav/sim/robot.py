@@ -47,6 +47,16 @@ class UniformBuffer:
         self._buf: list[float] = []
         self._i = 0
 
+    def take(self, k: int) -> list[float]:
+        """The next k draws as a list."""
+        if self._i + k > len(self._buf):
+            rest = self._buf[self._i:]
+            self._buf = rest + self.rng.random(max(self.block, k)).tolist()
+            self._i = 0
+        out = self._buf[self._i:self._i + k]
+        self._i += k
+        return out
+
     def next(self) -> float:
         if self._i >= len(self._buf):
             self._buf = self.rng.random(self.block).tolist()
@@ -112,7 +122,8 @@ class Simulation:
         self.steps = 0  # physics steps taken
         self.cmd = (0, 0)  # last command [speed units]
         self._target = (0.0, 0.0)  # commanded wheel speeds [m/s]
-        self._noise = (1.0, 1.0)  # this command's noise factors
+        self._noise = (1.0, 1.0)  # the current noise factors
+        self._noise_per_step = r.motion_noise > 0.0 and r.motion_noise_per == "physics_step"
         self.v_wheels = [0.0, 0.0]  # ramped wheel speeds before noise [m/s]
         self.wheel_speeds = (0.0, 0.0)  # actual wheel speeds [m/s]
         self._dv = r.accel_limit_m_s2 * self.dt
@@ -202,9 +213,16 @@ class Simulation:
         self.cmd = (cl, cr)
         self._target = (cl * unit, cr * unit)
         n = self.robot.motion_noise
-        if n > 0.0:
+        if n > 0.0 and not self._noise_per_step:
             self._noise = (1.0 + n * (2.0 * self._u.next() - 1.0), 1.0 + n * (2.0 * self._u.next() - 1.0))
         return self.cmd
+
+    def noise_factors(self, n: int) -> list[float] | None:
+        """2n per-step noise factors (left, right, left, ...) or None when held per command."""
+        if not self._noise_per_step:
+            return None
+        a = self.robot.motion_noise
+        return [1.0 + a * (2.0 * u - 1.0) for u in self._u.take(2 * n)]
 
     @property
     def stopped(self) -> bool:
@@ -228,12 +246,15 @@ class Simulation:
         watch = self.watch
         wx, wy = watch if watch is not None else (0.0, 0.0)
         wmin = self.watch_min
-        for _ in range(n):
+        noise = self.noise_factors(n)
+        for i in range(n):
             # motor model (the homeostatic level): acceleration limit, then noise
             if vl != tl:
                 vl = min(tl, vl + dv) if vl < tl else max(tl, vl - dv)
             if vr != tr:
                 vr = min(tr, vr + dv) if vr < tr else max(tr, vr - dv)
+            if noise is not None:
+                nl, nr = noise[2 * i], noise[2 * i + 1]
             al, ar = vl * nl, vr * nr
             v = 0.5 * (al + ar)
             w = (ar - al) / axle

@@ -153,12 +153,15 @@ def step_wheels(sim, n: int = 1) -> None:
     movers = sim.arena.movers
     th = sim.theta
     x, y = sim.x, sim.y
-    for _ in range(n):
-        # motor model: acceleration limit, then this command's noise (as the planar path)
+    noise = sim.noise_factors(n)
+    for i in range(n):
+        # motor model: acceleration limit, then the noise (as the planar path)
         if vl != tl:
             vl = min(tl, vl + dv) if vl < tl else max(tl, vl - dv)
         if vr != tr:
             vr = min(tr, vr + dv) if vr < tr else max(tr, vr - dv)
+        if noise is not None:
+            nl, nr = noise[2 * i], noise[2 * i + 1]
         al, ar = vl * nl, vr * nr
         sim.t = sim.steps * dt
         if movers:
