@@ -11,7 +11,9 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ["train", "evaluate", "scenario", "aggregate", "figures", "check", "inspect", "bench"]
+COMMANDS = [
+    "train", "evaluate", "scenario", "aggregate", "figures", "report", "check", "inspect", "bench",
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -57,7 +57,7 @@ def T(records: pd.DataFrame, eps: float, capped: bool = False) -> float:
     With ``capped``, unreached targets count at their number of steps (an upper bound).
     """
     vals = []
-    for d, l in zip(records["dist_min_m"], records["l_m"]):
+    for d, l in zip(records["dist_min_m"], records["l_m"], strict=True):
         if l <= 0:
             continue
         t = first_within(d, eps)

@@ -126,10 +126,7 @@ FIGURE_NUMBERS = list(range(1, 10))
 REFERENCE_METRICS = f"{RESULTS}/reference/metrics.json"
 TARGETS = "configs/paper_targets.yaml"
 
-# `hybridnav report` once "report" is in hybridnav.cli.COMMANDS; the module until then.
-from hybridnav.cli import COMMANDS as _COMMANDS  # noqa: E402
-
-REPORT_CMD = "hybridnav report" if "report" in _COMMANDS else "python -m hybridnav.commands.report"
+REPORT_CMD = "hybridnav report"
 
 
 def up(name, levels, default=None):

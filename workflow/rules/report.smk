@@ -23,6 +23,7 @@ rule figures:
         expand(f"{RESULTS}/figures/fig{{n}}.{{ext}}", n=FIGURE_NUMBERS, ext=("pdf", "json")),
     params:
         aggregate=up("aggregate", 1),
+        snapshot_args=lambda wc, input: " ".join(f"--snapshot {p}" for p in input.snapshots),
         scenarios=up("scenarios", 3, default=f"{RESULTS}/scenarios"),
         out=out_dir,
     log:
@@ -37,7 +38,7 @@ rule figures:
         runtime=15,
     shell:
         "hybridnav figures --config {input.config} --aggregate {params.aggregate} "
-        "--scenarios {params.scenarios} --out {params.out} > {log} 2>&1"
+        "--scenarios {params.scenarios} {params.snapshot_args} --out {params.out} > {log} 2>&1"
 
 
 rule check_table:
