@@ -16,10 +16,19 @@ COMMANDS = [
 ]
 
 
+class _Parser(argparse.ArgumentParser):
+    """A usage error is one line too: ``hybridnav: error: <command>: <what> (see --help)``."""
+
+    def error(self, message: str):
+        cmd = self.prog.removeprefix("hybridnav").strip()
+        where = f"{cmd}: " if cmd else ""
+        self.exit(2, f"hybridnav: error: {where}{message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from hybridnav import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="hybridnav",
         description="Low, Leow & Ang (AAMAS 2002) hybrid architecture: train, test, scenarios, figures.",
     )

@@ -629,6 +629,10 @@ def inspect_main(argv: list[str] | None = None) -> int:
         if args.csv and not args.topic:
             raise DataError("--csv needs --topic")
         s = summarize(args.file)
+        if args.strict and s["truncated"]:  # before writing any --csv / --repair output
+            _print_summary(s, sys.stdout)
+            print(f"hybridnav: error: {args.file}: {s['status']} (--strict)", file=sys.stderr)
+            return 1
         df = read_topic(args.file, args.topic) if args.topic else None
         if args.csv:
             _write_csv(df, args.csv)
