@@ -31,7 +31,7 @@ from hybridnav.control.ekm import EKM
 from hybridnav.control.fusion import MotorState
 from hybridnav.errors import PlanningError
 from hybridnav.experiments.config import ArchitectureConfig
-from hybridnav.sim.kinematics import bearing_distance
+from hybridnav.sim.kinematics import bearing_distance, wrap_angle
 
 
 def period_steps(period_s: float, dt: float) -> int:
@@ -245,6 +245,7 @@ class Architecture:
         train: bool = False,
         exploration_units: float = 0.0,
         train_target: str = "c_p",
+        v_definition: str = "displacement",
         planner=None,
         logger=None,
         door_events: list[tuple[float, str, bool]] | None = None,
@@ -258,6 +259,7 @@ class Architecture:
         self.train = train
         self.exploration_units = exploration_units
         self.train_target = train_target
+        self.v_definition = v_definition
         self.planner = planner
         self.logger = logger
         dt = sim.dt
@@ -346,7 +348,11 @@ class Architecture:
         sim = self.sim
         pose = sim.pose
         if self.train and self._prev_pose is not None:
-            v_alpha, v_d = bearing_distance(*self._prev_pose, pose[0], pose[1])
+            if self.v_definition == "displacement":
+                v_alpha, v_d = bearing_distance(*self._prev_pose, pose[0], pose[1])
+            else:  # u_p - u'_p for the checkpoint pursued during the move
+                a1, d1 = bearing_distance(*pose, *self._prev_target)
+                v_alpha, v_d = wrap_angle(self._prev_u[0] - a1), self._prev_u[1] - d1
             self.ekm.train(v_alpha, v_d, self._prev_c_p)  # Eqs. 6-8
         target = self.mission.target(self)
         for _ in range(2):  # a second pass when a training target ends: pursue the next now
@@ -373,6 +379,7 @@ class Architecture:
         if self.train_target == "executed":
             c_train = np.array(applied, dtype=float) / self.config.beta
         self._prev_pose, self._prev_c_p = pose, c_train
+        self._prev_target, self._prev_u = target, self.u_p
         self.tr_ticks += 1
         if len(self.tick_log) < 4096:
             self.tick_log.append(sim.t)

@@ -37,6 +37,11 @@ class TrainingConfig:
     steps: int = field(default=100_000, metadata=rng(min=1))  # target-reaching steps
     snapshot_every: int = field(default=10_000, metadata=rng(min=1))
     region: Region = (-0.5, -0.5, 0.5, 0.5)  # training checkpoints uniform in here [m]
+    # How training checkpoints are drawn: "region" (uniform in `region`) or "around_robot"
+    # (at a bearing uniform in (-pi, pi] and a distance uniform in `around_distance_m` from
+    # the robot's position when the previous checkpoint ends).
+    checkpoints: Literal["region", "around_robot"] = "region"
+    around_distance_m: tuple[float, float] = (0.0, 0.3)
     step_cap: int = field(default=30, metadata=rng(min=1))  # steps before a checkpoint is dropped
     exploration_noise_units: float = field(default=0.0, metadata=rng(min=0))  # N(0, s²) added to c_p
     log_every: int = field(default=1, metadata=rng(min=0))  # MCAP decimation (0: no log)
@@ -44,6 +49,11 @@ class TrainingConfig:
     # or the command the motors executed, divided by beta (c_p after rounding to speed
     # units and clipping at the motor limit: what actually produced v).
     train_target: Literal["c_p", "executed"] = "c_p"
+    # The training input v of Eqs. 6-8. "displacement" (DESIGN.md §4): bearing and distance
+    # of the robot's new position seen from its pose before the move. "input_difference"
+    # (the paper's step 3 read literally): u_p - u'_p, the change of the checkpoint's
+    # egocentric coordinates over the move (alpha wrapped to (-pi, pi]).
+    v_definition: Literal["displacement", "input_difference"] = "displacement"
 
 
 @dataclass(frozen=True)

@@ -40,6 +40,20 @@ def uniform_targets(rng: np.random.Generator, region, n: int | None = None):
             i += 1
 
 
+def around_targets(rng: np.random.Generator, distance_m, box: list):
+    """Endless checkpoints around the robot: bearing uniform, distance uniform in
+    ``distance_m`` [m], from the robot's position at the moment each one is drawn
+    (``box[0]`` is the Simulation, or the start xy before it exists)."""
+    lo, hi = distance_m
+    while True:
+        for a, u in rng.random((256, 2)):
+            src = box[0]
+            x, y = (src.x, src.y) if hasattr(src, "x") else src
+            phi = (2.0 * a - 1.0) * math.pi
+            r = lo + u * (hi - lo)
+            yield (x + r * math.cos(phi), y + r * math.sin(phi))
+
+
 def test_targets(test: TestConfig) -> list[tuple[float, float]]:
     """The fixed test targets: the same for every method, seed and snapshot."""
     return list(uniform_targets(np.random.default_rng(test.seed), test.region, test.n_targets))
@@ -70,16 +84,22 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
     streams = seed_streams(seed)
     ekm = new_ekm(cfg, method, seed)
     t = cfg.training
-    targets = uniform_targets(streams[STREAM_TARGETS], t.region)
+    pose_box: list = [world.start.xy]  # the robot's position, read when a checkpoint ends
+    if t.checkpoints == "region":
+        targets = uniform_targets(streams[STREAM_TARGETS], t.region)
+    else:
+        targets = around_targets(streams[STREAM_TARGETS], t.around_distance_m, pose_box)
     mission = TargetSequence(targets, t.step_cap, settle=False, start_xy=world.start.xy)
     meta = {"method": method, "seed": seed, "config": cfg.as_dict()}
     paths = []
     snaps = cfg.snapshot_steps()
     with Simulation(world, robot, streams[STREAM_SIM]) as sim:
         logger = logger_factory(sim) if logger_factory else None
+        pose_box[0] = sim  # around_targets reads sim.x, sim.y lazily
         arch = Architecture(sim, ekm, cfg.architecture, mission, rng=streams[STREAM_EXPLORE],
                             train=True, exploration_units=t.exploration_noise_units,
-                            train_target=t.train_target, logger=logger)
+                            train_target=t.train_target, v_definition=t.v_definition,
+                            logger=logger)
         bar = progress(t.steps, f"train {method} seed {seed}") if show_progress else None
         done = 0
         try:
