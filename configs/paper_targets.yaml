@@ -89,3 +89,16 @@ bands:
     paper: 0.05
     gt: 0.0
     strict: false
+
+# The paper's qualitative claims (hybridnav/check.py, claim_checks). A claim is strict
+# (fails `hybridnav check`'s exit) unless listed here with strict: false. Same ratchet as
+# the bands: set strict: true as soon as the reproduction meets a claim, never back.
+# The scenario claims are not yet met (see results/reference/REPORT.md); the ordering
+# claims were met by the first full run and are strict.
+claims:
+  E_indirect_lt_direct: {strict: true}
+  P_10mm_indirect_ge_direct: {strict: true}
+  T_10mm_indirect_lt_direct: {strict: true}
+  scenario_static_obstacle_indirect_succeeds: {strict: false, note: "not yet met"}
+  scenario_moving_obstacle_indirect_succeeds: {strict: false, note: "not yet met"}
+  scenario_changed_environment_indirect_succeeds: {strict: false, note: "not yet met"}

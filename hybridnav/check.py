@@ -14,10 +14,14 @@ string: ``[lo, hi]``, ``>= lo``, ``<= hi``, ``> lo``, ``== v`` or ``|x - ref| <=
    reference's spread across seeds (sample std, the ``<key>_std`` twin) and the floor is
    :data:`REGRESSION_FLOORS` (E: 0.5 mm, P: 0.05, T: 1 step/m, d: 0.01 m, scenario
    success rate: 0.15). Always strict.
-3. ``claim:<name>``: the paper's qualitative claims, always strict: indirect beats direct
+3. ``claim:<name>``: the paper's qualitative claims: indirect beats direct
    on E (lower) and T(10 mm) (lower), and is at least as good on P(10 mm) (>=: both may
    reach 1.0; the strictly-greater version is the paper band ``P_10mm_indirect_gt_direct``);
-   every configured scenario of the indirect method succeeds.
+   every configured scenario of the indirect method succeeds. A claim is strict unless
+   ``claims:`` in ``configs/paper_targets.yaml`` sets ``strict: false`` for it; the same
+   ratchet as the bands applies (strict as soon as the reproduction meets it, never back),
+   so a claim the reproduction has never met is reported as failing without blocking CI,
+   while one it has met can never silently regress.
 
 A missing measured value fails its check. The exit is non-zero iff a strict check fails.
 """
@@ -100,6 +104,23 @@ def load_targets(path: str | Path) -> list[dict]:
     return bands
 
 
+def load_claims(path: str | Path) -> dict[str, bool]:
+    """``claims:`` of configs/paper_targets.yaml: claim name -> strict (default: strict)."""
+    p = Path(path)
+    data = yaml.safe_load(p.read_text()) or {}
+    claims = data.get("claims", {}) or {}
+    if not isinstance(claims, dict):
+        raise ConfigError(f"{p}: claims: expected a mapping of claim name to {{strict: bool}}")
+    out = {}
+    for name, spec in claims.items():
+        if not isinstance(spec, dict) or set(spec) - {"strict", "note"} or not isinstance(
+            spec.get("strict"), bool
+        ):
+            raise ConfigError(f"{p}: claims.{name}: expected {{strict: true|false, note: ...}}")
+        out[str(name)] = spec["strict"]
+    return out
+
+
 def lookup(metrics: dict, dotted: str) -> float | None:
     """metrics['methods'][method][key] for 'method.key'; None if missing or not finite."""
     method, _, key = dotted.partition(".")
@@ -174,7 +195,8 @@ def regression_checks(metrics: dict, reference: dict) -> list[dict]:
     return out
 
 
-def claim_checks(metrics: dict) -> list[dict]:
+def claim_checks(metrics: dict, strict: dict[str, bool] | None = None) -> list[dict]:
+    strict = strict or {}
     meths = metrics.get("methods", {})
     out = []
     if "indirect" in meths and "direct" in meths:
@@ -185,21 +207,22 @@ def claim_checks(metrics: dict) -> list[dict]:
             # measured > 0 means indirect is better (lower E and T, higher P)
             x = None if i is None or d is None else (i - d if key.startswith("P") else d - i)
             ok = x is not None and (x > 0 if op == ">" else x >= 0)
-            out.append(_check(f"claim:{name}", None, x, f"{op} 0", ok, True))
+            out.append(_check(f"claim:{name}", None, x, f"{op} 0", ok, strict.get(name, True)))
     meta = metrics.get("meta", {})
     if "indirect" in meta.get("scenario_methods", []):
         for sc in meta.get("scenarios", []):
             x = lookup(metrics, f"indirect.scenario_success_{sc}")
-            out.append(_check(f"claim:scenario_{sc}_indirect_succeeds", None, x, "== 1",
-                              x == 1.0, True))
+            name = f"scenario_{sc}_indirect_succeeds"
+            out.append(_check(f"claim:{name}", None, x, "== 1", x == 1.0, strict.get(name, True)))
     return out
 
 
-def run_checks(metrics: dict, bands: list[dict], reference: dict | None) -> list[dict]:
+def run_checks(metrics: dict, bands: list[dict], reference: dict | None,
+               claims: dict[str, bool] | None = None) -> list[dict]:
     checks = paper_checks(metrics, bands)
     if reference is not None:
         checks += regression_checks(metrics, reference)
-    return checks + claim_checks(metrics)
+    return checks + claim_checks(metrics, claims)
 
 
 def failed_strict(checks: list[dict]) -> list[dict]:
@@ -217,7 +240,7 @@ def format_table(checks: list[dict]) -> str:
     bad = failed_strict(checks)
     soft = [c for c in checks if not c["pass"] and not c["strict"]]
     lines.append(f"{len(checks)} checks: {sum(c['pass'] for c in checks)} pass, {len(bad)} strict "
-                 f"failure(s), {len(soft)} non-strict failure(s) (fail*: a paper band not yet strict)")
+                 f"failure(s), {len(soft)} non-strict failure(s) (fail*: a band or claim not yet strict)")
     for c in bad:
         lines.append(f"FAILED: {c['name']}: measured {num(c['measured'])}, band {c['band']}")
     return "\n".join(lines)

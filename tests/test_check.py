@@ -32,6 +32,7 @@ def strict_targets(tmp_path) -> str:
     data = yaml.safe_load(open("configs/paper_targets.yaml"))
     for b in data["bands"]:
         b["strict"] = True
+    data.pop("claims", None)  # every claim strict (the default)
     p = tmp_path / "targets.yaml"
     p.write_text(yaml.safe_dump(data))
     return str(p)
@@ -98,10 +99,28 @@ def test_non_strict_band_failure_is_reported_but_passes_exit(tmp_path, capsys):
 def test_qualitative_claim_failure_fails_exit(tmp_path, capsys, mutate, name):
     m = good_metrics()
     mutate(m)
-    rc, checks = run(tmp_path, m, capsys, targets="configs/paper_targets.yaml")
+    rc, checks = run(tmp_path, m, capsys)  # claims strict by default
     assert rc != 0
     c = by_name(checks)[name]
     assert not c["pass"] and c["strict"]
+
+
+def test_claim_marked_non_strict_is_reported_but_passes_exit(tmp_path, capsys):
+    m = good_metrics()
+    m["methods"]["indirect"]["scenario_success_static_obstacle"] = 0.0
+    data = yaml.safe_load(open(strict_targets(tmp_path)))
+    data["claims"] = {"scenario_static_obstacle_indirect_succeeds": {"strict": False}}
+    t = tmp_path / "t2.yaml"
+    t.write_text(yaml.safe_dump(data))
+    rc, checks = run(tmp_path, m, capsys, targets=str(t))
+    c = by_name(checks)["claim:scenario_static_obstacle_indirect_succeeds"]
+    assert rc == 0 and not c["pass"] and not c["strict"]
+
+
+def test_repo_targets_keep_ordering_claims_strict():
+    claims = check.load_claims("configs/paper_targets.yaml")
+    for name in ("E_indirect_lt_direct", "P_10mm_indirect_ge_direct", "T_10mm_indirect_lt_direct"):
+        assert claims[name] is True
 
 
 def test_regression_tolerance(tmp_path, capsys):

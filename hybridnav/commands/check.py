@@ -36,7 +36,7 @@ def run(args) -> int:
     bands = check.load_targets(args.targets)
     ref_path = Path(args.reference) / "metrics.json"
     reference = check.load_json(ref_path, "reference metrics") if ref_path.is_file() else None
-    checks = check.run_checks(metrics, bands, reference)
+    checks = check.run_checks(metrics, bands, reference, check.load_claims(args.targets))
     if args.write:
         check.write_json(args.write, checks)
     if args.json:
