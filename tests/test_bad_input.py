@@ -294,7 +294,7 @@ CASES: dict[str, Case] = {
         "scen/summary.json", ["snap_000020.npz"]),
     "snapshot: not a snapshot": cli(
         lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--snapshot", str(fx.config),
-                         "--out", "{out}"], "out.parquet", [str("good.yaml")]),
+                         "--out", "{out}"], "out.parquet", ["good.yaml"]),
     "snapshot: empty file": cli(
         lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--snapshot",
                          str(truncate(fx.snapshot, tmp / "empty.npz", 0.0)), "--out", "{out}"],

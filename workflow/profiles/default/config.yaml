@@ -1,5 +1,7 @@
-# Local runs. Snakemake picks this workflow profile up by itself (workflow/profiles/default);
-# `snakemake -j2` on a fresh clone therefore uses it. Another: --workflow-profile <dir>.
+# Local runs. Snakemake looks for profiles/default/ beside the Snakefile, and the top-level
+# `profiles` is a link to workflow/profiles: `snakemake -j2` on a fresh clone uses this
+# profile (it says so: "Using workflow specific profile profiles/default").
+# Another: --workflow-profile <dir>.
 cores: 2
 printshellcmds: true
 show-failed-logs: true
