@@ -106,7 +106,7 @@ def claims_by_name(targets: str | Path | None) -> dict[str, str]:
 
 
 def render(metrics: dict, checks: list[dict], scenarios: list[dict], figures: Path, out: Path,
-           claims: dict[str, str], provenance: dict[str, Any]) -> str:
+           claims: dict[str, str], provenance: dict[str, Any], notes: str = "") -> str:
     L: list[str] = []
     meta = metrics.get("meta", {})
     L += ["# Reproduction report: Low, Leow & Ang (AAMAS 2002)", "",
@@ -122,6 +122,9 @@ def render(metrics: dict, checks: list[dict], scenarios: list[dict], figures: Pa
         L += ["Strict failures (these fail `hybridnav check`):", ""]
         L += [f"- `{c['name']}`: measured {_num(c['measured'], digits=4)}, band {c['band']}" for c in bad]
         L.append("")
+
+    if notes.strip():
+        L += [notes.strip(), ""]
 
     L += ["## The paper's quantitative claims", "",
           "Values as measured by each band (m, steps/m, or a ratio / difference). A band fails the "
@@ -198,7 +201,7 @@ def _f(x: str | None) -> float | None:
 
 def write_report(config: str | Path, aggregate: str | Path, figures: str | Path, check: str | Path,
                  out: str | Path, targets: str | Path | None = None,
-                 benchmarks: str | Path | None = None) -> Path:
+                 benchmarks: str | Path | None = None, notes: str | Path | None = None) -> Path:
     from hybridnav.check import load_json
     from hybridnav.errors import DataError
 
@@ -210,8 +213,13 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
         raise DataError(f"{check}: cannot read the check JSON ({e})") from e
     prov = {"commit": git_commit(), "config": str(config), "config_sha256": sha256(config),
             "versions": versions(), "wall": wall_times(benchmarks) if benchmarks else None}
+    notes_text = ""
+    if notes is not None:
+        if not Path(notes).is_file():
+            raise DataError(f"{notes}: notes file not found")
+        notes_text = Path(notes).read_text()
     text = render(metrics, checks, _read_csv(aggregate / "scenarios.csv"), figures, out,
-                  claims_by_name(targets), prov)
+                  claims_by_name(targets), prov, notes_text)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     tmp.write_text(text)

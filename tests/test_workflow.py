@@ -27,7 +27,7 @@ def run_dir(tmp_path_factory):
         pytest.skip(f"'hybridnav {' / '.join(missing)}' not implemented yet: the DAG cannot finish")
     tmp = tmp_path_factory.mktemp("dag")
     shutil.copy(ROOT / "Snakefile", tmp / "Snakefile")
-    for d in ("workflow", "configs"):
+    for d in ("workflow", "configs", "docs"):
         shutil.copytree(ROOT / d, tmp / d)
     r = subprocess.run(["snakemake", "-j2", "--configfile", "configs/ci_small.yaml"], cwd=tmp,
                        capture_output=True, text=True)

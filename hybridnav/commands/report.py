@@ -18,6 +18,8 @@ def configure(p) -> None:
     p.add_argument("--check", default="results/check.json", help="hybridnav check --write output")
     p.add_argument("--targets", default="configs/paper_targets.yaml", help="the claims' wording")
     p.add_argument("--benchmarks", default="results/benchmarks", help="Snakemake benchmark TSVs")
+    p.add_argument("--notes", default=None,
+                   help="a Markdown file of findings included verbatim (docs/findings.md in the DAG)")
     p.add_argument("--out", default="results/REPORT.md")
 
 
@@ -27,7 +29,7 @@ def run(args) -> int:
 
     existing_file(args.config, "config")
     out = write_report(args.config, args.aggregate, args.figures, args.check, args.out,
-                       targets=args.targets, benchmarks=args.benchmarks)
+                       targets=args.targets, benchmarks=args.benchmarks, notes=args.notes)
     print(f"wrote {out}")
     return 0
 

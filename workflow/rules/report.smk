@@ -74,6 +74,7 @@ rule report_md:
         figures=expand(f"{RESULTS}/figures/fig{{n}}.{{ext}}", n=FIGURE_NUMBERS, ext=("png", "json")),
         check=f"{RESULTS}/check.json",
         targets=TARGETS,
+        notes="docs/findings.md",
     output:
         report(f"{RESULTS}/REPORT.md", caption="../report/report_md.rst", category="Report"),
     params:
@@ -94,7 +95,7 @@ rule report_md:
     shell:
         "{params.cmd} --config {input.config} --aggregate {params.aggregate} "
         "--figures {params.figures} --check {input.check} --targets {input.targets} --benchmarks {params.benchmarks} "
-        "--out {output} > {log} 2>&1"
+        "--notes {input.notes} --out {output} > {log} 2>&1"
 
 
 rule check:
