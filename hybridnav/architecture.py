@@ -76,12 +76,18 @@ class TargetSequence:
     With ``settle`` (the test) the robot then stands one more step with c = 0 before the
     next target, and the final error is its distance once it has come to rest. Without
     (training), the next target follows at once.
+
+    ``keep_records=False`` (a training trial) counts the ended targets (``n_ended``) but
+    keeps no records: memory stays flat however long the trial (~100 B a step otherwise).
     """
 
-    def __init__(self, targets, step_cap: int, settle: bool, start_xy: tuple[float, float]):
+    def __init__(self, targets, step_cap: int, settle: bool, start_xy: tuple[float, float],
+                 keep_records: bool = True):
         self._targets = iter(targets)
         self.step_cap = step_cap
         self.settle = settle
+        self.keep_records = keep_records
+        self.n_ended = 0
         self.records: list[TargetRecord] = []
         self.current: TargetRecord | None = None
         self._prev_xy = start_xy
@@ -97,14 +103,16 @@ class TargetSequence:
             self.current, self.done = None, True
             return
         l = math.dist(self._prev_xy, (tx, ty))
-        self.current = TargetRecord(len(self.records), float(tx), float(ty), l)
+        self.current = TargetRecord(self.n_ended, float(tx), float(ty), l)
         self._prev_xy = (tx, ty)
         self._ending = False
 
     def _finish(self, stopped: bool, error: float, reason: str) -> None:
         rec = self.current
         rec.stopped, rec.final_error_m, rec.reason = stopped, error, reason
-        self.records.append(rec)
+        self.n_ended += 1
+        if self.keep_records:
+            self.records.append(rec)
         if self.on_end is not None:
             self.on_end(rec)
         self._next()

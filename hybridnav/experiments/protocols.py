@@ -89,7 +89,8 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
         targets = uniform_targets(streams[STREAM_TARGETS], t.region)
     else:
         targets = around_targets(streams[STREAM_TARGETS], t.around_distance_m, pose_box)
-    mission = TargetSequence(targets, t.step_cap, settle=False, start_xy=world.start.xy)
+    mission = TargetSequence(targets, t.step_cap, settle=False, start_xy=world.start.xy,
+                             keep_records=False)
     meta = {"method": method, "seed": seed, "config": cfg.as_dict()}
     paths = []
     snaps = cfg.snapshot_steps()
@@ -110,7 +111,7 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
                         bar.update(target_step - done)
                     done = target_step
                 p = out_dir / f"snap_{target_step:06d}.npz"
-                ekm.save(p, {**meta, "targets_done": len(mission.records)})
+                ekm.save(p, {**meta, "targets_done": mission.n_ended})
                 paths.append(p)
         finally:
             if bar is not None:
