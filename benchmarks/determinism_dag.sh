@@ -28,6 +28,7 @@ run_copy() {
     mkdir -p "$dst"
     cp "$ROOT/Snakefile" "$dst/"
     cp -r "$ROOT/workflow" "$ROOT/configs" "$dst/"
+    [ -d "$ROOT/docs" ] && cp -r "$ROOT/docs" "$dst/"   # REPORT.md includes docs/findings.md
     [ -e "$ROOT/profiles" ] && cp -P "$ROOT/profiles" "$dst/profiles"
     local t0=$SECONDS
     # The final `check` job may fail on a small config's metrics (it is a real check);

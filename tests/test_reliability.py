@@ -62,8 +62,9 @@ def copy_tree(dst: Path) -> Path:
     top-level ``profiles`` link through which Snakemake finds the default profile)."""
     dst.mkdir(parents=True, exist_ok=True)
     shutil.copy(ROOT / "Snakefile", dst / "Snakefile")
-    for d in ("workflow", "configs"):
-        shutil.copytree(ROOT / d, dst / d)
+    for d in ("workflow", "configs", "docs"):
+        if (ROOT / d).is_dir():
+            shutil.copytree(ROOT / d, dst / d)
     link = ROOT / "profiles"
     if link.is_symlink():
         os.symlink(os.readlink(link), dst / "profiles")
