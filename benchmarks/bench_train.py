@@ -48,8 +48,20 @@ def measure(config=DEFAULT_CONFIG, steps: int | None = None, method: str = "indi
             ekm, _ = EKM.load(p)
             targets += len(protocols.evaluate(cfg, ekm))
         t2, c2 = time.perf_counter(), time.process_time()
+        # the same trial again, logged to MCAP (training.log_every), for the logging cost
+        from hybridnav.experiments.logging import training_logger_factory
+
+        log_path = Path(tmp) / "train.mcap"
+        t3 = time.perf_counter()
+        protocols.train(cfg, method, seed, Path(tmp) / "logged", show_progress=False,
+                        logger_factory=training_logger_factory(log_path, cfg, method, seed))
+        logged_s = time.perf_counter() - t3
+        log_mb = log_path.stat().st_size / 1e6 if log_path.exists() else float("nan")
     train_s, eval_s = t1 - t0, t2 - t1
     return {
+        "train_logged_s": logged_s,
+        "logging_overhead": logged_s / train_s - 1.0,
+        "log_mb": log_mb,
         "steps": n,
         "method": method,
         "train_s": train_s,
@@ -72,6 +84,8 @@ def report(r: dict) -> str:
         f"evaluate: {r['evaluations']} snapshots x {r['eval_targets'] // max(r['evaluations'], 1)} "
         f"targets in {r['eval_s']:.1f} s ({r['eval_s_each']:.2f} s each)",
         f"total: {r['total_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU (bar: < 60 s for 100k steps + 11 evaluations)",
+        f"logged to MCAP: {r['train_logged_s']:.1f} s, overhead {100 * r['logging_overhead']:.1f} % "
+        f"(bar < 15 %), log {r['log_mb']:.1f} MB (bar < 50 MB for 100k steps)",
     ])
 
 

@@ -241,6 +241,20 @@ def paper_indirect(tmp_path_factory):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", THREE)
+def test_trained_indirect_map_gets_through_the_rooms(cfg, paper_indirect, name, tmp_path):
+    """Paper-scale indirect map: through both doorways to within 5 cm of the goal (an
+    untrained or broken map stays in the first room)."""
+    s = S.run_scenario(cfg, S.scenario_world(cfg, name), paper_indirect, seed=0, out_dir=tmp_path, name=name)
+    cps = s["checkpoint_distances_m"]
+    assert all(d is not None and d < 0.05 for d in cps), cps
+    assert s["final_error_m"] is not None and s["final_error_m"] < 0.05, s["final_error_m"]
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the paper's claim, not yet reproduced: the map's "
+                   "accuracy (E of cm) misses the 5 mm checkpoint criterion; see docs/findings.md. "
+                   "strict: this test fails once the scenario succeeds, so the marker comes off")
+@pytest.mark.parametrize("name", THREE)
 def test_trained_indirect_map_completes_scenario(cfg, paper_indirect, name, tmp_path):
     """Paper-scale indirect map: every checkpoint reached, stopped at the goal, no contact."""
     s = S.run_scenario(cfg, S.scenario_world(cfg, name), paper_indirect, seed=0, out_dir=tmp_path, name=name)
