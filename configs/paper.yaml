@@ -31,8 +31,8 @@ ekm:
   gamma_alpha: 1.0          # [1/rad^2] Eq. 3
   gamma_d: 100.0            # [1/m^2] Eq. 3 (search: 100 beat 400 on validation E and T)
   alpha_tolerance_rad: 0.05 # [rad] Eq. 4: A(alpha) = within this of the best direction match
-  eta_start: 0.3            # learning rate, exponential decay to eta_end over schedule_steps
-  eta_end: 0.02
+  eta_start: 0.05           # learning rate, exponential decay to eta_end over schedule_steps;
+  eta_end: 0.005            # low rates keep the map from drifting (search phase C)
   sigma_start: 0.7          # Gaussian neighbourhood width [lattice units], same decay;
                             # wider starts collapse every d_i to small moves (DESIGN.md §9)
   sigma_end: 0.3
