@@ -287,3 +287,15 @@ def run_main(fn, argv=None) -> int:
         print(f"hybridnav: error: {e}", file=sys.stderr)
         return e.exit_code
     return 0
+
+
+def aggregate_main(n: int, doc: str, make, argv=None) -> int:
+    """main() of a figure drawn from the aggregate tables alone (``--aggregate DIR``)."""
+
+    def body(argv):
+        p = parser(n, doc)
+        p.add_argument("--aggregate", default="results/aggregate")
+        a = p.parse_args(argv)
+        make(a.aggregate, a.out)
+
+    return run_main(body, argv)

@@ -9,11 +9,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from hybridnav.figures.common import (
+    aggregate_main,
     figure,
     method_order,
-    parser,
     read_csv,
-    run_main,
     savefig,
     style_of,
 )
@@ -66,13 +65,7 @@ def make(aggregate: str | Path, out_dir: str | Path) -> dict:
 
 
 def main(argv=None) -> int:
-    def body(argv):
-        p = parser(N, __doc__.splitlines()[0])
-        p.add_argument("--aggregate", default="results/aggregate")
-        a = p.parse_args(argv)
-        make(a.aggregate, a.out)
-
-    return run_main(body, argv)
+    return aggregate_main(N, __doc__.splitlines()[0], make, argv)
 
 
 if __name__ == "__main__":

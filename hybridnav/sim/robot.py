@@ -249,6 +249,7 @@ class Simulation:
         noise = self.noise_factors(n)
         for i in range(n):
             # motor model (the homeostatic level): acceleration limit, then noise
+            # (kinematics.ramp, inlined: this loop runs 6.4 million times a trial)
             if vl != tl:
                 vl = min(tl, vl + dv) if vl < tl else max(tl, vl - dv)
             if vr != tr:

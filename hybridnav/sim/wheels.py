@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import pybullet as pb
 
+from hybridnav.sim.kinematics import ramp
 from hybridnav.sim.world import yaw_quat
 
 GRAVITY_M_S2 = 9.81
@@ -156,10 +157,7 @@ def step_wheels(sim, n: int = 1) -> None:
     noise = sim.noise_factors(n)
     for i in range(n):
         # motor model: acceleration limit, then the noise (as the planar path)
-        if vl != tl:
-            vl = min(tl, vl + dv) if vl < tl else max(tl, vl - dv)
-        if vr != tr:
-            vr = min(tr, vr + dv) if vr < tr else max(tr, vr - dv)
+        vl, vr = ramp(vl, tl, dv), ramp(vr, tr, dv)
         if noise is not None:
             nl, nr = noise[2 * i], noise[2 * i + 1]
         al, ar = vl * nl, vr * nr
