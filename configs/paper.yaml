@@ -31,8 +31,8 @@ ekm:
   gamma_alpha: 1.0          # [1/rad^2] Eq. 3
   gamma_d: 100.0            # [1/m^2] Eq. 3 (search: 100 beat 400 on validation E and T)
   alpha_tolerance_rad: 0.05 # [rad] Eq. 4: A(alpha) = within this of the best direction match
-  eta_start: 0.05           # learning rate, exponential decay to eta_end over schedule_steps;
-  eta_end: 0.005            # low rates keep the map from drifting (search phase C)
+  eta_start: 0.1            # learning rate, exponential decay to eta_end over schedule_steps;
+  eta_end: 0.01             # (search phases C-D, benchmarks/tune_ekm_results.md)
   sigma_start: 0.7          # Gaussian neighbourhood width [lattice units], same decay;
                             # wider starts collapse every d_i to small moves (DESIGN.md §9)
   sigma_end: 0.3
@@ -44,7 +44,12 @@ ekm:
 training:
   steps: 100000             # target-reaching steps of 1.024 s (§3.1)
   snapshot_every: 10000     # a frozen map is tested every 10,000 steps (§3.1)
-  region: [-0.5, -0.5, 0.5, 0.5]  # [m] training checkpoints uniform in this square
+  region: [-0.5, -0.5, 0.5, 0.5]  # [m] used when checkpoints: region
+  # Training checkpoints drawn around the robot (bearing uniform, distance uniform in
+  # around_distance_m from where the robot is): a map that drives off cannot run away
+  # from its training data (search phase D: no seed diverged, "region" let some run off).
+  checkpoints: around_robot
+  around_distance_m: [0.0, 0.5]   # [m]
   step_cap: 30              # steps before an unreached training checkpoint is replaced
   exploration_noise_units: 0.0    # not in the paper: N(0, s^2) added to c_p while training
                             # (off; 2.0 was tried in the search, see tune_ekm_results.csv)
