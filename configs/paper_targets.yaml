@@ -30,14 +30,14 @@ bands:
     of: [direct.E_final_m, indirect.E_final_m]
     paper: 2.6667
     min: 1.8
-    strict: false
+    strict: true
   - name: E_stabilised_indirect
     claim: "E stabilised by 50k steps, indirect: |E(50k) - E(100k)| <= 0.3 E(100k)"
     measure: rel_change
     of: [indirect.E_50k_m, indirect.E_final_m]
     paper: null
     max: 0.3
-    strict: false
+    strict: true
   - name: E_stabilised_direct
     claim: "E stabilised by 50k steps, direct: |E(50k) - E(100k)| <= 0.3 E(100k)"
     measure: rel_change
@@ -58,7 +58,7 @@ bands:
     of: [indirect.P_10mm, direct.P_10mm]
     paper: null
     gt: 0.0
-    strict: false
+    strict: true
   - name: T_10mm_indirect
     claim: "T(10 mm) after training, indirect: about 9 steps/m"
     measure: value
@@ -81,7 +81,7 @@ bands:
     of: [direct.T_10mm, indirect.T_10mm]
     paper: 1.9444
     min: 1.4
-    strict: false
+    strict: true
   - name: d_max_indirect_gt_direct
     claim: "Fig. 6: the largest d_i is larger for indirect than direct (0.16 m vs 0.11 m)"
     measure: diff

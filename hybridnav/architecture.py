@@ -173,7 +173,7 @@ class CheckpointMission:
         self.pending: list[CheckpointRecord] = []
         self.done = False
         self.stopped_at_goal = False
-        self.on_reached = None  # callback(index_in_executed_order, record)
+        self.on_reached = None  # callback(index_in_executed_order, record): reached or given up
         self.set_checkpoints(checkpoints, 0.0)
 
     @property
@@ -222,6 +222,8 @@ class CheckpointMission:
         elif arch.tr_ticks > 1:  # stuck short of an intermediate checkpoint: give it up
             cur.ended_at_s = arch.sim.t
             self.pending.pop(0)
+            if self.on_reached is not None:
+                self.on_reached(len([c for c in self.executed() if c.ended_at_s is not None]) - 1, cur)
 
 
 # ---------------------------------------------------------------------- the architecture
@@ -312,8 +314,15 @@ class Architecture:
             self.logger.log_event(self.sim.t, level, kind, message)
 
     def _on_checkpoint(self, i: int, rec: CheckpointRecord) -> None:
-        self.event("checkpoint_reached", f"checkpoint {i} reached at ({rec.x:.3f}, {rec.y:.3f})",
-                   index=i, x=rec.x, y=rec.y)
+        """The robot moves on from checkpoint i (reached, or given up when it stopped short):
+        door triggers "after checkpoint i" fire now, while it heads for the next one."""
+        if rec.reached:
+            self.event("checkpoint_reached", f"checkpoint {i} reached at ({rec.x:.3f}, {rec.y:.3f})",
+                       index=i, x=rec.x, y=rec.y)
+        else:
+            self.event("checkpoint_given_up", f"checkpoint {i} at ({rec.x:.3f}, {rec.y:.3f}) given up: "
+                       f"stopped {rec.closest_m * 1000:.1f} mm short", level="WARNING",
+                       index=i, x=rec.x, y=rec.y)
         for name, open_ in self._door_triggers.get(i, []):
             self._set_door(name, open_)
 

@@ -152,8 +152,9 @@ class Door:
     """A door filling a gap in wall ``wall`` from ``from`` to ``to``.
 
     ``open`` is its state at t = 0. It toggles at ``toggle_at_s`` (simulated time) or when
-    the robot reaches checkpoint number ``toggle_after_checkpoint`` (0-based), whichever is
-    given. The world model tells the planner of the change (a replan).
+    the robot moves on from checkpoint number ``toggle_after_checkpoint`` (0-based; reached,
+    or given up when it stopped short), whichever is given. The world model tells the
+    planner of the change (a replan).
     """
 
     name: str

@@ -42,6 +42,8 @@ class InverseKinematicsMap:
 
     def control(self, alpha, d):
         r = self.robot
+        if d < 0.002:  # within 2 mm: stop (turning to face a point under the robot never ends)
+            return np.zeros(2), 0
         if abs(alpha) > self.turn:
             v, w = 0.0, alpha / self.T
         else:
