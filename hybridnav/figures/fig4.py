@@ -48,17 +48,22 @@ def make(aggregate: str | Path, out_dir: str | Path) -> dict:
                     color=st["color"], linewidth=0.4, alpha=0.45)
             seeds[str(int(seed))] = {"snapshot_step": g["snapshot_step"].astype(int).tolist(),
                                      "E_m": g["E_m"].tolist()}
-        ax.fill_between(x, mean - std, mean + std, color=st["color"], alpha=0.18, linewidth=0)
+        # spread: min-max over seeds (mean ± std would go below zero on the log axis)
+        lo = s["E_min_m"].to_numpy(float) if "E_min_m" in s else mean - std
+        hi = s["E_max_m"].to_numpy(float) if "E_max_m" in s else mean + std
+        ax.fill_between(x, lo, hi, color=st["color"], alpha=0.18, linewidth=0)
         ax.plot(x, mean, color=st["color"], linestyle=st["linestyle"], marker=st["marker"], markersize=2.5,
                 label=m)
         numbers["methods"][m] = {
             "snapshot_step": s["snapshot_step"].astype(int).tolist(),
-            "E_mean_m": mean, "E_std_m": std, "n_seeds": s["n_seeds"].astype(int).tolist(),
+            "E_mean_m": mean, "E_std_m": std, "E_min_m": lo, "E_max_m": hi,
+            "n_seeds": s["n_seeds"].astype(int).tolist(),
             "seeds": seeds,
         }
     ax.set_xlabel(f"time steps (×{STEP_UNIT:,})")
-    ax.set_ylabel("E (m)")
-    ax.set_ylim(bottom=0)
+    # log scale: untrained maps (and any that drive off) are metres off, trained ones mm
+    ax.set_yscale("log")
+    ax.set_ylabel("E (m, log scale)")
     ax.set_xlim(left=0)
     ax.legend(frameon=False)
     return savefig(fig, out_dir, N, numbers)
