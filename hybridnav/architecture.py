@@ -346,6 +346,8 @@ class Architecture:
             if [tuple(map(float, c)) for c in cps] == old:
                 return
             self.mission.set_checkpoints(cps, self.sim.t)
+            if self.watch_started:  # the old target's closest approach must not carry over
+                self._watch_current()
         self.replans += 1
         self.event("replan", "new checkpoints " + ", ".join(f"({x:.3f}, {y:.3f})" for x, y in cps),
                    checkpoints=[list(map(float, c)) for c in cps])
@@ -402,8 +404,11 @@ class Architecture:
             self.tick_log.append(sim.t)
         if self.logger is not None:
             self.logger.log_target_reaching(sim.t, self, target, applied)
-        # watch the current target's closest approach during the coming step
-        cur = self.mission.current
+        self._watch_current()
+
+    def _watch_current(self) -> None:
+        """Track the current target's closest approach from now on (at every physics step)."""
+        sim, cur = self.sim, self.mission.current
         if cur is None:
             sim.watch, sim.watch_min, self.watch_started = None, math.inf, False
         else:

@@ -107,6 +107,23 @@ def test_u_p_is_computed_toward_the_new_checkpoint(cfg):
         assert arch.u_p == pytest.approx(bearing_distance(*sim.pose, *new))
 
 
+def test_replan_watches_the_new_checkpoint_from_the_moment_it_is_handed_out(cfg):
+    """After a replan mid-step, the new checkpoint's closest approach is measured to the new
+    point, not carried over from the old target (which was half a metre away)."""
+    robot, world = cfg.load_robot(), cfg.load_train_world()
+    with Simulation(world, robot, np.random.default_rng(2)) as sim:
+        mission = CheckpointMission([(0.4, 0.3)], 0.005)
+        arch = _arch(cfg, sim, mission)
+        arch.run(time_limit_s=1.5, stop_when_done=False)
+        here = (sim.x + 0.01, sim.y)
+        arch.planner = lambda start, closed: [here]
+        arch.replan()
+        assert arch.replans == 1 and mission.current.x == here[0]
+        arch.run(time_limit_s=2.048 - sim.t, stop_when_done=False)  # through the next tick
+        assert mission.history[0].replaced
+        assert mission.current.closest_m < 0.02, mission.current.closest_m
+
+
 def test_fusion_without_obstacles_is_beta_c_p(cfg):
     """Eq. 10 in the deployed path: no obstacle in IR range -> c_o = 0 -> c = round(0.8 c_p)."""
     robot, world = cfg.load_robot(), cfg.load_train_world()
