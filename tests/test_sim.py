@@ -255,6 +255,22 @@ def test_robot_stops_at_wall_and_counts_one_contact(quiet, dynamics):
         assert s.contacts == 2
 
 
+def test_contacts_name_the_box_or_cylinder_they_are_with(quiet):
+    from hybridnav.params import Box, Cylinder
+
+    world = WorldConfig(name="objects", bounds=(-1.0, -1.0, 1.0, 1.0), walls=[],
+                        boxes=[Box(name="crate", center=(0.2, 0.0), size=(0.04, 0.04))],
+                        cylinders=[Cylinder(name="post", center=(-0.2, 0.0), radius_m=0.02)])
+    with sim_of(world, quiet) as s:
+        s.command(20, 20)
+        s.step(200)
+        assert s.x == pytest.approx(0.18 - quiet.body_radius_m, abs=1e-3)
+        s.command(-20, -20)
+        s.step(400)
+        assert s.x == pytest.approx(-0.18 + quiet.body_radius_m, abs=1e-3)
+        assert [body for _, body in s.contact_events] == ["crate", "post"]
+
+
 def test_no_tunnelling_through_thin_wall_at_top_speed(quiet):
     t = 0.002  # thinner than one step at top speed (2.56 mm)
     face = 0.1

@@ -309,7 +309,9 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
     ``stopped_at_goal``: the robot stopped while pursuing the goal and rests within
     ``checkpoint_reach_m`` of it (``stopped_pursuing_goal``: stopped, anywhere).
     ``success``: every checkpoint reached (within checkpoint_reach_m), stopped at the goal,
-    no contact with walls or obstacles.
+    no contact with walls or obstacles. ``contacts_by_body`` counts contacts by what was
+    touched: ``walls`` (all walls together), and each box, cylinder, door and moving
+    obstacle by its name in the world file.
     """
     executed = mission.executed()
     gx, gy = world.goal

@@ -68,45 +68,23 @@ class Arena:
         self.client = client
         c = client
         h = world.wall_height_m
-        shapes, halves, radii, lengths, positions, orientations = [], [], [], [], [], []
-        for w in world.walls:
-            pos, half, q = segment_box(w.from_, w.to, w.thickness_m, h)
-            shapes.append(pb.GEOM_BOX)
-            halves.append(half)
-            radii.append(0.0)
-            lengths.append(0.0)
-            positions.append(pos)
-            orientations.append(q)
+        # The walls are one static body (a compound shape, "walls"); every enabled box and
+        # cylinder is a static body of its own, so contacts and clearances name it.
+        walls = [(pb.GEOM_BOX, half, pos, q)
+                 for pos, half, q in (segment_box(w.from_, w.to, w.thickness_m, h) for w in world.walls)]
+        self.static_body = self._static(walls)
+        self.obstacles: dict[str, int] = {}
         for b in world.boxes:
-            if not world.is_enabled(b):
-                continue
-            shapes.append(pb.GEOM_BOX)
-            halves.append((0.5 * b.size[0], 0.5 * b.size[1], 0.5 * h))
-            radii.append(0.0)
-            lengths.append(0.0)
-            positions.append((b.center[0], b.center[1], 0.5 * h))
-            orientations.append(yaw_quat(math.radians(b.yaw_deg)))
+            if world.is_enabled(b):
+                half = (0.5 * b.size[0], 0.5 * b.size[1], 0.5 * h)
+                pos = (b.center[0], b.center[1], 0.5 * h)
+                self.obstacles[b.name] = self._static(
+                    [(pb.GEOM_BOX, half, pos, yaw_quat(math.radians(b.yaw_deg)))])
         for cy in world.cylinders:
-            if not world.is_enabled(cy):
-                continue
-            shapes.append(pb.GEOM_CYLINDER)
-            halves.append((0.0, 0.0, 0.0))
-            radii.append(cy.radius_m)
-            lengths.append(h)
-            positions.append((cy.center[0], cy.center[1], 0.5 * h))
-            orientations.append(IDENTITY)
-        self.static_body: int | None = None
-        if shapes:
-            shape = pb.createCollisionShapeArray(
-                shapeTypes=shapes,
-                halfExtents=halves,
-                radii=radii,
-                lengths=lengths,
-                collisionFramePositions=positions,
-                collisionFrameOrientations=orientations,
-                physicsClientId=c,
-            )
-            self.static_body = pb.createMultiBody(0.0, shape, physicsClientId=c)
+            if world.is_enabled(cy):
+                pos = (cy.center[0], cy.center[1], 0.5 * h)
+                self.obstacles[cy.name] = self._static(
+                    [(pb.GEOM_CYLINDER, (cy.radius_m, h), pos, IDENTITY)])
         self.doors: dict[str, DoorBody] = {}
         for d in world.doors:
             if not world.is_enabled(d):
@@ -130,9 +108,27 @@ class Arena:
         self.mover_speed_max = max((m.spec.speed_m_s for m in self.movers), default=0.0)
         self.place_movers(0.0)
 
+    def _static(self, parts) -> int | None:
+        """One static body from (shape type, size, position, orientation) parts; a box's size
+        is its half extents, a cylinder's (radius, length)."""
+        if not parts:
+            return None
+        types = [t for t, *_ in parts]
+        shape = pb.createCollisionShapeArray(
+            shapeTypes=types,
+            halfExtents=[sz if t == pb.GEOM_BOX else (0.0, 0.0, 0.0) for t, sz, *_ in parts],
+            radii=[sz[0] if t == pb.GEOM_CYLINDER else 0.0 for t, sz, *_ in parts],
+            lengths=[sz[1] if t == pb.GEOM_CYLINDER else 0.0 for t, sz, *_ in parts],
+            collisionFramePositions=[pos for *_, pos, _ in parts],
+            collisionFrameOrientations=[q for *_, q in parts],
+            physicsClientId=self.client,
+        )
+        return pb.createMultiBody(0.0, shape, physicsClientId=self.client)
+
     @property
     def has_obstacles(self) -> bool:
-        return self.static_body is not None or bool(self.doors) or bool(self.movers)
+        return (self.static_body is not None or bool(self.obstacles) or bool(self.doors)
+                or bool(self.movers))
 
     def set_door(self, name: str, open_: bool) -> None:
         d = self.doors[name]
@@ -152,12 +148,14 @@ class Arena:
 
     def obstacle_bodies(self) -> list[int]:
         out = [] if self.static_body is None else [self.static_body]
+        out += list(self.obstacles.values())
         out += [d.body for d in self.doors.values() if not d.open]
         out += [m.body for m in self.movers]
         return out
 
     def body_names(self) -> dict[int, str]:
         names = {} if self.static_body is None else {self.static_body: "walls"}
+        names.update({body: name for name, body in self.obstacles.items()})
         names.update({d.body: d.name for d in self.doors.values()})
         names.update({m.body: m.spec.name for m in self.movers})
         return names
