@@ -5,7 +5,7 @@ message (3 N messages; default N = 100,000 as in a training run), optionally plu
 /sensors/ir scan every step (--scan), and reports wall time, messages/s, microseconds per
 message and compressed bytes per message.
 
-    python benchmarks/bench_recording.py [--steps 100000] [--scan] [--out FILE]
+    python benchmarks/bench_recording.py [--steps 100000] [--scan] [--step-api] [--out FILE]
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from hybridnav.recording import Recorder, provenance  # noqa: E402
 IR_ANGLES = [math.radians(a) for a in (-90, -45, -10, 10, 45, 90, 170, -170)]
 
 
-def run(steps: int, out: Path, scan: bool, dt: float = 0.01) -> dict[str, float]:
+def run(steps: int, out: Path, scan: bool, dt: float = 0.01, step_api: bool = False) -> dict[str, float]:
     x = y = th = 0.0
     n_msgs = 0
     t0 = time.perf_counter()
@@ -41,18 +41,24 @@ def run(steps: int, out: Path, scan: bool, dt: float = 0.01) -> dict[str, float]
             th += w * dt
             alpha = math.atan2(1.0 - y, 1.0 - x) - th
             d = math.hypot(1.0 - x, 1.0 - y)
-            rec.controller(t, {
-                "u_p": [alpha, d],
-                "winner": k % 97,
-                "winner_w": [alpha + 0.01, d - 0.02],
-                "winner_M": [[0.1, 0.2], [0.3, 0.4]],
-                "c_p": [vl, vr],
-                "c_o": [0.0, 0.001 * (k % 7)],
-                "c": [vl, vr + 0.001 * (k % 7)],
-                "wheel_speeds_m_s": [vl, vr],
-            })
-            rec.pose(t, x, y, th)
-            rec.frame_transform(t, x, y, th)
+            if step_api:  # what a logged training step calls (batched formatting)
+                rec.pose_and_controller(t, x, y, th, (alpha, d), k % 97, [vl, vr],
+                                        [0.0, 0.001 * (k % 7)], [vl, vr + 0.001 * (k % 7)],
+                                        (vl, vr), [alpha + 0.01, d - 0.02],
+                                        [[0.1, 0.2], [0.3, 0.4]], None)
+            else:
+                rec.controller(t, {
+                    "u_p": [alpha, d],
+                    "winner": k % 97,
+                    "winner_w": [alpha + 0.01, d - 0.02],
+                    "winner_M": [[0.1, 0.2], [0.3, 0.4]],
+                    "c_p": [vl, vr],
+                    "c_o": [0.0, 0.001 * (k % 7)],
+                    "c": [vl, vr + 0.001 * (k % 7)],
+                    "wheel_speeds_m_s": [vl, vr],
+                })
+                rec.pose(t, x, y, th)
+                rec.frame_transform(t, x, y, th)
             n_msgs += 3
             if scan:
                 rec.laser_scan(t, x, y, th, [0.01 * (i + 1) for i in range(8)], IR_ANGLES,
@@ -78,11 +84,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=100_000)
     ap.add_argument("--scan", action="store_true", help="also write one IR scan per step")
     ap.add_argument("--out", type=Path, default=None, help="keep the file here")
+    ap.add_argument("--step-api", action="store_true",
+                    help="write each step with Recorder.pose_and_controller (as a training log)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp) / "bench.mcap"
-        r = run(args.steps, out, args.scan)
+        r = run(args.steps, out, args.scan, step_api=args.step_api)
         what = "controller + pose + tf" + (" + ir scan" if args.scan else "")
+        what += ", pose_and_controller" if args.step_api else ", one call per message"
         print(f"{r['messages']:,} messages ({what}, {r['steps']:,} steps) in "
               f"{r['seconds']:.2f} s (loop {r['loop_seconds']:.2f} s)")
         print(f"  {r['messages_per_s']:,.0f} messages/s, {r['us_per_message']:.2f} us/message")

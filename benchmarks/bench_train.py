@@ -2,7 +2,9 @@
 
 Times ``protocols.train`` (default: the config's ``training.steps``, 100,000 in the
 paper's config) and then ``protocols.evaluate`` on each of its snapshots (11 for 100k
-steps every 10k). Bar: under 60 s for 100k steps and 11 evaluations.
+steps every 10k). Bar: under 60 s for 100k steps and 11 evaluations. Then the same trial
+logged to MCAP, for the log's size (bar < 50 MB), and the logging overhead (bar < 15 %)
+as the median over interleaved pairs of 10,000-step runs without and with the log.
 
     python benchmarks/bench_train.py [--config configs/paper.yaml] [--steps N] [--method M] [--json]
 """
@@ -12,6 +14,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import statistics
 import sys
 import tempfile
 import time
@@ -25,7 +28,7 @@ DEFAULT_CONFIG = ROOT / "configs" / "paper.yaml"
 
 
 def measure(config=DEFAULT_CONFIG, steps: int | None = None, method: str = "indirect",
-            seed: int = 0) -> dict:
+            seed: int = 0, pairs: int = 5, pair_steps: int = 10_000) -> dict:
     from hybridnav.control.ekm import EKM
     from hybridnav.errors import UserError
     from hybridnav.experiments import protocols
@@ -48,7 +51,7 @@ def measure(config=DEFAULT_CONFIG, steps: int | None = None, method: str = "indi
             ekm, _ = EKM.load(p)
             targets += len(protocols.evaluate(cfg, ekm))
         t2, c2 = time.perf_counter(), time.process_time()
-        # the same trial again, logged to MCAP (training.log_every), for the logging cost
+        # the same trial again, logged to MCAP (training.log_every): the log's size
         from hybridnav.experiments.logging import training_logger_factory
 
         log_path = Path(tmp) / "train.mcap"
@@ -57,10 +60,28 @@ def measure(config=DEFAULT_CONFIG, steps: int | None = None, method: str = "indi
                         logger_factory=training_logger_factory(log_path, cfg, method, seed))
         logged_s = time.perf_counter() - t3
         log_mb = log_path.stat().st_size / 1e6 if log_path.exists() else float("nan")
+        # The logging cost: one run against another differs by up to +-10 % on a shared
+        # (virtual) machine, so it is the median over interleaved pairs of shorter runs,
+        # unlogged then logged, in CPU time.
+        pair_cfg = dataclasses.replace(cfg, training=dataclasses.replace(
+            cfg.training, steps=min(n, pair_steps), snapshot_every=min(n, pair_steps)))
+        ratios = []
+        for i in range(pairs):
+            times = []
+            for factory in (None, training_logger_factory(Path(tmp) / f"p{i}.mcap", pair_cfg,
+                                                          method, seed)):
+                c = time.process_time()
+                protocols.train(pair_cfg, method, seed, Path(tmp) / f"pair{i}", show_progress=False,
+                                logger_factory=factory)
+                times.append(time.process_time() - c)
+            ratios.append(times[1] / times[0] - 1.0)
     train_s, eval_s = t1 - t0, t2 - t1
     return {
         "train_logged_s": logged_s,
-        "logging_overhead": logged_s / train_s - 1.0,
+        "logging_overhead_single_run": logged_s / train_s - 1.0,
+        "logging_overhead": statistics.median(ratios) if ratios else float("nan"),
+        "logging_overhead_pairs": ratios,
+        "pair_steps": min(n, pair_steps),
         "log_mb": log_mb,
         "steps": n,
         "method": method,
@@ -84,8 +105,11 @@ def report(r: dict) -> str:
         f"evaluate: {r['evaluations']} snapshots x {r['eval_targets'] // max(r['evaluations'], 1)} "
         f"targets in {r['eval_s']:.1f} s ({r['eval_s_each']:.2f} s each)",
         f"total: {r['total_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU (bar: < 60 s for 100k steps + 11 evaluations)",
-        f"logged to MCAP: {r['train_logged_s']:.1f} s, overhead {100 * r['logging_overhead']:.1f} % "
-        f"(bar < 15 %), log {r['log_mb']:.1f} MB (bar < 50 MB for 100k steps)",
+        f"logged to MCAP: {r['train_logged_s']:.1f} s ({100 * r['logging_overhead_single_run']:+.1f} % "
+        f"in this one run), log {r['log_mb']:.1f} MB (bar < 50 MB for 100k steps)",
+        f"logging overhead: {100 * r['logging_overhead']:.1f} % (bar < 15 %), median CPU-time "
+        f"ratio of {len(r['logging_overhead_pairs'])} interleaved pairs of {r['pair_steps']:,}-step "
+        f"runs: " + ", ".join(f"{100 * x:.1f}" for x in r["logging_overhead_pairs"]),
     ])
 
 

@@ -241,7 +241,8 @@ class Architecture:
         train: apply Eqs. 6-8 after every target-reaching step.
         exploration_units: std of Gaussian noise added to c_p while training.
         planner: callable(start_xy, closed_doors) -> checkpoints, or None (decapitated).
-        recorder: optional hybridnav.recording.Recorder-like logger (see RunLogger).
+        logger: optional run logger (hybridnav.experiments.logging.RunLogger or one with
+            its methods); log_avoidance is skipped if its ``logs_avoidance`` is False.
     """
 
     def __init__(
@@ -272,6 +273,9 @@ class Architecture:
         self.v_definition = v_definition
         self.planner = planner
         self.logger = logger
+        # a logger may say it has no use for the avoidance ticks (8 calls per step saved)
+        self._log_avoidance = (logger.log_avoidance if logger is not None
+                               and getattr(logger, "logs_avoidance", True) else None)
         dt = sim.dt
         self.tr_period = period_steps(config.target_reaching_period_s, dt)
         self.av_period = period_steps(config.avoidance_period_s, dt)
@@ -360,8 +364,8 @@ class Architecture:
         self.sim.command(self.c[0], self.c[1])
         self.av_ticks += 1
         self.av_tick_log.append(self.sim.t) if self.av_ticks <= 4096 else None
-        if self.logger is not None:
-            self.logger.log_avoidance(self.sim.t, self, readings)
+        if self._log_avoidance is not None:
+            self._log_avoidance(self.sim.t, self, readings)
 
     def target_reaching_tick(self) -> None:
         sim = self.sim

@@ -38,11 +38,14 @@ DT = 0.01
 CONFIG = {"robot": {"radius_m": 0.0265, "dynamics": "planar"}, "dt_s": DT, "goals": [[1, 2]]}
 
 
-def _write_run(path: Path, chunk_size: int = 4096, steps: int = STEPS) -> dict[str, int]:
+def _write_run(path: Path, chunk_size: int = 4096, steps: int = STEPS,
+               fast: bool = True) -> dict[str, int]:
     """A synthetic run on every topic; returns the expected message count per topic."""
     counts = dict.fromkeys(TOPIC_SCHEMAS, 0)
     meta = {"config": CONFIG, "seed": 1234, **provenance()}
-    with Recorder(path, meta, chunk_size=chunk_size) as rec:
+    rec = Recorder(path, meta, chunk_size=chunk_size)
+    rec.fast = fast
+    with rec:
         rec.scene(0.0, [
             {"id": "wall-0", "kind": "cube", "x": 0.5, "y": 0.0, "yaw": 0.3,
              "size": [1.0, 0.02, 0.05], "color": [0.5, 0.5, 0.5, 1.0], "frame_id": "world"},
@@ -79,6 +82,16 @@ def _write_run(path: Path, chunk_size: int = 4096, steps: int = STEPS) -> dict[s
                 rec.scene(t, [{"id": "goal", "kind": "sphere", "x": 1.5, "y": 2.0,
                                "size": [0.02, 0.02, 0.02]}], deletions=["wall-0"])
                 counts["/scene"] += 1
+        # logged training steps (kept and written STEP_BATCH at a time), then one more message
+        for k in range(steps, steps + 2 * steps):
+            t = k * DT
+            rec.pose_and_controller(t, 0.001 * k, -0.002 * k, 0.01 * k, (0.3, 0.1 / k), k % 225,
+                                    [1.0 / k, 2.0], [0.0, -0.5], [0.8 / k, 1.6], (0.01, 0.02),
+                                    [0.1, 0.05], [[1.0 / 3, 2.0], [-k / 7.0, 0.5]], None)
+            for topic in ("/tf", "/robot/pose", "/controller"):
+                counts[topic] += 1
+        rec.log(3 * steps * DT, "INFO", "done")
+        counts["/log"] += 1
         rec.add_metadata("result", {"reached": True, "steps": steps, "note": "synthetic"})
     return counts
 
@@ -134,6 +147,44 @@ def test_validate_file_reports_bad_messages(tmp_path):
     assert any("/log message 0" in p for p in problems)
 
 
+def test_fast_message_path_writes_the_same_bytes_as_mcaps_writer(tmp_path):
+    """Recorder appends messages to the chunk itself (fast_add_message); the file must be
+    byte for byte what mcap's Writer.add_message writes, over several chunks."""
+    fast, slow = tmp_path / "fast.mcap", tmp_path / "slow.mcap"
+    _write_run(fast, chunk_size=2048, fast=True)
+    _write_run(slow, chunk_size=2048, fast=False)
+    assert fast.read_bytes() == slow.read_bytes()
+    with open(fast, "rb") as f:
+        assert sum(1 for r in StreamReader(f, emit_chunks=True).records if isinstance(r, Chunk)) > 5
+
+
+def test_controller_values_is_the_controller_message(tmp_path):
+    path = tmp_path / "c.mcap"
+    w, M, c = [0.25, 0.031], [[1.5, -2.0], [0.125, 3.0]], [4.0, -1.0]
+    base = {"u_p": [0.1, 0.02], "c_p": [3.0, 4.5], "c_o": [0.0, -1.25], "c": [2.4, 3.35],
+            "wheel_speeds_m_s": [0.019, 0.027]}
+    cases = [
+        ({**base, "winner": 7, "winner_w": w, "winner_M": M}, (7, w, M, None)),
+        ({**base, "winner": 3, "winner_w": w, "winner_c": c}, (3, w, None, c)),
+        ({**base, "winner": None}, (None, None, None, None)),
+        ({**base, "u_p": [float("nan"), 0.02], "winner": 1, "winner_w": w, "winner_M": M},
+         (1, w, M, None)),
+    ]
+    with Recorder(path) as rec:
+        for i, (state, (k, ww, mm, cc)) in enumerate(cases):
+            rec.controller(2.0 * i, state)
+            rec.controller_values(2.0 * i + 1.0, state["u_p"], k, state["c_p"], state["c_o"],
+                                  state["c"], state["wheel_speeds_m_s"], ww, mm, cc)
+    msgs = [json.loads(m.data) for _, _, m in make_reader(open(path, "rb")).iter_messages()]
+    assert len(msgs) == 2 * len(cases)
+    for a, b in zip(msgs[0::2], msgs[1::2], strict=True):
+        assert b["timestamp"]["sec"] == a["timestamp"]["sec"] + 1
+        a.pop("timestamp"), b.pop("timestamp")
+        assert a == b
+    assert msgs[6]["u_p"] == [None, 0.02]
+    assert validate_file(path) == []
+
+
 def test_channels_schemas_and_encodings(run):
     path, _ = run
     with open(path, "rb") as f:
@@ -180,7 +231,7 @@ def test_counts_match_summary_statistics(run):
     assert s["schemas"] == TOPIC_SCHEMAS
     assert s["topics"] == sorted(TOPIC_SCHEMAS)
     assert s["start_time_s"] == 0.0
-    assert s["end_time_s"] == pytest.approx((STEPS - 1) * DT)
+    assert s["end_time_s"] == pytest.approx(3 * STEPS * DT)  # the final /log message
 
 
 def test_metadata_round_trips(run):

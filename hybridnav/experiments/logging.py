@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from hybridnav.recording import Recorder, provenance
 
 WALL_RGBA = [0.35, 0.35, 0.38, 1.0]
@@ -87,16 +89,24 @@ class RunLogger:
         self._scene_ids = ids
 
     def _pose(self, t) -> None:
-        x, y, th = self.sim.pose
-        self.rec.frame_transform(t, x, y, th)
-        self.rec.pose(t, x, y, th)
+        self.rec.frame_transform_and_pose(t, *self.sim.pose)
 
-    def log_avoidance(self, t, arch, readings) -> None:
+    @property
+    def logs_avoidance(self) -> bool:
+        """Whether Architecture needs to call log_avoidance (not for a training log: contacts
+        are then logged, with their own times, at the target-reaching ticks)."""
+        return self.full
+
+    def _contacts_since(self) -> None:
         sim = self.sim
         if sim.contacts > self._contacts:
             for tc, name in sim.contact_events[self._contacts:]:
                 self.rec.log(tc, "WARNING", f"contact with {name}", name="contact")
             self._contacts = sim.contacts
+
+    def log_avoidance(self, t, arch, readings) -> None:
+        sim = self.sim
+        self._contacts_since()
         if not self.full:
             return
         self._pose(t)
@@ -122,6 +132,8 @@ class RunLogger:
         if self._n_tr == 0:
             self.log_world(t, arch)
         self._n_tr += 1
+        if not self.full:
+            self._contacts_since()
         records = getattr(arch.mission, "records", None)
         if records is not None and len(records) > self._records:
             for r in records[self._records:]:
@@ -132,20 +144,23 @@ class RunLogger:
         if (self._n_tr - 1) % self.every:
             return
         ekm, k = arch.ekm, arch.winner
-        state = {
-            "u_p": list(arch.u_p), "winner": int(k) if k >= 0 else None,
-            "c_p": [float(v) for v in arch.c_p], "c_o": [float(v) for v in arch.c_o],
-            "c": [float(v) for v in arch.c], "wheel_speeds_m_s": list(self.sim.wheel_speeds),
-        }
         if k >= 0:
-            state["winner_w"] = [float(v) for v in ekm.w[k]]
-            if ekm.method == "indirect":
-                state["winner_M"] = ekm.M[k].tolist()
-            else:
-                state["winner_c"] = [float(v) for v in ekm.c[k]]
-        self.rec.controller(t, state)
-        if not self.full:
-            self._pose(t)
+            w_k = ekm.w[k].tolist()
+            out_M = ekm.M[k].tolist() if ekm.method == "indirect" else None
+            out_c = ekm.c[k].tolist() if ekm.method != "indirect" else None
+        else:
+            k, w_k, out_M, out_c = None, None, None, None
+        values = (arch.u_p, k, _list(arch.c_p), _list(arch.c_o), _list(arch.c),
+                  self.sim.wheel_speeds, w_k, out_M, out_c)
+        if self.full:  # the pose is logged at every avoidance tick
+            self.rec.controller_values(t, *values)
+        else:
+            self.rec.pose_and_controller(t, *self.sim.pose, *values)
+
+
+def _list(a):
+    """An array as a Python list (the cheapest input of Recorder.controller_values)."""
+    return a.tolist() if isinstance(a, np.ndarray) else a
 
 
 def _metadata(cfg, **extra) -> dict:

@@ -14,6 +14,9 @@ File layout
   process leaves a ``.partial`` file with no summary: every chunk written before the kill is
   readable (the file is written without a user-space buffer) and
   :func:`hybridnav.recording.summarize` recovers them.
+* The messages of every step (``/tf``, ``/robot/pose`` from the typed helpers, and
+  ``/controller`` from :meth:`Recorder.controller_values`) write floats with 9
+  significant digits; all others in full.
 * A metadata record named ``"hybridnav"`` holds the caller's metadata (config, seed,
   versions, git revision); values that are not ``str`` are JSON encoded and their keys are
   listed, as a JSON list, under ``"_json_keys"`` so readers can decode exactly those.
@@ -36,10 +39,14 @@ import io
 import json
 import math
 import os
+import struct
 from collections.abc import Iterable, Mapping, Sequence
+from itertools import chain
 from pathlib import Path
 from typing import Any
 
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from hybridnav.recording.schemas_registry import TOPIC_SCHEMAS, has_timestamp, schema_bytes
@@ -67,15 +74,43 @@ _isfinite = math.isfinite
 _sin = math.sin
 _cos = math.cos
 
-# Pre-built message templates (tf and pose are written every step: keep them cheap).
+# Pre-built message templates for the messages of every step (tf, pose, controller): keep
+# them cheap. Their floats are written with 9 significant digits (_F): shortest-repr
+# formatting ("%r") costs 3x more, and 9 digits are a relative 1e-9 (10 nm at 1 m). Every other
+# message writes floats in full (repr).
+_F = "%.9g"
 _TF_TEMPLATE = (
     '{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"world","child_frame_id":"robot",'
     '"translation":{"x":%r,"y":%r,"z":0.0},"rotation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}'
-)
+).replace("%r", _F)
+_CONTROLLER_HEAD = '{"timestamp":{"sec":%d,"nsec":%d},"winner":%s,'
+_CONTROLLER_BODY = (
+    '"u_p":[%r,%r],"c_p":[%r,%r],"c_o":[%r,%r],"c":[%r,%r],"wheel_speeds_m_s":[%r,%r]'
+).replace("%r", _F)
+_CONTROLLER_TAILS = {
+    "w": ',"winner_w":[%r,%r]'.replace("%r", _F),
+    "M": ',"winner_M":[[%r,%r],[%r,%r]]'.replace("%r", _F),
+    "c": ',"winner_c":[%r,%r]'.replace("%r", _F),
+}
 _POSE_TEMPLATE = (
     '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"world","pose":{"position":'
     '{"x":%r,"y":%r,"z":0.0},"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}}'
-)
+).replace("%r", _F)
+# One logged training step (Recorder.pose_and_controller): /tf, /robot/pose, /controller,
+# each followed by NUL, keyed by which of winner_w, winner_M, winner_c the step has; and
+# how many values each takes. A batch of steps is formatted by one %-operation.
+_STEP_TEMPLATES: dict[tuple[bool, bool, bool], tuple[str, int]] = {}
+for _kind in ((False, False, False), (True, False, False), (True, True, False),
+              (True, False, True), (False, True, False), (False, False, True)):
+    _tail = ((_CONTROLLER_TAILS["w"] if _kind[0] else "")
+             + (_CONTROLLER_TAILS["M"] if _kind[1] else _CONTROLLER_TAILS["c"] if _kind[2] else ""))
+    _STEP_TEMPLATES[_kind] = (
+        _TF_TEMPLATE + "\0" + _POSE_TEMPLATE + "\0" + _CONTROLLER_HEAD + _CONTROLLER_BODY
+        + _tail + "}\0",
+        6 + 6 + 3 + 10 + 2 * _kind[0] + (4 if _kind[1] else 2 * _kind[2]),
+    )
+# a formatted batch is searched for these to find non-finite values: no template has them
+assert not any(w in t for t, _ in _STEP_TEMPLATES.values() for w in ("nan", "inf"))
 _SCAN_TEMPLATE = (
     '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"%s","pose":{"position":'
     '{"x":%r,"y":%r,"z":0.0},"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}},'
@@ -217,6 +252,130 @@ class _ScanLayout:
         self.zeros = ["0.0"] * self.nbins
 
 
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, 2 times
+_MESSAGE_OPCODE = 0x05
+STEP_BATCH = 256  # Recorder.pose_and_controller steps kept before they are written
+
+
+class _PackedMessageIndex(MessageIndex):
+    """A MessageIndex that writes its (time, offset) records in one struct call instead of
+    two small writes per message (the same bytes)."""
+
+    def write(self, stream) -> None:
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write2(self.channel_id)
+        n = len(self.records)
+        stream.write4(n * 16)
+        stream.write(struct.pack(f"<{2 * n}Q", *chain.from_iterable(self.records)))
+        stream.finish_record()
+
+
+def fast_add_message(writer: Writer):
+    """Drop-ins for ``writer.add_message``, appending Message records to the open chunk
+    directly, without mcap's per-message dataclass and its seven small buffered writes:
+    most of the cost of logging a training run. Returns ``(add, add_at, add_many)``:
+    ``add(channel_id, log_time, data, publish_time)`` as ``Writer.add_message`` (publish
+    time must equal log time), ``add_at(log_time, [(channel_id, data), ...])`` for several
+    messages of one time, and ``add_many([(channel_id, log_time, data), ...])``. They do
+    what ``Writer.add_message`` does with chunking on, message by message (statistics, the
+    chunk's message index and time range, finalising a chunk once it is full), so the file
+    is byte-identical (``tests/test_recording.py`` checks this). They need the Writer's
+    private state as mcap 1.x lays it out; if that is not found, None is returned and the
+    caller uses ``writer.add_message``.
+    """
+    cb = getattr(writer, "_Writer__chunk_builder", None)
+    stats = getattr(writer, "_Writer__statistics", None)
+    finalize = getattr(writer, "_Writer__maybe_finalize_chunk", None)
+    chunk_size = getattr(writer, "_Writer__chunk_size", None)
+    rw = getattr(cb, "record_writer", None)
+    if (cb is None or stats is None or finalize is None or not isinstance(chunk_size, int)
+            or not isinstance(getattr(rw, "_buffer", None), io.BytesIO)
+            or not all(hasattr(cb, a) for a in ("message_indices", "num_messages",
+                                                  "message_start_time", "message_end_time"))
+            or not all(hasattr(stats, a) for a in ("message_count", "channel_message_counts",
+                                                     "message_start_time", "message_end_time"))):
+        return None
+    pack, indices, counts = _MESSAGE_HEAD.pack, cb.message_indices, stats.channel_message_counts
+
+    def add_many(messages) -> None:
+        """``(channel_id, log_time, data)`` messages in order (publish time = log time)."""
+        i, n = 0, len(messages)
+        while i < n:
+            buf = rw._buffer  # replaced by a new BytesIO whenever a chunk is finalised
+            offset = buf.tell()
+            parts = []
+            t_min = t_max = messages[i][1]
+            j = i
+            while j < n:
+                channel_id, t, data = messages[j]
+                j += 1
+                size = len(data)
+                idx = indices.get(channel_id)
+                if idx is None:
+                    idx = indices[channel_id] = _PackedMessageIndex(channel_id=channel_id,
+                                                                    records=[])
+                idx.records.append((t, offset))
+                counts[channel_id] += 1
+                parts += (pack(_MESSAGE_OPCODE, 22 + size, channel_id, 0, t, t), data)
+                if t < t_min:
+                    t_min = t
+                elif t > t_max:
+                    t_max = t
+                offset += 31 + size
+                if offset > chunk_size:  # as Writer.add_message: the chunk ends here
+                    break
+            k = j - i
+            if stats.message_count == 0 or t_min < stats.message_start_time:
+                stats.message_start_time = t_min
+            if t_max > stats.message_end_time:
+                stats.message_end_time = t_max
+            stats.message_count += k
+            if cb.num_messages == 0 or t_min < cb.message_start_time:
+                cb.message_start_time = t_min
+            if t_max > cb.message_end_time:
+                cb.message_end_time = t_max
+            cb.num_messages += k
+            buf.write(b"".join(parts))
+            if offset > chunk_size:
+                finalize()
+            i = j
+
+    def add(channel_id: int, log_time: int, data: bytes, publish_time: int) -> None:
+        if publish_time != log_time:
+            raise ValueError("the recorder writes publish time = log time")
+        add_many(((channel_id, log_time, data),))
+
+    def add_at(log_time: int, messages) -> None:
+        add_many([(channel_id, log_time, data) for channel_id, data in messages])
+
+    return add, add_at, add_many
+
+
+def _controller_bytes(ns: int, u_p, winner, c_p, c_o, c, wheel_speeds, winner_w=None,
+                      winner_M=None, winner_c=None) -> bytes | None:
+    """The ``/controller`` JSON by %-formatting, or None if a value is not finite (then the
+    dict path turns it into null)."""
+    v = list(map(float, (*u_p, *c_p, *c_o, *c, *wheel_speeds)))
+    tail = ""
+    if winner_w is not None:
+        v += map(float, winner_w)
+        tail = _CONTROLLER_TAILS["w"]
+    if winner_M is not None:
+        v += map(float, (*winner_M[0], *winner_M[1]))
+        tail += _CONTROLLER_TAILS["M"]
+    elif winner_c is not None:
+        v += map(float, winner_c)
+        tail += _CONTROLLER_TAILS["c"]
+    if len(v) != 10 + 2 * (winner_w is not None) + (4 if winner_M is not None else
+                                                    2 * (winner_c is not None)):
+        raise ValueError("/controller: every pair needs 2 values and winner_M 2x2")
+    if not all(map(_isfinite, v)):
+        return None
+    sec, nsec = divmod(ns, _NS)
+    head = _CONTROLLER_HEAD % (sec, nsec, "null" if winner is None else int(winner))
+    return (head + (_CONTROLLER_BODY + tail + "}") % tuple(v)).encode()
+
+
 class Recorder:
     """Write a hybridnav run as an MCAP file that Foxglove can open.
 
@@ -244,11 +403,15 @@ class Recorder:
         self._writer: Writer | None = None
         self._stream: _UnbufferedFile | None = None
         self._add: Any = None
+        self._add_at: Any = None
+        self._add_many: Any = None
         self._schema_ids: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._channel_ts: dict[str, bool] = {}
         self._scan_layouts: dict[tuple[float, ...], _ScanLayout] = {}
-        self.message_count = 0
+        self.message_count = 0  # messages written (steps still kept are not counted)
+        self._steps: list = []  # pose_and_controller steps not written yet
+        self.fast = True  # use fast_add_message (False: mcap's own Writer.add_message)
 
     # -- lifecycle -------------------------------------------------------------------------
 
@@ -274,15 +437,23 @@ class Recorder:
             self._stream.close()
             self._writer = None
             raise
-        self._add = self._writer.add_message
+        fast = fast_add_message(self._writer) if self.fast else None
+        self._add, self._add_at, self._add_many = (
+            fast if fast else (self._writer.add_message, None, None))
 
     def close(self, success: bool = True) -> None:
         """Finish the file; rename it to ``path`` if ``success`` (called by ``__exit__``)."""
         writer, stream = self._writer, self._stream
         if writer is None or stream is None:
             return
+        try:
+            if self._steps:
+                self._write_steps()
+        except Exception:
+            if success:
+                raise
         self._writer = None
-        self._add = None
+        self._add = self._add_at = self._add_many = None
         finished = False
         try:
             writer.finish()
@@ -299,6 +470,8 @@ class Recorder:
 
     def flush(self) -> None:
         """Close the current chunk and write it out (bounds what a kill can lose)."""
+        if self._steps:
+            self._write_steps()
         self._require().flush()
 
     def _require(self) -> Writer:
@@ -336,6 +509,8 @@ class Recorder:
         return int(t_s * 1e9 + 0.5)
 
     def _emit(self, topic: str, ns: int, data: bytes) -> None:
+        if self._steps:
+            self._write_steps()
         cid = self._channels.get(topic)
         if cid is None:
             cid = self._channel(topic)
@@ -343,6 +518,23 @@ class Recorder:
             self._require()
         self._add(cid, ns, data, ns)
         self.message_count += 1
+
+    def _emit_at(self, ns: int, messages) -> None:
+        """Several ``(topic, data)`` messages of one time."""
+        if self._steps:
+            self._write_steps()
+        items = []
+        for topic, data in messages:
+            cid = self._channels.get(topic)
+            items.append((self._channel(topic) if cid is None else cid, data))
+        if self._add is None:
+            self._require()
+        if self._add_at is not None:
+            self._add_at(ns, items)
+        else:
+            for cid, data in items:
+                self._add(cid, ns, data, ns)
+        self.message_count += len(items)
 
     # -- generic ---------------------------------------------------------------------------
 
@@ -384,6 +576,18 @@ class Recorder:
         h = 0.5 * yaw
         self._emit("/robot/pose", ns,
                    (_POSE_TEMPLATE % (sec, nsec, x, y, _sin(h), _cos(h))).encode())
+
+    def frame_transform_and_pose(self, t_s: float, x: float, y: float, yaw: float) -> None:
+        """:meth:`frame_transform` and :meth:`pose` of one pose, at the cost of one."""
+        ns = self._ns(t_s)
+        x, y, yaw = float(x), float(y), float(yaw)
+        if not (_isfinite(x) and _isfinite(y) and _isfinite(yaw)):
+            raise ValueError(f"/tf: non-finite pose x={x} y={y} yaw={yaw} at t={t_s}")
+        sec, nsec = divmod(ns, _NS)
+        h = 0.5 * yaw
+        values = (sec, nsec, x, y, _sin(h), _cos(h))
+        self._emit_at(ns, (("/tf", (_TF_TEMPLATE % values).encode()),
+                           ("/robot/pose", (_POSE_TEMPLATE % values).encode())))
 
     def laser_scan(
         self,
@@ -485,6 +689,105 @@ class Recorder:
         msg = {"timestamp": {"sec": sec, "nsec": nsec}}
         msg.update(state)
         self._emit("/controller", ns, _dumps(msg))
+
+    def controller_values(self, t_s: float, u_p, winner: int | None, c_p, c_o, c, wheel_speeds,
+                          winner_w=None, winner_M=None, winner_c=None) -> None:
+        """``/controller`` from plain values: the same message as :meth:`controller`, built
+        by %-formatting (about 3x cheaper than a dict through the JSON encoder; it runs at
+        every target-reaching step of a logged training run). Pairs are (left, right) or
+        (alpha, d); ``winner_M`` is a 2x2 nested sequence. Python lists
+        (``ndarray.tolist()``) are the cheapest to pass."""
+        ns = self._ns(t_s)
+        data = _controller_bytes(ns, u_p, winner, c_p, c_o, c, wheel_speeds, winner_w, winner_M,
+                                 winner_c)
+        if data is None:
+            self._controller_dict(t_s, u_p, winner, c_p, c_o, c, wheel_speeds, winner_w,
+                                  winner_M, winner_c)
+        else:
+            self._emit("/controller", ns, data)
+
+    def pose_and_controller(self, t_s: float, x: float, y: float, yaw: float, *controller) -> None:
+        """:meth:`frame_transform_and_pose` and :meth:`controller_values` (arguments after
+        ``t_s``) at one time: a logged training step. The steps are kept and written
+        :data:`STEP_BATCH` at a time (or before any other message, on flush and on close):
+        formatting many in a row is much cheaper inside a simulation loop. The values are
+        read when written, so pass ones that do not change afterwards (Python lists, e.g.
+        ``ndarray.tolist()``, not views into arrays that the run updates). A killed run
+        loses the steps of its unfinished chunk either way."""
+        ns = self._ns(t_s)
+        x, y, yaw = float(x), float(y), float(yaw)
+        if not (_isfinite(x) and _isfinite(y) and _isfinite(yaw)):
+            raise ValueError(f"/tf: non-finite pose x={x} y={y} yaw={yaw} at t={t_s}")
+        if self._writer is None:
+            self._require()
+        self._steps.append((ns, x, y, yaw, controller))
+        if len(self._steps) >= STEP_BATCH:
+            self._write_steps()
+
+    def _write_steps(self) -> None:
+        steps, self._steps = self._steps, []
+        cids = []
+        for topic in ("/tf", "/robot/pose", "/controller"):
+            cid = self._channels.get(topic)
+            cids.append(self._channel(topic) if cid is None else cid)
+        if self._add_many is not None and self._write_steps_batch(steps, *cids):
+            return
+        for ns, x, y, yaw, controller in steps:  # one by one (non-finite values, or no fast path)
+            data = _controller_bytes(ns, *controller)
+            sec, nsec = divmod(ns, _NS)
+            h = 0.5 * yaw
+            values = (sec, nsec, x, y, _sin(h), _cos(h))
+            tf, pose = (_TF_TEMPLATE % values).encode(), (_POSE_TEMPLATE % values).encode()
+            if data is not None:
+                self._emit_at(ns, (("/tf", tf), ("/robot/pose", pose), ("/controller", data)))
+            else:  # a non-finite controller value: the dict path writes null
+                self._emit_at(ns, (("/tf", tf), ("/robot/pose", pose)))
+                self._controller_dict(ns / 1e9, *controller)
+
+    def _write_steps_batch(self, steps, c_tf: int, c_pose: int, c_ctrl: int) -> bool:
+        """All steps by one %-operation; False (nothing written) if a value is not finite."""
+        templates, values = [], []
+        for ns, x, y, yaw, (u_p, winner, c_p, c_o, c, wheel, w, M, wc) in steps:
+            template, n = _STEP_TEMPLATES[(w is not None, M is not None, wc is not None)]
+            start = len(values)
+            sec, nsec = divmod(ns, _NS)
+            h = 0.5 * yaw
+            qz, qw = _sin(h), _cos(h)
+            values += (sec, nsec, x, y, qz, qw, sec, nsec, x, y, qz, qw, sec, nsec,
+                       "null" if winner is None else int(winner))
+            values += (*u_p, *c_p, *c_o, *c, *wheel)
+            if w is not None:
+                values += w
+            if M is not None:
+                values += (*M[0], *M[1])
+            elif wc is not None:
+                values += wc
+            if len(values) - start != n:
+                raise ValueError("/controller: every pair needs 2 values and winner_M 2x2")
+            templates.append(template)
+        blob = ("".join(templates) % tuple(values)).encode()
+        if b"nan" in blob or b"inf" in blob:
+            return False
+        parts = blob.split(b"\0")[:-1]  # every message ends with NUL
+        messages = []
+        for step, tf, pose, ctrl in zip(steps, parts[0::3], parts[1::3], parts[2::3], strict=True):
+            ns = step[0]
+            messages += ((c_tf, ns, tf), (c_pose, ns, pose), (c_ctrl, ns, ctrl))
+        self._add_many(messages)
+        self.message_count += 3 * len(steps)
+        return True
+
+    def _controller_dict(self, t_s, u_p, winner, c_p, c_o, c, wheel_speeds, winner_w, winner_M,
+                         winner_c) -> None:
+        state = {"u_p": list(u_p), "winner": winner, "c_p": list(c_p), "c_o": list(c_o),
+                 "c": list(c), "wheel_speeds_m_s": list(wheel_speeds)}
+        if winner_w is not None:
+            state["winner_w"] = list(winner_w)
+        if winner_M is not None:
+            state["winner_M"] = [list(row) for row in winner_M]
+        elif winner_c is not None:
+            state["winner_c"] = list(winner_c)
+        self.controller(t_s, state)
 
     def add_metadata(self, name: str, data: Mapping[str, Any]) -> None:
         """Add a metadata record ``name``; non-``str`` values are JSON encoded."""
