@@ -185,6 +185,30 @@ def test_controller_values_is_the_controller_message(tmp_path):
     assert validate_file(path) == []
 
 
+def test_pose_and_controller_checks_each_step_when_it_is_given(tmp_path):
+    """Steps are written later, in batches, but a bad one is refused at its call, and the
+    good ones before it still reach the file. Optional values as in controller_values;
+    winner_M wins over winner_c as in the dict path."""
+    path = tmp_path / "s.mcap"
+    pair = [0.5, 0.25]
+    with Recorder(path) as rec:
+        for k in range(10):
+            rec.pose_and_controller(0.1 * k, 0.0, 0.0, 0.0, pair, None, pair, pair, pair, pair)
+        rec.pose_and_controller(1.0, 0.0, 0.0, 0.0, pair, 3, pair, pair, pair, pair, pair,
+                                [pair, pair], [9.0, 9.0])
+        with pytest.raises(ValueError, match="2 values"):
+            rec.pose_and_controller(2.0, 0.0, 0.0, 0.0, pair, 4, pair, pair, pair, pair, [1.0, 2.0, 3.0])
+        with pytest.raises(ValueError, match="non-finite"):
+            rec.pose_and_controller(2.0, math.nan, 0.0, 0.0, pair, 4, pair, pair, pair, pair)
+    msgs = [(ch.topic, json.loads(m.data)) for _, ch, m in make_reader(open(path, "rb")).iter_messages()]
+    ctrl = [m for topic, m in msgs if topic == "/controller"]
+    assert len(msgs) == 33 and len(ctrl) == 11
+    assert ctrl[0]["winner"] is None and "winner_w" not in ctrl[0]
+    assert ctrl[-1]["winner"] == 3 and ctrl[-1]["winner_M"] == [pair, pair]
+    assert "winner_c" not in ctrl[-1]
+    assert validate_file(path) == []
+
+
 def test_channels_schemas_and_encodings(run):
     path, _ = run
     with open(path, "rb") as f:

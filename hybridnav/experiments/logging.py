@@ -76,6 +76,7 @@ class RunLogger:
         self.rec.open()
 
     def close(self) -> None:
+        self._contacts_since()  # those after the last target-reaching tick of a training log
         self.rec.close(success=True)
 
     def log_event(self, t, level, kind, message) -> None:

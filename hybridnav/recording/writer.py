@@ -96,21 +96,21 @@ _POSE_TEMPLATE = (
     '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"world","pose":{"position":'
     '{"x":%r,"y":%r,"z":0.0},"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}}'
 ).replace("%r", _F)
-# One logged training step (Recorder.pose_and_controller): /tf, /robot/pose, /controller,
-# each followed by NUL, keyed by which of winner_w, winner_M, winner_c the step has; and
-# how many values each takes. A batch of steps is formatted by one %-operation.
-_STEP_TEMPLATES: dict[tuple[bool, bool, bool], tuple[str, int]] = {}
-for _kind in ((False, False, False), (True, False, False), (True, True, False),
-              (True, False, True), (False, True, False), (False, False, True)):
-    _tail = ((_CONTROLLER_TAILS["w"] if _kind[0] else "")
-             + (_CONTROLLER_TAILS["M"] if _kind[1] else _CONTROLLER_TAILS["c"] if _kind[2] else ""))
-    _STEP_TEMPLATES[_kind] = (
-        _TF_TEMPLATE + "\0" + _POSE_TEMPLATE + "\0" + _CONTROLLER_HEAD + _CONTROLLER_BODY
-        + _tail + "}\0",
-        6 + 6 + 3 + 10 + 2 * _kind[0] + (4 if _kind[1] else 2 * _kind[2]),
-    )
+# /controller by kind: which of winner_w, winner_M (winner_c only without winner_M) a
+# message has (see _controller_flat). A logged training step (Recorder.pose_and_controller)
+# is /tf, /robot/pose and /controller, each followed by NUL: a batch of steps is formatted
+# by one %-operation and split.
+_KINDS = ((False, False, False), (True, False, False), (True, True, False), (True, False, True),
+          (False, True, False), (False, False, True))
+_CONTROLLER_TEMPLATES = {
+    k: _CONTROLLER_HEAD + _CONTROLLER_BODY + (_CONTROLLER_TAILS["w"] if k[0] else "")
+    + (_CONTROLLER_TAILS["M"] if k[1] else _CONTROLLER_TAILS["c"] if k[2] else "") + "}"
+    for k in _KINDS
+}
+_STEP_TEMPLATES = {k: _TF_TEMPLATE + "\0" + _POSE_TEMPLATE + "\0" + t + "\0"
+                   for k, t in _CONTROLLER_TEMPLATES.items()}
 # a formatted batch is searched for these to find non-finite values: no template has them
-assert not any(w in t for t, _ in _STEP_TEMPLATES.values() for w in ("nan", "inf"))
+assert not any(w in t for t in _STEP_TEMPLATES.values() for w in ("nan", "inf", "\0\0"))
 _SCAN_TEMPLATE = (
     '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"%s","pose":{"position":'
     '{"x":%r,"y":%r,"z":0.0},"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}},'
@@ -351,29 +351,36 @@ def fast_add_message(writer: Writer):
     return add, add_at, add_many
 
 
-def _controller_bytes(ns: int, u_p, winner, c_p, c_o, c, wheel_speeds, winner_w=None,
-                      winner_M=None, winner_c=None) -> bytes | None:
-    """The ``/controller`` JSON by %-formatting, or None if a value is not finite (then the
-    dict path turns it into null)."""
-    v = list(map(float, (*u_p, *c_p, *c_o, *c, *wheel_speeds)))
-    tail = ""
+def _controller_flat(u_p, c_p, c_o, c, wheel_speeds, winner_w=None, winner_M=None,
+                     winner_c=None) -> tuple[tuple[bool, bool, bool], list[float]]:
+    """The /controller values as (kind, floats), checked: every pair has 2 values, winner_M
+    is 2x2 (it wins over winner_c, as in the dict path)."""
+    pairs = [u_p, c_p, c_o, c, wheel_speeds]
     if winner_w is not None:
-        v += map(float, winner_w)
-        tail = _CONTROLLER_TAILS["w"]
+        pairs.append(winner_w)
     if winner_M is not None:
-        v += map(float, (*winner_M[0], *winner_M[1]))
-        tail += _CONTROLLER_TAILS["M"]
+        pairs += winner_M
+        if len(winner_M) != 2:
+            raise ValueError(f"/controller: winner_M must be 2x2, got {winner_M!r}")
     elif winner_c is not None:
-        v += map(float, winner_c)
-        tail += _CONTROLLER_TAILS["c"]
-    if len(v) != 10 + 2 * (winner_w is not None) + (4 if winner_M is not None else
-                                                    2 * (winner_c is not None)):
-        raise ValueError("/controller: every pair needs 2 values and winner_M 2x2")
+        pairs.append(winner_c)
+    v = []
+    for pair in pairs:
+        if len(pair) != 2:
+            raise ValueError(f"/controller: every pair needs 2 values, got {pair!r}")
+        v += pair
+    kind = (winner_w is not None, winner_M is not None, winner_M is None and winner_c is not None)
+    return kind, list(map(float, v))
+
+
+def _controller_bytes(ns: int, winner: int | None, kind, v: list[float]) -> bytes | None:
+    """The /controller JSON of _controller_flat's values, or None if one is not finite (the
+    dict path then writes null)."""
     if not all(map(_isfinite, v)):
         return None
     sec, nsec = divmod(ns, _NS)
-    head = _CONTROLLER_HEAD % (sec, nsec, "null" if winner is None else int(winner))
-    return (head + (_CONTROLLER_BODY + tail + "}") % tuple(v)).encode()
+    return (_CONTROLLER_TEMPLATES[kind] % (sec, nsec, "null" if winner is None else winner,
+                                           *v)).encode()
 
 
 class Recorder:
@@ -446,12 +453,12 @@ class Recorder:
         writer, stream = self._writer, self._stream
         if writer is None or stream is None:
             return
+        error = None
         try:
             if self._steps:
                 self._write_steps()
-        except Exception:
-            if success:
-                raise
+        except Exception as e:  # the file is still finished (as .partial), then this raised
+            error, success = e, False
         self._writer = None
         self._add = self._add_at = self._add_many = None
         finished = False
@@ -465,6 +472,8 @@ class Recorder:
         finally:
             stream.close()
             self._stream = None
+        if error is not None:
+            raise error
         if success and finished:
             os.replace(self.partial_path, self.path)
 
@@ -693,34 +702,34 @@ class Recorder:
     def controller_values(self, t_s: float, u_p, winner: int | None, c_p, c_o, c, wheel_speeds,
                           winner_w=None, winner_M=None, winner_c=None) -> None:
         """``/controller`` from plain values: the same message as :meth:`controller`, built
-        by %-formatting (about 3x cheaper than a dict through the JSON encoder; it runs at
-        every target-reaching step of a logged training run). Pairs are (left, right) or
-        (alpha, d); ``winner_M`` is a 2x2 nested sequence. Python lists
-        (``ndarray.tolist()``) are the cheapest to pass."""
+        by %-formatting (about 3x cheaper than a dict through the JSON encoder). Pairs are
+        (left, right) or (alpha, d); ``winner_M`` is a 2x2 nested sequence (it wins over
+        ``winner_c``). A value that is not finite is written as null, as by the dict path."""
         ns = self._ns(t_s)
-        data = _controller_bytes(ns, u_p, winner, c_p, c_o, c, wheel_speeds, winner_w, winner_M,
-                                 winner_c)
+        winner = None if winner is None else int(winner)
+        kind, v = _controller_flat(u_p, c_p, c_o, c, wheel_speeds, winner_w, winner_M, winner_c)
+        data = _controller_bytes(ns, winner, kind, v)
         if data is None:
-            self._controller_dict(t_s, u_p, winner, c_p, c_o, c, wheel_speeds, winner_w,
-                                  winner_M, winner_c)
+            self._controller_dict(t_s, winner, kind, v)
         else:
             self._emit("/controller", ns, data)
 
-    def pose_and_controller(self, t_s: float, x: float, y: float, yaw: float, *controller) -> None:
-        """:meth:`frame_transform_and_pose` and :meth:`controller_values` (arguments after
-        ``t_s``) at one time: a logged training step. The steps are kept and written
-        :data:`STEP_BATCH` at a time (or before any other message, on flush and on close):
-        formatting many in a row is much cheaper inside a simulation loop. The values are
-        read when written, so pass ones that do not change afterwards (Python lists, e.g.
-        ``ndarray.tolist()``, not views into arrays that the run updates). A killed run
-        loses the steps of its unfinished chunk either way."""
+    def pose_and_controller(self, t_s: float, x: float, y: float, yaw: float, u_p,
+                            winner: int | None, c_p, c_o, c, wheel_speeds, winner_w=None,
+                            winner_M=None, winner_c=None) -> None:
+        """:meth:`frame_transform_and_pose` and :meth:`controller_values` at one time: a
+        logged training step. The values are checked and copied now; the messages are
+        written :data:`STEP_BATCH` steps at a time (and before any other message, on flush
+        and on close), as formatting many in a row is much cheaper inside a simulation loop.
+        A killed run loses the steps of its unfinished chunk either way."""
         ns = self._ns(t_s)
         x, y, yaw = float(x), float(y), float(yaw)
         if not (_isfinite(x) and _isfinite(y) and _isfinite(yaw)):
             raise ValueError(f"/tf: non-finite pose x={x} y={y} yaw={yaw} at t={t_s}")
         if self._writer is None:
             self._require()
-        self._steps.append((ns, x, y, yaw, controller))
+        kind, v = _controller_flat(u_p, c_p, c_o, c, wheel_speeds, winner_w, winner_M, winner_c)
+        self._steps.append((ns, x, y, yaw, None if winner is None else int(winner), kind, v))
         if len(self._steps) >= STEP_BATCH:
             self._write_steps()
 
@@ -732,39 +741,29 @@ class Recorder:
             cids.append(self._channel(topic) if cid is None else cid)
         if self._add_many is not None and self._write_steps_batch(steps, *cids):
             return
-        for ns, x, y, yaw, controller in steps:  # one by one (non-finite values, or no fast path)
-            data = _controller_bytes(ns, *controller)
+        for ns, x, y, yaw, winner, kind, v in steps:  # one by one: non-finite, or no fast path
             sec, nsec = divmod(ns, _NS)
             h = 0.5 * yaw
             values = (sec, nsec, x, y, _sin(h), _cos(h))
             tf, pose = (_TF_TEMPLATE % values).encode(), (_POSE_TEMPLATE % values).encode()
+            data = _controller_bytes(ns, winner, kind, v)
             if data is not None:
                 self._emit_at(ns, (("/tf", tf), ("/robot/pose", pose), ("/controller", data)))
             else:  # a non-finite controller value: the dict path writes null
                 self._emit_at(ns, (("/tf", tf), ("/robot/pose", pose)))
-                self._controller_dict(ns / 1e9, *controller)
+                self._controller_dict(ns / 1e9, winner, kind, v)
 
     def _write_steps_batch(self, steps, c_tf: int, c_pose: int, c_ctrl: int) -> bool:
         """All steps by one %-operation; False (nothing written) if a value is not finite."""
         templates, values = [], []
-        for ns, x, y, yaw, (u_p, winner, c_p, c_o, c, wheel, w, M, wc) in steps:
-            template, n = _STEP_TEMPLATES[(w is not None, M is not None, wc is not None)]
-            start = len(values)
+        for ns, x, y, yaw, winner, kind, v in steps:
             sec, nsec = divmod(ns, _NS)
             h = 0.5 * yaw
             qz, qw = _sin(h), _cos(h)
             values += (sec, nsec, x, y, qz, qw, sec, nsec, x, y, qz, qw, sec, nsec,
-                       "null" if winner is None else int(winner))
-            values += (*u_p, *c_p, *c_o, *c, *wheel)
-            if w is not None:
-                values += w
-            if M is not None:
-                values += (*M[0], *M[1])
-            elif wc is not None:
-                values += wc
-            if len(values) - start != n:
-                raise ValueError("/controller: every pair needs 2 values and winner_M 2x2")
-            templates.append(template)
+                       "null" if winner is None else winner)
+            values += v
+            templates.append(_STEP_TEMPLATES[kind])
         blob = ("".join(templates) % tuple(values)).encode()
         if b"nan" in blob or b"inf" in blob:
             return False
@@ -777,20 +776,22 @@ class Recorder:
         self.message_count += 3 * len(steps)
         return True
 
-    def _controller_dict(self, t_s, u_p, winner, c_p, c_o, c, wheel_speeds, winner_w, winner_M,
-                         winner_c) -> None:
-        state = {"u_p": list(u_p), "winner": winner, "c_p": list(c_p), "c_o": list(c_o),
-                 "c": list(c), "wheel_speeds_m_s": list(wheel_speeds)}
-        if winner_w is not None:
-            state["winner_w"] = list(winner_w)
-        if winner_M is not None:
-            state["winner_M"] = [list(row) for row in winner_M]
-        elif winner_c is not None:
-            state["winner_c"] = list(winner_c)
+    def _controller_dict(self, t_s: float, winner: int | None, kind, v: list[float]) -> None:
+        state = {"u_p": v[0:2], "winner": winner, "c_p": v[2:4], "c_o": v[4:6], "c": v[6:8],
+                 "wheel_speeds_m_s": v[8:10]}
+        i = 10
+        if kind[0]:
+            state["winner_w"], i = v[i:i + 2], i + 2
+        if kind[1]:
+            state["winner_M"] = [v[i:i + 2], v[i + 2:i + 4]]
+        elif kind[2]:
+            state["winner_c"] = v[i:i + 2]
         self.controller(t_s, state)
 
     def add_metadata(self, name: str, data: Mapping[str, Any]) -> None:
         """Add a metadata record ``name``; non-``str`` values are JSON encoded."""
+        if self._steps:
+            self._write_steps()
         self._require().add_metadata(str(name), _metadata_strings(data))
 
 
