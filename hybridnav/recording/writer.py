@@ -565,36 +565,29 @@ class Recorder:
 
     # -- typed helpers ---------------------------------------------------------------------
 
-    def frame_transform(self, t_s: float, x: float, y: float, yaw: float) -> None:
-        """``/tf``: ``foxglove.FrameTransform`` world -> robot (planar pose, yaw in rad)."""
+    def _pose_values(self, topic: str, t_s: float, x: float, y: float, yaw: float):
+        """(ns, (sec, nsec, x, y, qz, qw)) of a planar pose for the pose templates."""
         ns = self._ns(t_s)
         x, y, yaw = float(x), float(y), float(yaw)
         if not (_isfinite(x) and _isfinite(y) and _isfinite(yaw)):
-            raise ValueError(f"/tf: non-finite pose x={x} y={y} yaw={yaw} at t={t_s}")
+            raise ValueError(f"{topic}: non-finite pose x={x} y={y} yaw={yaw} at t={t_s}")
         sec, nsec = divmod(ns, _NS)
         h = 0.5 * yaw
-        self._emit("/tf", ns, (_TF_TEMPLATE % (sec, nsec, x, y, _sin(h), _cos(h))).encode())
+        return ns, (sec, nsec, x, y, _sin(h), _cos(h))
+
+    def frame_transform(self, t_s: float, x: float, y: float, yaw: float) -> None:
+        """``/tf``: ``foxglove.FrameTransform`` world -> robot (planar pose, yaw in rad)."""
+        ns, values = self._pose_values("/tf", t_s, x, y, yaw)
+        self._emit("/tf", ns, (_TF_TEMPLATE % values).encode())
 
     def pose(self, t_s: float, x: float, y: float, yaw: float) -> None:
         """``/robot/pose``: ``foxglove.PoseInFrame`` in frame ``world``."""
-        ns = self._ns(t_s)
-        x, y, yaw = float(x), float(y), float(yaw)
-        if not (_isfinite(x) and _isfinite(y) and _isfinite(yaw)):
-            raise ValueError(f"/robot/pose: non-finite pose x={x} y={y} yaw={yaw} at t={t_s}")
-        sec, nsec = divmod(ns, _NS)
-        h = 0.5 * yaw
-        self._emit("/robot/pose", ns,
-                   (_POSE_TEMPLATE % (sec, nsec, x, y, _sin(h), _cos(h))).encode())
+        ns, values = self._pose_values("/robot/pose", t_s, x, y, yaw)
+        self._emit("/robot/pose", ns, (_POSE_TEMPLATE % values).encode())
 
     def frame_transform_and_pose(self, t_s: float, x: float, y: float, yaw: float) -> None:
         """:meth:`frame_transform` and :meth:`pose` of one pose, at the cost of one."""
-        ns = self._ns(t_s)
-        x, y, yaw = float(x), float(y), float(yaw)
-        if not (_isfinite(x) and _isfinite(y) and _isfinite(yaw)):
-            raise ValueError(f"/tf: non-finite pose x={x} y={y} yaw={yaw} at t={t_s}")
-        sec, nsec = divmod(ns, _NS)
-        h = 0.5 * yaw
-        values = (sec, nsec, x, y, _sin(h), _cos(h))
+        ns, values = self._pose_values("/tf", t_s, x, y, yaw)
         self._emit_at(ns, (("/tf", (_TF_TEMPLATE % values).encode()),
                            ("/robot/pose", (_POSE_TEMPLATE % values).encode())))
 
@@ -722,14 +715,11 @@ class Recorder:
         written :data:`STEP_BATCH` steps at a time (and before any other message, on flush
         and on close), as formatting many in a row is much cheaper inside a simulation loop.
         A killed run loses the steps of its unfinished chunk either way."""
-        ns = self._ns(t_s)
-        x, y, yaw = float(x), float(y), float(yaw)
-        if not (_isfinite(x) and _isfinite(y) and _isfinite(yaw)):
-            raise ValueError(f"/tf: non-finite pose x={x} y={y} yaw={yaw} at t={t_s}")
+        ns, pose = self._pose_values("/tf", t_s, x, y, yaw)
         if self._writer is None:
             self._require()
         kind, v = _controller_flat(u_p, c_p, c_o, c, wheel_speeds, winner_w, winner_M, winner_c)
-        self._steps.append((ns, x, y, yaw, None if winner is None else int(winner), kind, v))
+        self._steps.append((ns, pose, None if winner is None else int(winner), kind, v))
         if len(self._steps) >= STEP_BATCH:
             self._write_steps()
 
@@ -741,11 +731,9 @@ class Recorder:
             cids.append(self._channel(topic) if cid is None else cid)
         if self._add_many is not None and self._write_steps_batch(steps, *cids):
             return
-        for ns, x, y, yaw, winner, kind, v in steps:  # one by one: non-finite, or no fast path
-            sec, nsec = divmod(ns, _NS)
-            h = 0.5 * yaw
-            values = (sec, nsec, x, y, _sin(h), _cos(h))
-            tf, pose = (_TF_TEMPLATE % values).encode(), (_POSE_TEMPLATE % values).encode()
+        for ns, pose_values, winner, kind, v in steps:  # one by one: non-finite, or no fast path
+            tf = (_TF_TEMPLATE % pose_values).encode()
+            pose = (_POSE_TEMPLATE % pose_values).encode()
             data = _controller_bytes(ns, winner, kind, v)
             if data is not None:
                 self._emit_at(ns, (("/tf", tf), ("/robot/pose", pose), ("/controller", data)))
@@ -756,12 +744,10 @@ class Recorder:
     def _write_steps_batch(self, steps, c_tf: int, c_pose: int, c_ctrl: int) -> bool:
         """All steps by one %-operation; False (nothing written) if a value is not finite."""
         templates, values = [], []
-        for ns, x, y, yaw, winner, kind, v in steps:
-            sec, nsec = divmod(ns, _NS)
-            h = 0.5 * yaw
-            qz, qw = _sin(h), _cos(h)
-            values += (sec, nsec, x, y, qz, qw, sec, nsec, x, y, qz, qw, sec, nsec,
-                       "null" if winner is None else winner)
+        for _, pose, winner, kind, v in steps:
+            values += pose
+            values += pose
+            values += (pose[0], pose[1], "null" if winner is None else winner)
             values += v
             templates.append(_STEP_TEMPLATES[kind])
         blob = ("".join(templates) % tuple(values)).encode()
