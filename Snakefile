@@ -42,4 +42,5 @@ include: "workflow/rules/report.smk"
 rule all:
     input:
         "results/check.txt",
+        RUN_LOGS,
     default_target: True

@@ -61,3 +61,24 @@ def test_test_targets_fixed_and_validation_differs():
     assert t != protocols.test_targets(cfg.validation)
     xmin, ymin, xmax, ymax = cfg.test.region
     assert all(xmin <= x <= xmax and ymin <= y <= ymax for x, y in t)
+
+
+def test_train_and_evaluate_write_their_mcap_logs_unless_told_not_to(tmp_path):
+    from hybridnav.cli import main
+    from hybridnav.recording import summarize
+
+    base = ["--config", "configs/ci_small.yaml", "--method", "indirect", "--seed", "0", "--steps", "30"]
+    assert main(["train", *base, "--out", str(tmp_path / "a")]) == 0
+    s = summarize(tmp_path / "a" / "train.mcap")
+    assert s["complete"] and s["message_counts"]["/controller"] == 30
+    assert main(["train", *base, "--out", str(tmp_path / "b"), "--no-mcap"]) == 0
+    assert (tmp_path / "b" / "snap_000030.npz").is_file()
+    assert not list((tmp_path / "b").glob("*.mcap"))
+    snap = str(tmp_path / "a" / "snap_000030.npz")
+    out = tmp_path / "e" / "step30.parquet"
+    out.parent.mkdir()
+    assert main(["evaluate", "--config", "configs/ci_small.yaml", "--snapshot", snap, "--out", str(out)]) == 0
+    assert summarize(out.with_suffix(".mcap"))["complete"]
+    assert main(["evaluate", "--config", "configs/ci_small.yaml", "--snapshot", snap,
+                 "--out", str(tmp_path / "e" / "n.parquet"), "--no-mcap"]) == 0
+    assert not (tmp_path / "e" / "n.mcap").exists()

@@ -48,6 +48,20 @@ def test_every_figure_and_the_report(run_dir):
     assert "E_final_indirect" in text
 
 
+def test_every_run_has_its_mcap_log(run_dir):
+    """Training, every evaluation and every scenario write a complete MCAP log."""
+    from hybridnav.recording import summarize
+
+    res = run_dir / "results"
+    train = sorted((res / "train").glob("*/seed*/train.mcap"))
+    evals = sorted((res / "eval").glob("*/seed*/step*.parquet"))
+    assert len(train) == 2 * 2 and len(evals) == 2 * 2 * 4  # methods x seeds (x snapshots)
+    for p in train + [e.with_suffix(".mcap") for e in evals]:
+        s = summarize(p)
+        assert s["complete"] and s["message_counts"]["/controller"] > 0, p
+    assert len(list((res / "scenarios").glob("*/*/run.mcap"))) >= 3
+
+
 def test_aggregate_tables(run_dir):
     agg = run_dir / "results" / "aggregate"
     cols = {"E": aggregate.E_COLUMNS, "E_summary": aggregate.E_SUMMARY_COLUMNS,

@@ -13,7 +13,8 @@ def configure(p) -> None:
     p.add_argument("--out", required=True, help="output .parquet (one row per target)")
     p.add_argument("--set", default="test", choices=["test", "validation"],
                    help="target set: the fixed test set (default) or the validation set")
-    p.add_argument("--mcap", default=None, help="write the run's log here (MCAP)")
+    p.add_argument("--mcap", default=None, help="the run's log (MCAP; default OUT with .mcap)")
+    p.add_argument("--no-mcap", action="store_true", help="write no MCAP log")
 
 
 def run(args) -> int:
@@ -28,10 +29,11 @@ def run(args) -> int:
     ekm, header = EKM.load(existing_file(args.snapshot, "snapshot"))
     test = cfg.test if args.set == "test" else cfg.validation
     factory = None
-    if args.mcap:
+    if not args.no_mcap:
         from hybridnav.experiments.logging import evaluation_logger_factory
 
-        factory = evaluation_logger_factory(args.mcap, cfg, header, args.snapshot)
+        mcap = args.mcap or args.out[: -len(".parquet")] + ".mcap"
+        factory = evaluation_logger_factory(mcap, cfg, header, args.snapshot)
     df = protocols.evaluate(cfg, ekm, test, seed=int(header.get("meta", {}).get("seed", 0)),
                             logger_factory=factory)
     df.insert(0, "method", ekm.method)

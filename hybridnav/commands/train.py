@@ -13,7 +13,9 @@ def configure(p) -> None:
     p.add_argument("--seed", required=True, type=int)
     p.add_argument("--out", required=True, help="output directory for snap_<step>.npz")
     p.add_argument("--steps", type=int, default=None, help="override training.steps")
-    p.add_argument("--mcap", default=None, help="write the training log here (MCAP)")
+    p.add_argument("--mcap", default=None,
+                   help="the training log (MCAP; default OUT/train.mcap; none if training.log_every is 0)")
+    p.add_argument("--no-mcap", action="store_true", help="write no MCAP log")
 
 
 def run(args) -> int:
@@ -32,10 +34,13 @@ def run(args) -> int:
                                 snapshot_every=min(cfg.training.snapshot_every, args.steps))
         cfg = dataclasses.replace(cfg, training=t)
     factory = None
-    if args.mcap:
+    if not args.no_mcap and cfg.training.log_every > 0:
+        from pathlib import Path
+
         from hybridnav.experiments.logging import training_logger_factory
 
-        factory = training_logger_factory(args.mcap, cfg, args.method, args.seed)
+        mcap = args.mcap or str(Path(args.out) / "train.mcap")
+        factory = training_logger_factory(mcap, cfg, args.method, args.seed)
     paths = protocols.train(cfg, args.method, args.seed, args.out, logger_factory=factory)
     print(f"wrote {len(paths)} snapshots to {args.out}")
     return 0

@@ -81,6 +81,8 @@ def snapshot_steps(steps, every):
 
 SNAP_STEPS = snapshot_steps(int(config["training"]["steps"]), int(config["training"]["snapshot_every"]))
 FINAL_STEP = SNAP_STEPS[-1]
+# every run writes its MCAP log (training: unless training.log_every is 0)
+TRAIN_MCAP = int(config["training"].get("log_every", 1)) > 0
 
 
 wildcard_constraints:
@@ -101,6 +103,11 @@ EVALS = expand(
     step=SNAP_STEPS,
 )
 FINAL_SNAPSHOTS = [snapshot(m, s, FINAL_STEP) for m in METHODS for s in SEEDS]
+# the MCAP log of every training and evaluation run (the scenarios' are in SCENARIO_FILES)
+RUN_LOGS = [e[: -len(".parquet")] + ".mcap" for e in EVALS] + (
+    expand(f"{RESULTS}/train/{{method}}/seed{{seed}}/train.mcap", method=METHODS, seed=SEEDS)
+    if TRAIN_MCAP else []
+)
 SCENARIO_FILES = ("summary.json", "trajectory.parquet", "events.json", "run.mcap")
 SCENARIO_OUTPUTS = expand(
     f"{RESULTS}/scenarios/{{method}}/{{scenario}}/{{f}}",

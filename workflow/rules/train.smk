@@ -8,6 +8,8 @@ rule train:
         files=CONFIG_FILES,
     output:
         expand(f"{RESULTS}/train/{{{{method}}}}/seed{{{{seed}}}}/snap_{{step:06d}}.npz", step=SNAP_STEPS),
+        # the training log (MCAP), unless training.log_every is 0
+        [f"{RESULTS}/train/{{method}}/seed{{seed}}/train.mcap"] if TRAIN_MCAP else [],
     params:
         out=out_dir,
     log:
@@ -32,7 +34,8 @@ rule evaluate:
         files=CONFIG_FILES,
         snapshot=lambda wc: snapshot(wc.method, wc.seed, wc.step),
     output:
-        f"{RESULTS}/eval/{{method}}/seed{{seed}}/step{{step}}.parquet",
+        parquet=f"{RESULTS}/eval/{{method}}/seed{{seed}}/step{{step}}.parquet",
+        mcap=f"{RESULTS}/eval/{{method}}/seed{{seed}}/step{{step}}.mcap",
     log:
         f"{RESULTS}/logs/eval/{{method}}/seed{{seed}}/step{{step}}.log",
     benchmark:
@@ -45,4 +48,4 @@ rule evaluate:
         runtime=10,
     shell:
         "hybridnav evaluate --config {input.config} --snapshot {input.snapshot} "
-        "--out {output} > {log} 2>&1"
+        "--out {output.parquet} --mcap {output.mcap} > {log} 2>&1"
