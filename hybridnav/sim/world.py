@@ -73,18 +73,18 @@ class Arena:
         walls = [(pb.GEOM_BOX, half, pos, q)
                  for pos, half, q in (segment_box(w.from_, w.to, w.thickness_m, h) for w in world.walls)]
         self.static_body = self._static(walls)
-        self.obstacles: dict[str, int] = {}
+        self.obstacles: list[tuple[str, int]] = []  # (name, body): a list, so no body is lost
         for b in world.boxes:
             if world.is_enabled(b):
                 half = (0.5 * b.size[0], 0.5 * b.size[1], 0.5 * h)
                 pos = (b.center[0], b.center[1], 0.5 * h)
-                self.obstacles[b.name] = self._static(
-                    [(pb.GEOM_BOX, half, pos, yaw_quat(math.radians(b.yaw_deg)))])
+                self.obstacles.append((b.name, self._static(
+                    [(pb.GEOM_BOX, half, pos, yaw_quat(math.radians(b.yaw_deg)))])))
         for cy in world.cylinders:
             if world.is_enabled(cy):
                 pos = (cy.center[0], cy.center[1], 0.5 * h)
-                self.obstacles[cy.name] = self._static(
-                    [(pb.GEOM_CYLINDER, (cy.radius_m, h), pos, IDENTITY)])
+                self.obstacles.append((cy.name, self._static(
+                    [(pb.GEOM_CYLINDER, (cy.radius_m, h), pos, IDENTITY)])))
         self.doors: dict[str, DoorBody] = {}
         for d in world.doors:
             if not world.is_enabled(d):
@@ -148,14 +148,14 @@ class Arena:
 
     def obstacle_bodies(self) -> list[int]:
         out = [] if self.static_body is None else [self.static_body]
-        out += list(self.obstacles.values())
+        out += [body for _, body in self.obstacles]
         out += [d.body for d in self.doors.values() if not d.open]
         out += [m.body for m in self.movers]
         return out
 
     def body_names(self) -> dict[int, str]:
         names = {} if self.static_body is None else {self.static_body: "walls"}
-        names.update({body: name for name, body in self.obstacles.items()})
+        names.update({body: name for name, body in self.obstacles})
         names.update({d.body: d.name for d in self.doors.values()})
         names.update({m.body: m.spec.name for m in self.movers})
         return names
