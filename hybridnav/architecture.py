@@ -194,9 +194,13 @@ class CheckpointMission:
         return [c for c in self.history if not c.replaced]
 
     def observe(self, arch: Architecture) -> None:
-        cur = self.current
+        cur, sim = self.current, arch.sim
         if cur is not None and arch.watch_started:
-            cur.closest_m = min(cur.closest_m, arch.sim.watch_min)
+            # the watch measures the checkpoint handed out at the last tick (or replan); if
+            # the checkpoints changed since by another path, only the distance now counts
+            d = (sim.watch_min if sim.watch == (cur.x, cur.y)
+                 else math.hypot(sim.x - cur.x, sim.y - cur.y))
+            cur.closest_m = min(cur.closest_m, d)
             if cur.closest_m <= self.reach_m:
                 cur.reached = True
 

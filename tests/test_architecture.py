@@ -124,6 +124,20 @@ def test_replan_watches_the_new_checkpoint_from_the_moment_it_is_handed_out(cfg)
         assert mission.current.closest_m < 0.02, mission.current.closest_m
 
 
+def test_checkpoints_changed_directly_are_not_credited_the_old_watch(cfg):
+    """Checkpoints set on the mission by another path than replan (no watch reset): the
+    next tick credits the new checkpoint with its distance then, not the old target's."""
+    robot, world = cfg.load_robot(), cfg.load_train_world()
+    with Simulation(world, robot, np.random.default_rng(2)) as sim:
+        mission = CheckpointMission([(0.4, 0.3)], 0.005)
+        arch = _arch(cfg, sim, mission)
+        arch.run(time_limit_s=1.5, stop_when_done=False)
+        far = (sim.x - 0.6, sim.y)  # farther than the old target ever was
+        mission.set_checkpoints([far], sim.t)
+        arch.run(time_limit_s=2.048 - sim.t, stop_when_done=False)  # through the next tick
+        assert mission.current.closest_m == pytest.approx(math.dist(sim.pose[:2], far), abs=0.01)
+
+
 def test_fusion_without_obstacles_is_beta_c_p(cfg):
     """Eq. 10 in the deployed path: no obstacle in IR range -> c_o = 0 -> c = round(0.8 c_p)."""
     robot, world = cfg.load_robot(), cfg.load_train_world()
