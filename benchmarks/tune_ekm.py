@@ -31,8 +31,15 @@ from hybridnav.experiments.config import load_experiment
 
 
 def apply(cfg, overrides: dict):
+    """Overrides as {"group.key": value} (e.g. "ekm.eta_end") or {"key": value} for a
+    top-level key (e.g. "robot": another robot file, relative to the config's directory)."""
     groups: dict[str, dict] = {}
+    top = {key: val for key, val in overrides.items() if "." not in key}
+    if top:
+        cfg = dataclasses.replace(cfg, **top)
     for key, val in overrides.items():
+        if key in top:
+            continue
         g, k = key.split(".", 1)
         groups.setdefault(g, {})[k] = val
     for g, kv in groups.items():

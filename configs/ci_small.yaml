@@ -1,5 +1,6 @@
 # CI-sized copy of configs/paper.yaml: the whole DAG in a few minutes (tests/test_workflow.py).
-# Same parameters; 2 seeds, 3000 steps, 10 test targets, 2 variants, indirect scenarios only.
+# The same parameters; only the size differs: 2 seeds, 3000 steps, 10 test targets,
+# 2 variants, indirect scenarios only (tests/test_config.py fails if any other key differs).
 # Paths are relative to this file. Run: snakemake -j2 --configfile configs/ci_small.yaml
 robot: robots/khepera.yaml
 train_world: worlds/free.yaml
@@ -30,23 +31,30 @@ ekm:
   alpha_scale_rad: 3.141592653589793   # [rad] input scaling of the linear model M
   d_scale_m: 0.16           # [m]
   gamma_alpha: 1.0          # [1/rad^2] Eq. 3
-  gamma_d: 400.0            # [1/m^2] Eq. 3 (≈ (pi / 0.16)^2: one scale range weighs the same)
+  gamma_d: 100.0            # [1/m^2] Eq. 3 (search: 100 beat 400 on validation E and T)
   alpha_tolerance_rad: 0.05 # [rad] Eq. 4: A(alpha) = within this of the best direction match
-  eta_start: 0.5            # learning rate, exponential decay to eta_end over schedule_steps
-  eta_end: 0.02
-  sigma_start: 2.0          # Gaussian neighbourhood width [lattice units], same decay
-  sigma_end: 0.5
+  eta_start: 0.1            # learning rate, exponential decay to eta_end over schedule_steps;
+  eta_end: 0.01             # (search phases C-D, benchmarks/tune_ekm_results.md)
+  sigma_start: 0.7          # Gaussian neighbourhood width [lattice units], same decay;
+                            # wider starts collapse every d_i to small moves (DESIGN.md §9)
+  sigma_end: 0.3
   schedule_steps: 100000
   neighbourhood_cutoff: 0.001
-  init_output_std: 2.0      # [speed units] M_i (or c_i) ~ N(0, std^2) from the seed
+  init_output_std: 5.0      # [speed units] M_i (or c_i) ~ N(0, std^2) from the seed: the untrained robot moves
   learn_alpha_min_d_m: 0.0  # [m] moves shorter than this leave alpha_i unchanged
 
 training:
   steps: 3000
   snapshot_every: 1000
-  region: [-0.5, -0.5, 0.5, 0.5]  # [m] training checkpoints uniform in this square
+  region: [-0.5, -0.5, 0.5, 0.5]  # [m] used when checkpoints: region
+  # Training checkpoints drawn around the robot (bearing uniform, distance uniform in
+  # around_distance_m from where the robot is): a map that drives off cannot run away
+  # from its training data (search phase D: no seed diverged, "region" let some run off).
+  checkpoints: around_robot
+  around_distance_m: [0.0, 0.5]   # [m]
   step_cap: 30              # steps before an unreached training checkpoint is replaced
   exploration_noise_units: 0.0    # not in the paper: N(0, s^2) added to c_p while training
+                            # (off; 2.0 was tried in the search, see tune_ekm_results.csv)
   log_every: 1              # MCAP: log every n-th target-reaching step (0: no log)
 
 test:                       # the fixed test (§3.1): the same 50 targets for every run

@@ -172,3 +172,43 @@ def test_cli_missing_world_file(tmp_path):
     assert p.returncode == 2
     assert p.stderr.strip().splitlines()[-1] == f"hybridnav: error: {tmp_path / 'nope.yaml'}: file not found"
     assert "Traceback" not in p.stderr
+
+
+def _flat(d, prefix=""):
+    """{"a": {"b": 1}} -> {"a.b": 1}: nested config keys as dotted paths."""
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _differing(a: dict, b: dict) -> set[str]:
+    fa, fb = _flat(a), _flat(b)
+    return {k for k in fa.keys() | fb.keys() if fa.get(k, "<missing>") != fb.get(k, "<missing>")}
+
+
+def test_ci_config_differs_from_the_paper_config_only_in_size():
+    """ci_small.yaml says it is the paper config, smaller: any other difference (a
+    hyper-parameter left behind when paper.yaml changed) fails here."""
+    from hybridnav.experiments.config import load_experiment
+
+    paper = load_experiment(CONFIGS / "paper.yaml").as_dict()
+    ci = load_experiment(CONFIGS / "ci_small.yaml").as_dict()
+    size_keys = {"seeds", "scenario_methods", "scenario_variants", "training.steps",
+                 "training.snapshot_every", "test.n_targets"}
+    assert _differing(paper, ci) == size_keys
+
+
+def test_fast_accel_robot_differs_from_the_khepera_only_in_acceleration():
+    """The sensitivity study's robot must be the sourced Khepera with a faster motor, and
+    nothing else (it once lacked the IR cone keys added to khepera.yaml)."""
+    import yaml
+
+    sourced = yaml.safe_load((CONFIGS / "robots" / "khepera.yaml").read_text())
+    fast = yaml.safe_load((CONFIGS / "robots" / "khepera_fast_accel.yaml").read_text())
+    assert _differing(sourced, fast) == {"name", "accel_limit_m_s2"}
+    assert fast["accel_limit_m_s2"] == 25 * sourced["accel_limit_m_s2"]
+    load_robot(CONFIGS / "robots" / "khepera_fast_accel.yaml")  # and it validates

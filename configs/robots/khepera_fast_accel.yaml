@@ -1,6 +1,7 @@
 # NOT the reproduction robot: configs/robots/khepera.yaml with a 25x acceleration limit, for the
-# sensitivity study in benchmarks/sensitivity_accel.py (does the acceleration limit explain the
-# gap to the paper's E and T?). Everything else is the sourced Khepera I.
+# sensitivity study in benchmarks/sensitivity_accel.sh (does the acceleration limit explain the
+# gap to the paper's E and T?). Everything else is the sourced Khepera I; a test
+# (tests/test_config.py) fails if the two files differ in any other key.
 name: khepera_fast_accel
 # Dynamics: "planar" (default; a velocity-driven planar base, PyBullet resolves contacts
 # and casts the IR rays) or "wheels" (real wheel joints on a floor with friction, slow;
@@ -17,7 +18,7 @@ speed_unit_m_s: 0.008      # [m/s per unit] Khepera protocol: 1 speed unit = 8 m
 speed_limit_units: 20      # [units] c* = ±20 units = 0.16 m/s (Khepera simulator "Max 20"; the paper's 0.16 m per step)
 accel_limit_m_s2: 5.0      # [m/s^2] SENSITIVITY STUDY ONLY: 25x the sourced 0.2 m/s^2 (DESIGN.md §9 probe); not a Khepera parameter
 motion_noise: 0.1          # [-] each wheel speed × U[1-n, 1+n] (Webots slip noise 0.1; Khepera simulator ±10 %)
-motion_noise_per: physics_step
+motion_noise_per: physics_step  # drawn anew every physics step, as both simulators do per simulation step ("command": held per motor command)
 ir:
   # Sensor i faces directions_deg[i] and sits on the body edge at positions_deg[i]
   # (0° = forward, positive = left). Order: left side, front-left 45°, front-left 10°,
@@ -29,6 +30,11 @@ ir:
   response_exponent: 2.0   # [-] reading = max · (1 − x/range)^exponent, x = distance to the hit; a monotone fit of the simulator's lookup table
   noise: 0.1               # [-] reading × U[1-n, 1+n] (Khepera simulator)
   background_max: 6        # [-] reading when nothing is in range: uniform integer 0…6 (Khepera simulator)
+  # Each sensor is a cone, not a ray: the SFH 900 emitter/receiver pair sees a wide lobe,
+  # which is why the 8 real sensors leave no blind spot at the body's sides. Modelled as a
+  # fan of rays (all in the same rayTestBatch); the nearest hit sets the reading.
+  rays_per_sensor: 5       # [-]
+  aperture_deg: 60         # [deg] full width of the cone (an approximation of the lobe; Webots DistanceSensor "aperture")
 # Braitenberg type-3C avoidance, c_o = Z u_o (Eq. 9): rows = (left motor, right motor),
 # columns = the 8 sensors above, u_o = reading / max_reading in [0, 1], result in speed
 # units. Forward sensors on one side connect to the opposite motor with large negative
