@@ -1,0 +1,134 @@
+"""Scenario sensitivity study: why do the §3.2 scenarios fail their variant bar?
+
+Issue 4's bar is >= 90 % success over 20 seeded variants of each scenario, where success
+means every checkpoint within 5 mm, a stop at the goal, and no contact. This study splits
+the failures into those three causes, for the seed-0 indirect map trained at paper scale:
+
+- with the sourced robot (configs/robots/khepera.yaml) and with the same robot given a
+  25x acceleration limit (configs/robots/khepera_fast_accel.yaml, the sensitivity robot of
+  benchmarks/sensitivity_accel.sh); each robot gets its own map, trained with
+  configs/paper.yaml unchanged;
+- with the avoidance matrix Z as shipped and with its large negative (forward, crossed)
+  weights scaled by each factor of --z-scales.
+
+It chooses nothing: the reproduction keeps the sourced robot and the shipped Z. The
+variants are the DAG's (noise seed 0). Output: one CSV row per robot, Z scale and scenario.
+
+    python benchmarks/scenario_sensitivity.py            # ~8 min on 2 cores
+    python benchmarks/scenario_sensitivity.py --steps 2000 --variants 2 --z-scales 1 3 \
+        --out /tmp/smoke.csv                            # a smoke run, ~1 min
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import statistics
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from tempfile import TemporaryDirectory
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "configs" / "paper.yaml"
+ROBOTS = {"sourced": ROOT / "configs" / "robots" / "khepera.yaml",
+          "fast_accel_25x": ROOT / "configs" / "robots" / "khepera_fast_accel.yaml"}
+SCENARIOS = ("static_obstacle", "moving_obstacle", "changed_environment")
+
+
+def robot_file(tmp: Path, robot: str, z_scale: float) -> Path:
+    """The robot file with Z's negative entries scaled (the file itself for scale 1)."""
+    if z_scale == 1:
+        return ROBOTS[robot]
+    data = yaml.safe_load(ROBOTS[robot].read_text())
+    data["avoidance_Z"] = [[w * z_scale if w < 0 else w for w in row] for row in data["avoidance_Z"]]
+    p = tmp / f"{robot}_z{z_scale:g}.yaml"
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    return p
+
+
+def config(robot_path: Path, steps: int | None = None):
+    from hybridnav.experiments.config import load_experiment
+
+    cfg = load_experiment(CONFIG)
+    if steps is not None:  # a smoke run: fewer training steps, one snapshot
+        cfg = dataclasses.replace(cfg, training=dataclasses.replace(
+            cfg.training, steps=steps, snapshot_every=steps))
+    return dataclasses.replace(cfg, robot=str(robot_path))
+
+
+def train(args) -> str:
+    robot, steps, tmp = args
+    from hybridnav.experiments import protocols
+
+    paths = protocols.train(config(ROBOTS[robot], steps), "indirect", 0, Path(tmp) / robot,
+                            show_progress=False)
+    return str(paths[-1])
+
+
+def scenario(args) -> dict:
+    robot, z_scale, name, model, n, tmp = args
+    from hybridnav.control.ekm import EKM
+    from hybridnav.experiments import scenarios as S
+
+    t0 = time.perf_counter()
+    cfg = config(robot_file(Path(tmp), robot, z_scale))
+    ekm, _ = EKM.load(model)
+    res = S.run_variants(cfg, name, ekm, n, seed=0,
+                         out_dir=Path(tmp) / "runs" / f"{robot}_z{z_scale:g}_{name}")
+    runs = res["variants"]
+    bodies: Counter = Counter()
+    for r in runs:
+        bodies.update(r["contacts_by_body"] or {})
+    closest = [d for r in runs for d in r["checkpoint_distances_m"] if d is not None]
+    return {
+        "robot": robot, "z_scale": z_scale, "scenario": name, "variants": n,
+        "success_rate": res["success_rate"],
+        "all_checkpoints_within_5mm": sum(all(r["checkpoints_reached"]) for r in runs),
+        "checkpoints_within_5mm_frac": round(
+            sum(sum(r["checkpoints_reached"]) for r in runs)
+            / max(1, sum(len(r["checkpoints_reached"]) for r in runs)), 3),
+        "median_closest_mm": round(statistics.median(closest) * 1e3, 1) if closest else None,
+        "stopped_at_goal": sum(bool(r["stopped_at_goal"]) for r in runs),
+        "contact_free": sum(r["contacts"] == 0 for r in runs),
+        "contacts_by_body": json.dumps(dict(sorted(bodies.items()))),
+        "wall_s": round(time.perf_counter() - t0, 1),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--variants", type=int, default=20)
+    ap.add_argument("--z-scales", type=float, nargs="+", default=[1, 3, 6])
+    ap.add_argument("--robots", nargs="+", default=list(ROBOTS), choices=list(ROBOTS))
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--steps", type=int, default=None,
+                    help="training steps (default: the config's, paper scale)")
+    ap.add_argument("--out", default="results/reference/scenario_sensitivity.csv")
+    a = ap.parse_args()
+    out = Path(a.out)
+    with TemporaryDirectory() as tmp, ProcessPoolExecutor(a.jobs) as ex:
+        models = dict(zip(a.robots, ex.map(train, [(r, a.steps, tmp) for r in a.robots]), strict=True))
+        jobs = [(r, z, s, models[r], a.variants, tmp)
+                for r in a.robots for z in a.z_scales for s in SCENARIOS]
+        rows = []
+        for row in ex.map(scenario, jobs):
+            rows.append(row)
+            print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    part = out.with_name(out.name + ".tmp")
+    with part.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    part.replace(out)
+    print(f"-> {out}")
+
+
+if __name__ == "__main__":
+    main()
