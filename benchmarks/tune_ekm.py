@@ -80,6 +80,8 @@ def main() -> None:
                     help="target set; the search uses validation only. 'test' is for studies "
                          "that choose nothing (e.g. benchmarks/sensitivity_accel.sh)")
     ap.add_argument("--out", default="benchmarks/tune_ekm_results.csv")
+    ap.add_argument("--phase", default=None,
+                    help="search phase label, the first column of tune_ekm_results.csv")
     a = ap.parse_args()
     trials = [json.loads(t) for t in a.trial] or [{}]
     jobs = [(a.config, t, a.steps, s, m, a.set) for t in trials for s in a.seeds for m in a.methods]
@@ -89,6 +91,8 @@ def main() -> None:
     with ProcessPoolExecutor(a.jobs) as ex, out.open("a", newline="") as f:
         w = None
         for row in ex.map(one, jobs):
+            if a.phase is not None:
+                row = {"phase": a.phase, **row}
             if w is None:
                 w = csv.DictWriter(f, fieldnames=list(row))
                 if new:

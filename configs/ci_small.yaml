@@ -55,6 +55,10 @@ training:
   step_cap: 30              # steps before an unreached training checkpoint is replaced
   exploration_noise_units: 0.0    # not in the paper: N(0, s^2) added to c_p while training
                             # (off; 2.0 was tried in the search, see tune_ekm_results.csv)
+  attributable_within_units: 0.0  # not in the paper, which trains at every step: > 0 skips
+                            # the moves whose wheels started further than this [speed
+                            # units] from their command (coasting, reversing). Off; search
+                            # phase E in benchmarks/tune_ekm_results.md has it on.
   log_every: 1              # MCAP: log every n-th target-reaching step (0: no log)
 
 test:                       # the fixed test (§3.1): the same 50 targets for every run

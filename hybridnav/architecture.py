@@ -233,6 +233,19 @@ class CheckpointMission:
 # ---------------------------------------------------------------------- the architecture
 
 
+def attributable(start_units, applied, within_units: float) -> bool:
+    """Whether a training move is the command's doing: each wheel started within
+    ``within_units`` speed units of the command it was sent (always, for 0).
+
+    With the acceleration limit, a move that starts far from its command (coasting down
+    from speed under a small command, or reversing) has a displacement set mostly by the
+    previous speed, which the EKM cannot see (docs/findings.md item 1)."""
+    if within_units <= 0:
+        return True
+    return (abs(applied[0] - start_units[0]) <= within_units
+            and abs(applied[1] - start_units[1]) <= within_units)
+
+
 class Architecture:
     """Runs the modules on a Simulation until the mission is done or a limit is hit.
 
@@ -244,6 +257,9 @@ class Architecture:
         rng: generator for exploration noise (training only).
         train: apply Eqs. 6-8 after every target-reaching step.
         exploration_units: std of Gaussian noise added to c_p while training.
+        attributable_within_units: 0 trains on every move; > 0 only on moves whose
+            wheels started within this many speed units of their command (see
+            ``attributable``); the others are counted in ``moves_skipped``.
         planner: callable(start_xy, closed_doors) -> checkpoints, or None (decapitated).
         logger: optional run logger (hybridnav.experiments.logging.RunLogger or one with
             its methods); log_avoidance is skipped if its ``logs_avoidance`` is False.
@@ -261,6 +277,7 @@ class Architecture:
         exploration_units: float = 0.0,
         train_target: str = "c_p",
         v_definition: str = "displacement",
+        attributable_within_units: float = 0.0,
         planner=None,
         logger=None,
         door_events: list[tuple[float, str, bool]] | None = None,
@@ -275,6 +292,10 @@ class Architecture:
         self.exploration_units = exploration_units
         self.train_target = train_target
         self.v_definition = v_definition
+        self.attributable_within_units = attributable_within_units
+        self.moves_skipped = 0  # training moves left out by attributable_within_units
+        self._prev_start_units = (0.0, 0.0)  # wheel speeds when the last move began [units]
+        self._prev_applied = (0, 0)
         self.planner = planner
         self.logger = logger
         # a logger may say it has no use for the avoidance ticks (8 calls per step saved)
@@ -375,12 +396,19 @@ class Architecture:
         sim = self.sim
         pose = sim.pose
         if self.train and self._prev_pose is not None:
-            if self.v_definition == "displacement":
-                v_alpha, v_d = bearing_distance(*self._prev_pose, pose[0], pose[1])
-            else:  # u_p - u'_p for the checkpoint pursued during the move
-                a1, d1 = bearing_distance(*pose, *self._prev_target)
-                v_alpha, v_d = wrap_angle(self._prev_u[0] - a1), self._prev_u[1] - d1
-            self.ekm.train(v_alpha, v_d, self._prev_c_p)  # Eqs. 6-8
+            if not attributable(self._prev_start_units, self._prev_applied,
+                                self.attributable_within_units):
+                self.moves_skipped += 1
+                self.ekm.skip()
+            else:
+                if self.v_definition == "displacement":
+                    v_alpha, v_d = bearing_distance(*self._prev_pose, pose[0], pose[1])
+                else:  # u_p - u'_p for the checkpoint pursued during the move
+                    a1, d1 = bearing_distance(*pose, *self._prev_target)
+                    v_alpha, v_d = wrap_angle(self._prev_u[0] - a1), self._prev_u[1] - d1
+                self.ekm.train(v_alpha, v_d, self._prev_c_p)  # Eqs. 6-8
+        unit = sim.robot.speed_unit_m_s
+        start_units = (sim.v_wheels[0] / unit, sim.v_wheels[1] / unit)
         target = self.mission.target(self)
         for _ in range(2):  # a second pass when a training target ends: pursue the next now
             if target is None:
@@ -406,6 +434,7 @@ class Architecture:
         if self.train_target == "executed":
             c_train = np.array(applied, dtype=float) / self.config.beta
         self._prev_pose, self._prev_c_p = pose, c_train
+        self._prev_start_units, self._prev_applied = start_units, applied
         self._prev_target, self._prev_u = target, self.u_p
         self.tr_ticks += 1
         if len(self.tick_log) < 4096:

@@ -82,3 +82,29 @@ def test_train_and_evaluate_write_their_mcap_logs_unless_told_not_to(tmp_path):
     assert main(["evaluate", "--config", "configs/ci_small.yaml", "--snapshot", snap,
                  "--out", str(tmp_path / "e" / "n.parquet"), "--no-mcap"]) == 0
     assert not (tmp_path / "e" / "n.mcap").exists()
+
+
+def test_attributable_predicate():
+    from hybridnav.architecture import attributable
+
+    assert attributable((20.0, 20.0), (0, 0), 0.0)  # off: every move trains
+    assert attributable((20.0, 20.0), (18, 20), 2.0)
+    assert not attributable((20.0, 20.0), (0, 20), 16.0)  # left wheel coasts down 20 units
+    assert not attributable((0.0, 0.0), (0, -17), 16.0)  # right wheel spins up 17 units
+    assert attributable((-3.5, 4.0), (5, -5), 9.0)
+
+
+def test_attributable_moves_switch_skips_moves_and_changes_the_map(tmp_path):
+    """Off (0, the paper): every move trains and the snapshot says so. On: the moves
+    that start far from their command are counted as skipped and left out of Eqs. 6-8."""
+    cfg = small_cfg(steps=400)
+    on = dataclasses.replace(cfg, training=dataclasses.replace(
+        cfg.training, attributable_within_units=4.0))
+    a = protocols.train(cfg, "indirect", 3, tmp_path / "off", show_progress=False)[-1]
+    b = protocols.train(on, "indirect", 3, tmp_path / "on", show_progress=False)[-1]
+    ekm_a, head_a = EKM.load(a)
+    ekm_b, head_b = EKM.load(b)
+    assert head_a["meta"]["moves_skipped"] == 0
+    assert 0 < head_b["meta"]["moves_skipped"] < 400
+    assert ekm_a.step == ekm_b.step  # skipped moves still count as training steps
+    assert not (ekm_a.w == ekm_b.w).all()

@@ -190,6 +190,12 @@ class EKM:
         self.step += 1
         return k
 
+    def skip(self) -> None:
+        """A training step without an update (a move left out of Eqs. 6-8): the schedule
+        and the step count advance as if it had trained, so snapshots stay on the
+        training-step grid."""
+        self.step += 1
+
     # ------------------------------------------------------------------ persistence
     def arrays(self) -> dict[str, np.ndarray]:
         out = {"w": np.ascontiguousarray(self.w), "lattice": self.lattice}

@@ -54,6 +54,12 @@ class TrainingConfig:
     # (the paper's step 3 read literally): u_p - u'_p, the change of the checkpoint's
     # egocentric coordinates over the move (alpha wrapped to (-pi, pi]).
     v_definition: Literal["displacement", "input_difference"] = "displacement"
+    # Not in the paper, which trains "at each time step": 0 trains on every move. > 0
+    # trains on a move only if, when it started, each wheel's speed was within this many
+    # speed units of the command sent to it. Otherwise the acceleration limit makes the
+    # displacement more the previous speed's doing than the command's (coasting down from
+    # speed, reversing), the ambiguity of docs/findings.md item 1, and the move is skipped.
+    attributable_within_units: float = field(default=0.0, metadata=rng(min=0))
 
 
 @dataclass(frozen=True)

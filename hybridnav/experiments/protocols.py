@@ -100,6 +100,7 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
         arch = Architecture(sim, ekm, cfg.architecture, mission, rng=streams[STREAM_EXPLORE],
                             train=True, exploration_units=t.exploration_noise_units,
                             train_target=t.train_target, v_definition=t.v_definition,
+                            attributable_within_units=t.attributable_within_units,
                             logger=logger)
         bar = progress(t.steps, f"train {method} seed {seed}") if show_progress else None
         done = 0
@@ -111,7 +112,8 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
                         bar.update(target_step - done)
                     done = target_step
                 p = out_dir / f"snap_{target_step:06d}.npz"
-                ekm.save(p, {**meta, "targets_done": mission.n_ended})
+                ekm.save(p, {**meta, "targets_done": mission.n_ended,
+                               "moves_skipped": arch.moves_skipped})
                 paths.append(p)
         finally:
             if bar is not None:
