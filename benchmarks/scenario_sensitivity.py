@@ -9,14 +9,17 @@ the failures into those three causes, for the seed-0 indirect map trained at pap
   benchmarks/sensitivity_accel.sh); each robot gets its own map, trained with
   configs/paper.yaml unchanged;
 - with the avoidance matrix Z as shipped and with its large negative (forward, crossed)
-  weights scaled by each factor of --z-scales.
+  weights scaled by each factor of --z-scales;
+- with the EKM and, as a control, with the hand-written proportional controller of
+  examples/proportional_controller.py (not the paper's; no training) in its place.
 
-It chooses nothing: the reproduction keeps the sourced robot and the shipped Z. The
-variants are the DAG's (noise seed 0). Output: one CSV row per robot, Z scale and scenario.
+It chooses nothing: the reproduction keeps the sourced robot, the shipped Z and the EKM.
+The variants are the DAG's (noise seed 0). Output: one CSV row per controller, robot,
+Z scale and scenario.
 
-    python benchmarks/scenario_sensitivity.py            # ~8 min on 2 cores
+    python benchmarks/scenario_sensitivity.py            # ~1 min on 2 cores
     python benchmarks/scenario_sensitivity.py --steps 2000 --variants 2 --z-scales 1 3 \
-        --out /tmp/smoke.csv                            # a smoke run, ~1 min
+        --out /tmp/smoke.csv                            # a smoke run, seconds
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from tempfile import TemporaryDirectory
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+CONTROLLERS = ("ekm", "proportional")
 CONFIG = ROOT / "configs" / "paper.yaml"
 ROBOTS = {"sourced": ROOT / "configs" / "robots" / "khepera.yaml",
           "fast_accel_25x": ROOT / "configs" / "robots" / "khepera_fast_accel.yaml"}
@@ -71,23 +75,34 @@ def train(args) -> str:
     return str(paths[-1])
 
 
+def controller(kind: str, model: str):
+    if kind == "ekm":
+        from hybridnav.control.ekm import EKM
+
+        return EKM.load(model)[0]
+    import sys
+
+    sys.path.insert(0, str(ROOT / "examples"))
+    from proportional_controller import Proportional
+
+    return Proportional()
+
+
 def scenario(args) -> dict:
-    robot, z_scale, name, model, n, tmp = args
-    from hybridnav.control.ekm import EKM
+    kind, robot, z_scale, name, model, n, tmp = args
     from hybridnav.experiments import scenarios as S
 
     t0 = time.perf_counter()
     cfg = config(robot_file(Path(tmp), robot, z_scale))
-    ekm, _ = EKM.load(model)
-    res = S.run_variants(cfg, name, ekm, n, seed=0,
-                         out_dir=Path(tmp) / "runs" / f"{robot}_z{z_scale:g}_{name}")
+    res = S.run_variants(cfg, name, controller(kind, model), n, seed=0,
+                         out_dir=Path(tmp) / "runs" / f"{kind}_{robot}_z{z_scale:g}_{name}")
     runs = res["variants"]
     bodies: Counter = Counter()
     for r in runs:
         bodies.update(r["contacts_by_body"] or {})
     closest = [d for r in runs for d in r["checkpoint_distances_m"] if d is not None]
     return {
-        "robot": robot, "z_scale": z_scale, "scenario": name, "variants": n,
+        "controller": kind, "robot": robot, "z_scale": z_scale, "scenario": name, "variants": n,
         "success_rate": res["success_rate"],
         "all_checkpoints_within_5mm": sum(all(r["checkpoints_reached"]) for r in runs),
         "checkpoints_within_5mm_frac": round(
@@ -106,6 +121,7 @@ def main() -> None:
     ap.add_argument("--variants", type=int, default=20)
     ap.add_argument("--z-scales", type=float, nargs="+", default=[1, 3, 6])
     ap.add_argument("--robots", nargs="+", default=list(ROBOTS), choices=list(ROBOTS))
+    ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--steps", type=int, default=None,
                     help="training steps (default: the config's, paper scale)")
@@ -113,9 +129,10 @@ def main() -> None:
     a = ap.parse_args()
     out = Path(a.out)
     with TemporaryDirectory() as tmp, ProcessPoolExecutor(a.jobs) as ex:
-        models = dict(zip(a.robots, ex.map(train, [(r, a.steps, tmp) for r in a.robots]), strict=True))
-        jobs = [(r, z, s, models[r], a.variants, tmp)
-                for r in a.robots for z in a.z_scales for s in SCENARIOS]
+        models = (dict(zip(a.robots, ex.map(train, [(r, a.steps, tmp) for r in a.robots]), strict=True))
+                  if "ekm" in a.controllers else {})
+        jobs = [(k, r, z, s, models.get(r, ""), a.variants, tmp)
+                for k in a.controllers for r in a.robots for z in a.z_scales for s in SCENARIOS]
         rows = []
         for row in ex.map(scenario, jobs):
             rows.append(row)

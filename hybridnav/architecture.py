@@ -51,6 +51,24 @@ class Mission(Protocol):
     def after_command(self, arch: Architecture, applied: tuple[int, int]) -> None: ...
 
 
+class TargetReaching(Protocol):
+    """What the architecture needs of a target-reaching module (EKM is one; see
+    docs/extending.md for another).
+
+    ``control(alpha, d)`` gets the target's bearing [rad, (-pi, pi]] and distance [m]
+    from the robot and returns ``(c_p, winner)``: the (left, right) command in speed units
+    as a length-2 array (the motors receive beta c_p, fused with avoidance, rounded) and
+    the index of the neuron that produced it, or -1. A module that is trained online
+    (``Architecture(train=True)``) also needs ``train(v_alpha, v_d, c_p)``, called after
+    every move with the displacement it produced, and ``skip()``, called for a move left
+    out (``training.attributable_within_units``). ``method`` and ``step`` name it in
+    summaries and logs when present; a winner >= 0 is logged with ``w[winner]`` and
+    ``M[winner]`` (indirect) or ``c[winner]``, so return -1 if there are none.
+    """
+
+    def control(self, alpha: float, d: float) -> tuple[np.ndarray, int]: ...
+
+
 # ---------------------------------------------------------------------- target sequences
 
 
@@ -251,7 +269,8 @@ class Architecture:
 
     Args:
         sim: the simulator (hybridnav.sim.Simulation).
-        ekm: the target-reaching map.
+        ekm: the target-reaching module: an EKM, or anything with its ``control``
+            (see TargetReaching).
         config: module rates, beta, planner switches.
         mission: TargetSequence or CheckpointMission.
         rng: generator for exploration noise (training only).
@@ -263,12 +282,15 @@ class Architecture:
         planner: callable(start_xy, closed_doors) -> checkpoints, or None (decapitated).
         logger: optional run logger (hybridnav.experiments.logging.RunLogger or one with
             its methods); log_avoidance is skipped if its ``logs_avoidance`` is False.
+        avoidance: the obstacle-avoidance module, a callable from the 8 IR readings to the
+            (left, right) command c_o in speed units (length-2 array); default the
+            robot's Braitenberg matrix, ``Avoidance.from_robot(sim.robot)`` (Eq. 9).
     """
 
     def __init__(
         self,
         sim,
-        ekm: EKM,
+        ekm: EKM | TargetReaching,
         config: ArchitectureConfig,
         mission,
         *,
@@ -282,6 +304,7 @@ class Architecture:
         logger=None,
         door_events: list[tuple[float, str, bool]] | None = None,
         door_triggers: dict[int, list[tuple[str, bool]]] | None = None,
+        avoidance=None,
     ):
         self.sim = sim
         self.ekm = ekm
@@ -308,7 +331,7 @@ class Architecture:
             period_steps(config.planner_period_s, dt) if config.planner_period_s > 0 else 0
         )
         self.plan_delay = round(config.planner_delay_s / dt)
-        self.avoid = Avoidance.from_robot(sim.robot)
+        self.avoid = avoidance if avoidance is not None else Avoidance.from_robot(sim.robot)
         self.motor = MotorState(config.beta)
         self.c_p = np.zeros(2)
         self.c_o = np.zeros(2)

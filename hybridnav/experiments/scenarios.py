@@ -259,8 +259,11 @@ def default_logger_factory(path: Path, cfg: ExperimentConfig, world: WorldConfig
 
 
 def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM, *, seed: int,
-             name: str | None = None, logger_factory=None) -> ScenarioRun:
-    """Run ``world`` (its enabled elements, start, goal and door rules) once; no files."""
+             name: str | None = None, logger_factory=None, avoidance=None) -> ScenarioRun:
+    """Run ``world`` (its enabled elements, start, goal and door rules) once; no files.
+
+    ``ekm`` is the target-reaching module and ``avoidance`` an optional avoidance module
+    (default: the robot's Braitenberg matrix); see Architecture and docs/extending.md."""
     from hybridnav.architecture import Architecture, CheckpointMission  # PyBullet: import late
     from hybridnav.sim import Simulation
     if not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -281,7 +284,8 @@ def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM, *, seed: int,
         probe = _Probe(sim, inner)
         try:
             arch = Architecture(sim, ekm, arch_cfg, mission, rng=streams[STREAM_EXPLORE], train=False,
-                                planner=planner, logger=probe, door_events=events, door_triggers=triggers)
+                                planner=planner, logger=probe, door_events=events, door_triggers=triggers,
+                                avoidance=avoidance)
             end_reason = arch.run(time_limit_s=world.time_limit_s)
             if not probe.rows or probe.rows[-1]["t_s"] < round(sim.t, 9):
                 probe.sample(sim.t, arch)  # the final pose
@@ -329,7 +333,7 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
         "world": world.name,
         "seed": int(seed),
         "enabled": list(world.enable),
-        "model": {"method": ekm.method, "step": int(ekm.step)},
+        "model": model_info(ekm),
         "first_plan": [list(p) for p in first_plan],
         "checkpoints": [[c.x, c.y] for c in executed],
         "checkpoints_reached": reached,
@@ -356,6 +360,14 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
     }
 
 
+def model_info(ekm) -> dict[str, Any]:
+    """``{"method", "step"}`` of the target-reaching module (an EKM, or a module of one's
+    own: its class name, and step None, when it has no ``method`` or ``step``)."""
+    step = getattr(ekm, "step", None)
+    return {"method": str(getattr(ekm, "method", type(ekm).__name__)),
+            "step": None if step is None else int(step)}
+
+
 def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
@@ -374,15 +386,17 @@ def write_json(obj: Any, path: str | Path) -> None:
 
 def run_scenario(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM, *, seed: int,
                  out_dir: str | Path | None = None, logger_factory=None, name: str | None = None,
-                 mcap: bool = True) -> dict[str, Any]:
+                 mcap: bool = True, avoidance=None) -> dict[str, Any]:
     """Run one scenario world and return its summary; with ``out_dir``, write
     trajectory.parquet, events.json, run.mcap (if logging exists and ``mcap``) and
-    summary.json (last). ``logger_factory(sim) -> logger`` overrides the default logger."""
+    summary.json (last). ``logger_factory(sim) -> logger`` overrides the default logger;
+    ``avoidance`` replaces the robot's avoidance module (see :func:`simulate`)."""
     name = name or world.name
     if logger_factory is None and out_dir is not None and mcap:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         logger_factory = default_logger_factory(Path(out_dir) / "run.mcap", cfg, world, name, int(seed))
-    run = simulate(cfg, world, ekm, seed=seed, name=name, logger_factory=logger_factory)
+    run = simulate(cfg, world, ekm, seed=seed, name=name, logger_factory=logger_factory,
+                   avoidance=avoidance)
     if out_dir is not None:
         out = Path(out_dir)
         write_parquet(run.trajectory, out / "trajectory.parquet")
@@ -402,7 +416,8 @@ def variant_worlds(world: WorldConfig, sampler: Sampler, n: int, seed: int):
 
 def run_variants(cfg: ExperimentConfig, name: str, ekm: EKM, n: int, *, seed: int,
                  out_dir: str | Path, world: WorldConfig | None = None, mcap: bool = False,
-                 progress: Callable[[int, dict], None] | None = None) -> dict[str, Any]:
+                 progress: Callable[[int, dict], None] | None = None,
+                 avoidance=None) -> dict[str, Any]:
     """n seeded variants of scenario ``name`` (``world`` defaults to the scenario's world).
 
     Each runs into ``out_dir/variant_<i>/``; ``out_dir/variants.json`` gets
@@ -423,7 +438,7 @@ def run_variants(cfg: ExperimentConfig, name: str, ekm: EKM, n: int, *, seed: in
     summaries = []
     for i, (w, params, noise_seed) in enumerate(variant_worlds(world, sampler, n, seed)):
         s = run_scenario(cfg, w, ekm, seed=noise_seed, out_dir=out / f"variant_{i:03d}",
-                         name=name, mcap=mcap)
+                         name=name, mcap=mcap, avoidance=avoidance)
         s = {"variant": i, "params": params, **s}
         summaries.append(s)
         if progress is not None:

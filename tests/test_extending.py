@@ -1,0 +1,78 @@
+"""The plug-in points of docs/extending.md, through examples/proportional_controller.py:
+a target-reaching module and an avoidance module of one's own run through the same
+architecture, protocols, metrics and scenarios as the EKM."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridnav import metrics
+from hybridnav.experiments import protocols
+from hybridnav.experiments import scenarios as S
+from hybridnav.experiments.config import load_experiment
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "examples"))
+from proportional_controller import Proportional, cautious_avoidance  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_experiment(ROOT / "configs" / "paper.yaml")
+
+
+def test_proportional_controller_passes_the_test_protocol(cfg):
+    """The paper's test and metrics accept any TargetReaching module. This one reaches
+    every one of 10 test targets within 10 mm and stops (the EKM does not: findings)."""
+    test = dataclasses.replace(cfg.test, n_targets=10)
+    df = protocols.evaluate(cfg, Proportional(), test)
+    s = metrics.summary(df, [0.01])
+    assert len(df) == 10 and df.stopped.all()
+    assert s["P_10mm"] == 1.0 and s["E_m"] < 0.005, s
+
+
+def test_controller_turns_toward_the_target_and_stops_inside_stop_m():
+    p = Proportional()
+    left, right = p.control(0.5, 0.2)[0]  # ahead on the left: right wheel faster, forward
+    assert right > left and left + right > 0
+    left, right = p.control(-0.5, 0.2)[0]
+    assert left > right
+    left, right = p.control(3.0, 0.2)[0]  # behind: backward
+    assert left + right < 0
+    c, k = p.control(1.0, 0.002)
+    assert k == -1 and not c.any()
+
+
+def test_custom_modules_run_a_scenario_and_are_named_in_the_summary(cfg, tmp_path):
+    calls = []
+    avoid = cautious_avoidance(cfg.load_robot(), 2.0)
+
+    def counting(readings):
+        calls.append(len(readings))
+        return avoid(readings)
+
+    world = S.scenario_world(cfg, "static_obstacle")
+    s = S.run_scenario(cfg, world, Proportional(), seed=0, out_dir=tmp_path, avoidance=counting)
+    assert s["model"] == {"method": "proportional", "step": 0}
+    assert json.loads((tmp_path / "summary.json").read_text())["success"] == s["success"]
+    assert (tmp_path / "run.mcap").stat().st_size > 0
+    # avoidance ran at every 0.128 s tick, with the 8 readings
+    assert set(calls) == {8} and len(calls) == pytest.approx(s["sim_time_s"] / 0.128, abs=2)
+    assert all(s["checkpoints_reached"]) and s["stopped_at_goal"]
+
+
+def test_a_module_without_method_or_step_is_named_by_its_class(cfg):
+    class Still:
+        def control(self, alpha, d):
+            return np.zeros(2), -1
+
+    world = dataclasses.replace(S.scenario_world(cfg, "static_obstacle"), time_limit_s=3.0)
+    s = S.run_scenario(cfg, world, Still(), seed=0)
+    assert s["model"] == {"method": "Still", "step": None}
+    assert s["path_length_m"] == 0.0 and not s["success"]
