@@ -1,11 +1,12 @@
 """Hyper-parameter search for the EKM, on the VALIDATION targets (never the test set).
 
 Each trial trains both methods for one or more seeds with the given overrides of
-configs/paper.yaml (ekm.* and training.*), evaluates the final map on the validation
+configs/paper.yaml ("group.key", e.g. ekm.* and training.*, or a top-level key such as
+"robot"), evaluates the final map on the validation
 targets (config `validation`, seed 777, drawn apart from the test seed) and appends one
 row per method and seed to the results CSV. The same values always serve both methods.
 
-    python benchmarks/tune_ekm.py --steps 30000 --seeds 0 \
+    python benchmarks/tune_ekm.py --phase F --steps 30000 --seeds 0 \
         --trial '{"ekm.sigma_start": 1.0}' --trial '{"ekm.sigma_start": 0.5}' \
         --out benchmarks/tune_ekm_results.csv
 
@@ -17,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import dataclasses
 import json
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -25,33 +25,34 @@ from pathlib import Path
 from tempfile import TemporaryDirectory
 
 from hybridnav import metrics
+from hybridnav.config import read_yaml
 from hybridnav.control.ekm import EKM
+from hybridnav.errors import ConfigError
 from hybridnav.experiments import protocols
 from hybridnav.experiments.config import load_experiment
 
 
-def apply(cfg, overrides: dict):
-    """Overrides as {"group.key": value} (e.g. "ekm.eta_end") or {"key": value} for a
-    top-level key (e.g. "robot": another robot file, relative to the config's directory)."""
-    groups: dict[str, dict] = {}
-    top = {key: val for key, val in overrides.items() if "." not in key}
-    if top:
-        cfg = dataclasses.replace(cfg, **top)
+def load_with(config: str, overrides: dict):
+    """``config`` with overrides {"group.key": value} (e.g. "ekm.eta_end") or {"key": value}
+    for a top-level key (e.g. "robot": another robot file, relative to the config's
+    directory), validated like the file itself: a bad key or value is a one-line
+    ConfigError naming it."""
+    data = read_yaml(config)
+    merged: dict = {}
     for key, val in overrides.items():
-        if key in top:
+        if "." not in key:
+            merged[key] = val
             continue
         g, k = key.split(".", 1)
-        groups.setdefault(g, {})[k] = val
-    for g, kv in groups.items():
-        cfg = dataclasses.replace(cfg, **{g: dataclasses.replace(getattr(cfg, g), **kv)})
-    return cfg
+        group = merged.setdefault(g, data.get(g) if isinstance(data.get(g), dict) else {})
+        merged[g] = {**group, k: val}
+    return load_experiment(config, merged)
 
 
 def one(args):
     config, overrides, steps, seed, method, target_set = args
-    cfg = load_experiment(config)
-    cfg = apply(cfg, {"training.steps": steps, "training.snapshot_every": steps,
-                      "ekm.schedule_steps": steps, **overrides})
+    cfg = load_with(config, {"training.steps": steps, "training.snapshot_every": steps,
+                             "ekm.schedule_steps": steps, **overrides})
     t0 = time.perf_counter()
     with TemporaryDirectory() as tmp:
         paths = protocols.train(cfg, method, seed, tmp, show_progress=False)
@@ -83,9 +84,26 @@ def main() -> None:
     ap.add_argument("--phase", default=None,
                     help="search phase label, the first column of tune_ekm_results.csv")
     a = ap.parse_args()
-    trials = [json.loads(t) for t in a.trial] or [{}]
-    jobs = [(a.config, t, a.steps, s, m, a.set) for t in trials for s in a.seeds for m in a.methods]
+    try:
+        trials = [json.loads(t) for t in a.trial] or [{}]
+    except json.JSONDecodeError as e:
+        ap.error(f"--trial: not JSON ({e})")
+    for t in trials:  # a bad override fails here, in one line, before any training
+        if not isinstance(t, dict):
+            ap.error(f"--trial: expected a JSON object of overrides, got {t!r}")
+        try:
+            load_with(a.config, t)
+        except ConfigError as e:
+            ap.error(f"--trial {json.dumps(t)}: {e}")
     out = Path(a.out)
+    if out.exists():  # the phase column must be given exactly when the CSV has one
+        with out.open() as f:
+            has_phase = f.readline().startswith("phase,")
+        if has_phase and a.phase is None:
+            ap.error(f"{out} has a phase column: give --phase (see its .md)")
+        if not has_phase and a.phase is not None:
+            ap.error(f"{out} has no phase column: leave out --phase")
+    jobs = [(a.config, t, a.steps, s, m, a.set) for t in trials for s in a.seeds for m in a.methods]
     new = not out.exists()
     out.parent.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(a.jobs) as ex, out.open("a", newline="") as f:

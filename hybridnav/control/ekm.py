@@ -74,7 +74,7 @@ class EKM:
         self.config = config
         self.method = method
         self.c_star = float(c_star)
-        self.step = 0  # training updates applied
+        self.step = 0  # training steps: updates applied, plus moves skipped (skip())
         n = config.rows * config.cols
         rr, cc = np.meshgrid(np.arange(config.rows), np.arange(config.cols), indexing="ij")
         self.lattice = np.stack([rr.ravel(), cc.ravel()], axis=1).astype(float)  # (n, 2)
