@@ -108,3 +108,16 @@ def test_attributable_moves_switch_skips_moves_and_changes_the_map(tmp_path):
     assert 0 < head_b["meta"]["moves_skipped"] < 400
     assert ekm_a.step == ekm_b.step  # skipped moves still count as training steps
     assert not (ekm_a.w == ekm_b.w).all()
+
+
+def test_train_from_an_initial_map(tmp_path):
+    """protocols.train(initial=...) trains the given map instead of a fresh one."""
+    cfg = small_cfg(steps=50)
+    fresh = protocols.new_ekm(cfg, "indirect", 5)
+    fresh.M[:] = 0.0  # a map of one's own: commands nothing, so the robot never moves
+    a = protocols.train(cfg, "indirect", 5, tmp_path / "a", show_progress=False, initial=fresh)
+    b = protocols.train(cfg, "indirect", 5, tmp_path / "b", show_progress=False)
+    ekm_a, ekm_b = EKM.load(a[0])[0], EKM.load(b[0])[0]
+    assert not ekm_a.M.any() and ekm_b.M.any()  # the step-0 snapshot is the initial map
+    with pytest.raises(ValueError, match="direct"):
+        protocols.train(cfg, "direct", 5, tmp_path / "c", show_progress=False, initial=fresh)

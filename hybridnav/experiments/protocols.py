@@ -74,15 +74,21 @@ def progress(total: int, desc: str, unit: str = "step"):
 
 
 def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
-          logger_factory=None, show_progress: bool = True) -> list[Path]:
+          logger_factory=None, show_progress: bool = True, initial: EKM | None = None) -> list[Path]:
     """The training trial: ``training.steps`` target-reaching steps from the origin,
     random checkpoints in sequence, an EKM update after every step, snapshots at 0,
-    ``snapshot_every``, ... Returns the snapshot paths (``snap_<step>.npz``)."""
+    ``snapshot_every``, ... Returns the snapshot paths (``snap_<step>.npz``).
+
+    ``initial``: train this map (of ``method``) instead of a fresh one from the seed, e.g.
+    a map with hand-set weights (benchmarks/prior_init.py); it is trained in place. The
+    snapshot steps count from 0 as usual, and the seed still draws the targets and noise."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     robot, world = cfg.load_robot(), cfg.load_train_world()
     streams = seed_streams(seed)
-    ekm = new_ekm(cfg, method, seed)
+    if initial is not None and initial.method != method:
+        raise ValueError(f"initial map is {initial.method}, not {method}")
+    ekm = new_ekm(cfg, method, seed) if initial is None else initial
     t = cfg.training
     pose_box: list = [world.start.xy]  # the robot's position, read when a checkpoint ends
     if t.checkpoints == "region":
