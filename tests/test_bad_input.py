@@ -104,6 +104,11 @@ time_limit_s: 10.0
 """
 
 
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
 def set_(path: str, value):
     """mutate(c): c[a][b]... = value for path 'a.b...'."""
 
@@ -247,6 +252,29 @@ CASES: dict[str, Case] = {
     "arg: missing snapshot": cli(lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--snapshot",
                                                   str(tmp / "snap_999.npz"), "--out", "{out}"],
                                  "out.parquet", ["snap_999.npz", "snapshot not found"]),
+    "arg: controller without :NAME": cli(lambda tmp, fx: ["evaluate", "--config", str(fx.config),
+                                                          "--controller", "examples", "--out", "{out}"],
+                                         "out.parquet", ["--controller", "FILE.py:NAME"]),
+    "arg: controller file missing": cli(lambda tmp, fx: ["scenario", "static_obstacle", "--config",
+                                                         str(fx.config), "--controller",
+                                                         str(tmp / "mine.py") + ":Mine", "--out", "{outdir}"],
+                                        "scen/summary.json", ["mine.py", "not found"]),
+    "arg: controller name missing": cli(lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--controller",
+                                                         str(ROOT / "examples" / "proportional_controller.py")
+                                                         + ":Nope", "--out", "{out}"],
+                                        "out.parquet", ["has no 'Nope'"]),
+    "arg: controller module fails": cli(lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--controller",
+                                                         str(_write(tmp / "broken.py", "1 / 0\n")) + ":X",
+                                                         "--out", "{out}"],
+                                        "out.parquet", ["broken.py", "ZeroDivisionError"]),
+    "arg: controller without control()": cli(lambda tmp, fx: ["evaluate", "--config", str(fx.config),
+                                                              "--controller", "collections:OrderedDict",
+                                                              "--out", "{out}"],
+                                             "out.parquet", ["OrderedDict()", "control(alpha, d)"]),
+    "arg: snapshot and controller both": cli(lambda tmp, fx: ["evaluate", "--config", str(fx.config),
+                                                              "--snapshot", str(fx.snapshot), "--controller",
+                                                              "collections:OrderedDict", "--out", "{out}"],
+                                             "out.parquet", ["--controller", "not allowed"]),
     "arg: wrong method": cli(lambda tmp, fx: ["train", "--config", str(fx.config), "--method", "telepathy",
                                               "--seed", "0", "--out", "{outdir}"],
                              "train/snap_000000.npz", ["--method", "telepathy"]),

@@ -76,3 +76,22 @@ def test_a_module_without_method_or_step_is_named_by_its_class(cfg):
     s = S.run_scenario(cfg, world, Still(), seed=0)
     assert s["model"] == {"method": "Still", "step": None}
     assert s["path_length_m"] == 0.0 and not s["success"]
+
+
+def test_cli_runs_a_controller_of_ones_own(tmp_path):
+    """`--controller FILE.py:NAME` in place of `--snapshot` / `--model`."""
+    import pandas as pd
+
+    from hybridnav.cli import main
+
+    spec = f"{ROOT / 'examples' / 'proportional_controller.py'}:Proportional"
+    out = tmp_path / "p.parquet"
+    assert main(["evaluate", "--config", str(ROOT / "configs" / "ci_small.yaml"),
+                 "--controller", spec, "--out", str(out)]) == 0
+    df = pd.read_parquet(out)
+    assert len(df) == 10 and set(df.method) == {"proportional"} and df.stopped.all()
+    assert (tmp_path / "p.mcap").stat().st_size > 0
+    assert main(["scenario", "changed_environment", "--controller", spec,
+                 "--out", str(tmp_path / "s")]) == 0
+    s = json.loads((tmp_path / "s" / "summary.json").read_text())
+    assert s["model"]["method"] == "proportional" and s["replans"] >= 1

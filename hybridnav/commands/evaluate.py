@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
-from hybridnav.commands.common import add_config, existing_file, load_config
+from hybridnav.commands.common import add_config, existing_file, load_config, load_controller
 
 HELP = "run the fixed target test on a snapshot (no learning); per-target traces to parquet"
 
 
 def configure(p) -> None:
     add_config(p)
-    p.add_argument("--snapshot", required=True, help="snap_<step>.npz from hybridnav train")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--snapshot", help="snap_<step>.npz from hybridnav train")
+    which.add_argument("--controller", metavar="FILE.py:NAME",
+                       help="a target-reaching module of one's own instead of an EKM, e.g. "
+                            "examples/proportional_controller.py:Proportional (docs/extending.md)")
     p.add_argument("--out", required=True, help="output .parquet (one row per target)")
     p.add_argument("--set", default="test", choices=["test", "validation"],
                    help="target set: the fixed test set (default) or the validation set")
@@ -26,21 +30,30 @@ def run(args) -> int:
     if not args.out.endswith(".parquet"):
         raise UserError(f"--out: {args.out!r} must end with .parquet")
     cfg = load_config(args)
-    ekm, header = EKM.load(existing_file(args.snapshot, "snapshot"))
+    if args.controller is not None:
+        from hybridnav.experiments.scenarios import model_info
+
+        ekm = load_controller(args.controller)
+        info = model_info(ekm)
+        header = {"method": info["method"], "step": info["step"], "meta": {}}
+        source = args.controller
+    else:
+        ekm, header = EKM.load(existing_file(args.snapshot, "snapshot"))
+        source = args.snapshot
     test = cfg.test if args.set == "test" else cfg.validation
     factory = None
     if not args.no_mcap:
         from hybridnav.experiments.logging import evaluation_logger_factory
 
         mcap = args.mcap or args.out[: -len(".parquet")] + ".mcap"
-        factory = evaluation_logger_factory(mcap, cfg, header, args.snapshot)
+        factory = evaluation_logger_factory(mcap, cfg, header, source)
     df = protocols.evaluate(cfg, ekm, test, seed=int(header.get("meta", {}).get("seed", 0)),
                             logger_factory=factory)
-    df.insert(0, "method", ekm.method)
+    df.insert(0, "method", header["method"])
     df.insert(1, "seed", int(header.get("meta", {}).get("seed", -1)))
-    df.insert(2, "snapshot_step", ekm.step)
+    df.insert(2, "snapshot_step", header["step"])
     protocols.write_parquet(df, args.out)
     s = metrics.summary(df, [0.01])
-    print(f"{args.snapshot}: E = {s['E_m'] * 1000:.2f} mm, P(10 mm) = {s['P_10mm']:.2f}, "
+    print(f"{source}: E = {s['E_m'] * 1000:.2f} mm, P(10 mm) = {s['P_10mm']:.2f}, "
           f"T(10 mm) = {s['T_10mm']:.1f} steps/m")
     return 0

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from hybridnav.commands.common import add_config, existing_file, load_config
+from hybridnav.commands.common import add_config, existing_file, load_config, load_controller
 
 HELP = "run a scenario (static_obstacle, moving_obstacle, changed_environment, or custom --world FILE)"
 
@@ -11,7 +11,11 @@ def configure(p) -> None:
     add_config(p)
     p.add_argument("name", metavar="NAME",
                    help="a registered scenario, or 'custom' with --world FILE")
-    p.add_argument("--model", required=True, help="EKM snapshot (snap_<step>.npz from hybridnav train)")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--model", help="EKM snapshot (snap_<step>.npz from hybridnav train)")
+    which.add_argument("--controller", metavar="FILE.py:NAME",
+                       help="a target-reaching module of one's own instead of an EKM, e.g. "
+                            "examples/proportional_controller.py:Proportional (docs/extending.md)")
     p.add_argument("--out", required=True, help="output directory (summary.json, trajectory.parquet, ...)")
     p.add_argument("--world", default=None,
                    help="world file to run instead of the config's scenario world; with a "
@@ -53,7 +57,10 @@ def run(args) -> int:
     if args.variants < 0:
         raise UserError(f"--variants: {args.variants} (allowed: >= 0)")
     cfg = load_config(args)
-    ekm, _header = EKM.load(existing_file(args.model, "snapshot"))
+    if args.controller is not None:
+        ekm = load_controller(args.controller)
+    else:
+        ekm, _header = EKM.load(existing_file(args.model, "snapshot"))
     if args.world is not None:
         world = load_world(existing_file(args.world, "world file"))
         if name != "custom":
