@@ -11,7 +11,7 @@ asks whether the paper's training rule, on this robot, holds a good map or drift
 from it (docs/findings.md, item 7).
 
     python benchmarks/prior_init.py                     # ~2 min on 2 cores
-    python benchmarks/prior_init.py --seeds 10 --robots sourced --steps 20000
+    python benchmarks/prior_init.py --seeds 10 --robots sourced --steps 20000 --out /tmp/p.csv
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ def run(args) -> list[dict]:
         for p in paths:
             ekm, _ = EKM.load(p)
             s = metrics.summary(protocols.evaluate(cfg, ekm, cfg.validation, seed=seed), [0.005, 0.01])
-            rows.append({"robot": robot, "seed": seed, "step": ekm.step,
+            rows.append({"robot": robot, "seed": seed, "step": int(p.stem.split("_")[1]),
                          "E_mm": round(s["E_m"] * 1e3, 2), "P5": round(s["P_5mm"], 2),
                          "P10": round(s["P_10mm"], 2), "T10": round(s["T_10mm"], 1),
                          "stopped": round(s["stopped_frac"], 2)})
@@ -77,12 +77,12 @@ def run(args) -> list[dict]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, nargs="+", default=[10, 11])  # validation seeds
+    ap.add_argument("--seeds", type=int, nargs="+", default=[10, 11, 12, 13, 14])  # phase D/E's
     ap.add_argument("--robots", nargs="+", default=list(ROBOTS), choices=list(ROBOTS))
     ap.add_argument("--steps", type=int, default=100_000)
     ap.add_argument("--every", type=int, default=25_000)
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--out", default="results/reference/prior_init.csv")
+    ap.add_argument("--out", default=str(ROOT / "results" / "reference" / "prior_init.csv"))
     a = ap.parse_args()
     jobs = [(r, s, a.steps, min(a.every, a.steps)) for r in a.robots for s in a.seeds]
     rows = []

@@ -125,7 +125,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--steps", type=int, default=None,
                     help="training steps (default: the config's, paper scale)")
-    ap.add_argument("--out", default="results/reference/scenario_sensitivity.csv")
+    ap.add_argument("--out", default=str(ROOT / "results" / "reference" / "scenario_sensitivity.csv"))
     a = ap.parse_args()
     out = Path(a.out)
     with TemporaryDirectory() as tmp, ProcessPoolExecutor(a.jobs) as ex:

@@ -267,10 +267,19 @@ CASES: dict[str, Case] = {
                                                          str(_write(tmp / "broken.py", "1 / 0\n")) + ":X",
                                                          "--out", "{out}"],
                                         "out.parquet", ["broken.py", "ZeroDivisionError"]),
+    "arg: controller exits on import": cli(lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--controller",
+                                                            str(_write(tmp / "quits.py", "raise SystemExit(0)\n"))
+                                                            + ":X", "--out", "{out}"],
+                                           "out.parquet", ["quits.py", "SystemExit"]),
+    "arg: controller returns nonsense": cli(lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--controller",
+                                                             str(_write(tmp / "none.py", "class N:\n    def control"
+                                                                        "(self, a, d):\n        return None\n"))
+                                                             + ":N", "--out", "{out}"],
+                                            "out.parquet", ["control(0.3, 0.1) must return"]),
     "arg: controller without control()": cli(lambda tmp, fx: ["evaluate", "--config", str(fx.config),
                                                               "--controller", "collections:OrderedDict",
                                                               "--out", "{out}"],
-                                             "out.parquet", ["OrderedDict()", "control(alpha, d)"]),
+                                             "out.parquet", ["OrderedDict gives no object", "control(alpha, d)"]),
     "arg: snapshot and controller both": cli(lambda tmp, fx: ["evaluate", "--config", str(fx.config),
                                                               "--snapshot", str(fx.snapshot), "--controller",
                                                               "collections:OrderedDict", "--out", "{out}"],

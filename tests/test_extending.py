@@ -95,3 +95,64 @@ def test_cli_runs_a_controller_of_ones_own(tmp_path):
                  "--out", str(tmp_path / "s")]) == 0
     s = json.loads((tmp_path / "s" / "summary.json").read_text())
     assert s["model"]["method"] == "proportional" and s["replans"] >= 1
+
+
+def test_controller_file_may_use_dataclasses_and_its_neighbours(tmp_path):
+    """A FILE.py is a real module (dataclasses work), can import a module beside it, and
+    NAME may be a ready object; no __pycache__ is left beside it."""
+    from hybridnav.commands.common import load_controller
+
+    (tmp_path / "gains.py").write_text("GAIN = 40.0\n")
+    (tmp_path / "mine.py").write_text(
+        "from __future__ import annotations\n"
+        "from dataclasses import dataclass\n"
+        "import numpy as np\n"
+        "from gains import GAIN\n"
+        "@dataclass\n"
+        "class Mine:\n"
+        "    gain: float = GAIN\n"
+        "    def control(self, alpha, d):\n"
+        "        return np.array([self.gain * d, self.gain * d]), -1\n"
+        "ready = Mine(gain=2.0)\n")
+    assert load_controller(f"{tmp_path / 'mine.py'}:Mine").gain == 40.0
+    assert load_controller(f"{tmp_path / 'mine.py'}:ready").gain == 2.0
+    assert not (tmp_path / "__pycache__").exists()
+
+
+def test_a_failed_run_leaves_its_log_partial(cfg, tmp_path):
+    """A run that raises must not leave a log that says it is complete."""
+    from hybridnav.experiments.logging import scenario_logger_factory
+
+    class Breaks:
+        calls = 0
+
+        def control(self, alpha, d):
+            self.calls += 1
+            if self.calls > 3:
+                raise RuntimeError("my controller broke")
+            return np.zeros(2), -1
+
+    world = S.scenario_world(cfg, "static_obstacle")
+    log = tmp_path / "run.mcap"
+    with pytest.raises(RuntimeError, match="broke"):
+        S.simulate(cfg, world, Breaks(), seed=0,
+                   logger_factory=scenario_logger_factory(log, cfg, world, "static_obstacle", 0))
+    assert not log.exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["run.mcap.partial"]
+
+
+def test_a_winner_index_without_neurons_is_logged_without_them(cfg, tmp_path):
+    from hybridnav.experiments.logging import evaluation_logger_factory
+    from hybridnav.recording import read_topic
+
+    class Indexed(Proportional):
+        def control(self, alpha, d):
+            return super().control(alpha, d)[0], 7  # an index, but no w, M or c
+
+    test = dataclasses.replace(cfg.test, n_targets=2)
+    log = tmp_path / "ev.mcap"
+    header = {"method": "indexed", "step": None, "meta": {}}
+    protocols.evaluate(cfg, Indexed(), test, logger_factory=evaluation_logger_factory(log, cfg, header, "x"))
+    df = read_topic(log, "/controller")
+    winners = df["winner"].dropna()  # none once the last target has ended
+    assert len(winners) > 10 and (winners == 7).all()

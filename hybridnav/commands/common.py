@@ -28,45 +28,77 @@ def existing_file(path: str, what: str) -> Path:
 
 
 def load_controller(spec: str):
-    """A target-reaching module of one's own from ``FILE.py:NAME`` or ``package.module:NAME``:
-    NAME is called without arguments (a class, or a factory function) and must give an
-    object with ``control(alpha, d)`` (hybridnav.architecture.TargetReaching;
-    docs/extending.md). Any failure is a one-line UserError naming the spec."""
+    """A target-reaching module of one's own from ``FILE.py:NAME`` or ``package.module:NAME``
+    (importable from the current directory or an installed package). NAME is a class or
+    factory called without arguments, or a ready object; either way the result must have
+    ``control(alpha, d)`` returning a (left, right) command and a winner index
+    (hybridnav.architecture.TargetReaching; docs/extending.md). A FILE.py can import
+    modules beside it. Any failure is a one-line UserError naming the spec."""
     import hashlib
     import importlib
     import importlib.util
+    import math
+    import sys
 
     where, sep, name = spec.rpartition(":")
     if not sep or not where or not name.isidentifier():
         raise UserError(f"--controller {spec!r}: expected FILE.py:NAME or package.module:NAME")
+
+    def failed(what: str, e: BaseException) -> UserError:
+        msg = f"{type(e).__name__}: {e}".splitlines()[0]
+        return UserError(f"--controller {spec!r}: {what} ({msg})")
+
+    dont_write = sys.dont_write_bytecode
+    sys.dont_write_bytecode = True  # leave no __pycache__ beside the user's file
     try:
         if where.endswith(".py"):
             path = Path(where)
             if not path.is_file():
                 raise UserError(f"--controller {spec!r}: file {where} not found")
+            folder = str(path.resolve().parent)
+            if folder not in sys.path:
+                sys.path.insert(0, folder)  # so that it can import its neighbours
             digest = hashlib.sha1(str(path.resolve()).encode()).hexdigest()[:12]
             mod_name = f"hybridnav_controller_{digest}"
             module_spec = importlib.util.spec_from_file_location(mod_name, path)
             module = importlib.util.module_from_spec(module_spec)
-            module_spec.loader.exec_module(module)
+            sys.modules[mod_name] = module  # dataclasses and pickling look modules up here
+            try:
+                module_spec.loader.exec_module(module)
+            except BaseException:
+                sys.modules.pop(mod_name, None)
+                raise
         else:
+            if "" not in sys.path and "." not in sys.path:
+                sys.path.append(".")  # the console script does not put the working directory there
             module = importlib.import_module(where)
     except UserError:
         raise
-    except Exception as e:  # the user's module failed to import
-        msg = f"{type(e).__name__}: {e}".splitlines()[0]
-        raise UserError(f"--controller {spec!r}: could not import {where} ({msg})") from None
-    factory = getattr(module, name, None)
-    if factory is None:
+    except (Exception, SystemExit) as e:  # the user's module failed, or tried to exit
+        raise failed(f"could not import {where}", e) from None
+    finally:
+        sys.dont_write_bytecode = dont_write
+    missing = object()
+    factory = getattr(module, name, missing)
+    if factory is missing:
         raise UserError(f"--controller {spec!r}: {where} has no {name!r}")
-    try:
-        obj = factory()
-    except Exception as e:  # the user's factory failed
-        msg = f"{type(e).__name__}: {e}".splitlines()[0]
-        raise UserError(f"--controller {spec!r}: {name}() failed ({msg})") from None
+    if callable(getattr(factory, "control", None)) and not isinstance(factory, type):
+        obj = factory  # a ready object
+    else:
+        try:
+            obj = factory()
+        except (Exception, SystemExit) as e:  # the user's factory failed
+            raise failed(f"{name}() failed", e) from None
     if not callable(getattr(obj, "control", None)):
-        raise UserError(f"--controller {spec!r}: {name}() has no control(alpha, d) method "
-                        f"(see docs/extending.md)")
+        raise UserError(f"--controller {spec!r}: {name} gives no object with a "
+                        f"control(alpha, d) method (see docs/extending.md)")
+    try:  # one trial call: a wrong return shape fails here, not mid-run
+        c, k = obj.control(0.3, 0.1)
+        c = [float(v) for v in c]
+        if len(c) != 2 or not all(math.isfinite(v) for v in c) or int(k) != k:
+            raise ValueError(f"got ({c!r}, {k!r})")
+    except (Exception, SystemExit) as e:
+        raise failed("control(0.3, 0.1) must return ((left, right), winner index)", e) from None
     return obj
 
 

@@ -75,9 +75,11 @@ class RunLogger:
         self.angles = [math.radians(a) for a in sim.robot.ir.directions_deg]
         self.rec.open()
 
-    def close(self) -> None:
+    def close(self, success: bool = True) -> None:
+        """Finish the log; a run that failed (``success`` False) leaves it as ``.partial``,
+        as a killed run does, so it never passes for a complete one."""
         self._contacts_since()  # those after the last target-reaching tick of a training log
-        self.rec.close(success=True)
+        self.rec.close(success=success)
 
     def log_event(self, t, level, kind, message) -> None:
         self.rec.log(t, level, message, name=kind)
@@ -145,12 +147,13 @@ class RunLogger:
         if (self._n_tr - 1) % self.every:
             return
         ekm, k = arch.ekm, arch.winner
-        if k >= 0:
+        if k >= 0 and hasattr(ekm, "w"):  # a neuron to show (a module of one's own may have none)
             w_k = ekm.w[k].tolist()
-            out_M = ekm.M[k].tolist() if ekm.method == "indirect" else None
-            out_c = ekm.c[k].tolist() if ekm.method != "indirect" else None
+            out_M = ekm.M[k].tolist() if getattr(ekm, "M", None) is not None else None
+            out_c = ekm.c[k].tolist() if out_M is None and getattr(ekm, "c", None) is not None else None
         else:
-            k, w_k, out_M, out_c = None, None, None, None
+            w_k, out_M, out_c = None, None, None
+            k = k if k >= 0 else None
         values = (arch.u_p, k, _list(arch.c_p), _list(arch.c_o), _list(arch.c),
                   self.sim.wheel_speeds, w_k, out_M, out_c)
         if self.full:  # the pose is logged at every avoidance tick

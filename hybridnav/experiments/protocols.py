@@ -79,15 +79,20 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
     random checkpoints in sequence, an EKM update after every step, snapshots at 0,
     ``snapshot_every``, ... Returns the snapshot paths (``snap_<step>.npz``).
 
-    ``initial``: train this map (of ``method``) instead of a fresh one from the seed, e.g.
-    a map with hand-set weights (benchmarks/prior_init.py); it is trained in place. The
-    snapshot steps count from 0 as usual, and the seed still draws the targets and noise."""
+    ``initial``: train this map (of ``method``, with the config's ``ekm`` settings)
+    instead of a fresh one from the seed, e.g. a map with hand-set weights
+    (benchmarks/prior_init.py). It is trained in place, and its own ``step`` (hence the
+    learning-rate schedule and the snapshot headers) carries on from where it is; the
+    snapshot file names count this trial's steps from 0. The seed still draws the
+    targets and the noise."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     robot, world = cfg.load_robot(), cfg.load_train_world()
     streams = seed_streams(seed)
     if initial is not None and initial.method != method:
         raise ValueError(f"initial map is {initial.method}, not {method}")
+    if initial is not None and initial.config != cfg.ekm:
+        raise ValueError("initial map's EKM settings differ from the config's ekm section")
     ekm = new_ekm(cfg, method, seed) if initial is None else initial
     t = cfg.training
     pose_box: list = [world.start.xy]  # the robot's position, read when a checkpoint ends
@@ -109,7 +114,7 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
                             attributable_within_units=t.attributable_within_units,
                             logger=logger)
         bar = progress(t.steps, f"train {method} seed {seed}") if show_progress else None
-        done = 0
+        done, ok = 0, False
         try:
             for target_step in snaps:
                 if target_step > done:
@@ -121,17 +126,19 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
                 ekm.save(p, {**meta, "targets_done": mission.n_ended,
                                "moves_skipped": arch.moves_skipped})
                 paths.append(p)
+            ok = True
         finally:
             if bar is not None:
                 bar.close()
             if logger is not None:
-                logger.close()
+                logger.close(success=ok)
     return paths
 
 
-def evaluate(cfg: ExperimentConfig, ekm: EKM, test: TestConfig | None = None, seed: int = 0,
+def evaluate(cfg: ExperimentConfig, ekm, test: TestConfig | None = None, seed: int = 0,
              logger_factory=None) -> pd.DataFrame:
     """The fixed test: from the origin, the test targets in sequence, no learning.
+    ``ekm``: an EKM, or any target-reaching module (hybridnav.architecture.TargetReaching).
 
     Returns one row per target: index, x, y, l_m, stopped, reason, final_error_m, steps,
     dist_min_m (list: closest approach during each step), dist_end_m (list).
@@ -143,14 +150,16 @@ def evaluate(cfg: ExperimentConfig, ekm: EKM, test: TestConfig | None = None, se
     sim_rng = seed_streams(test.seed + 7919 * seed)[STREAM_SIM]
     with Simulation(world, robot, sim_rng) as sim:
         logger = logger_factory(sim) if logger_factory else None
+        ok = False
         try:
             arch = Architecture(sim, ekm, cfg.architecture, mission, rng=np.random.default_rng(0),
                                 train=False, logger=logger)
             max_steps = test.n_targets * (test.step_cap + 2) + 2
             arch.run(max_steps=max_steps)
+            ok = True
         finally:
             if logger is not None:
-                logger.close()
+                logger.close(success=ok)
     return records_frame(mission.records)
 
 

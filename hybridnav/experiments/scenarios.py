@@ -36,7 +36,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -47,6 +47,9 @@ from hybridnav.experiments.config import ExperimentConfig
 from hybridnav.experiments.protocols import STREAM_EXPLORE, STREAM_SIM, seed_streams, write_parquet
 from hybridnav.params import WorldConfig
 from hybridnav.planning import plan
+
+if TYPE_CHECKING:  # the architecture imports PyBullet: only for the type hints
+    from hybridnav.architecture import TargetReaching
 
 XY = tuple[float, float]
 Sampler = Callable[[WorldConfig, np.random.Generator], tuple[WorldConfig, dict[str, Any]]]
@@ -235,9 +238,9 @@ class _Probe:
         if self.inner is not None:
             self.inner.log_target_reaching(t, arch, target, applied)
 
-    def close(self) -> None:
+    def close(self, success: bool = True) -> None:
         if self.inner is not None:
-            self.inner.close()
+            self.inner.close(success=success)
 
 
 @dataclass
@@ -258,7 +261,7 @@ def default_logger_factory(path: Path, cfg: ExperimentConfig, world: WorldConfig
     return scenario_logger_factory(path, cfg, world, name, seed)
 
 
-def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM, *, seed: int,
+def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM | TargetReaching, *, seed: int,
              name: str | None = None, logger_factory=None, avoidance=None) -> ScenarioRun:
     """Run ``world`` (its enabled elements, start, goal and door rules) once; no files.
 
@@ -282,6 +285,7 @@ def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM, *, seed: int,
     with Simulation(world, robot, streams[STREAM_SIM]) as sim:
         inner = logger_factory(sim) if logger_factory is not None else None
         probe = _Probe(sim, inner)
+        ok = False
         try:
             arch = Architecture(sim, ekm, arch_cfg, mission, rng=streams[STREAM_EXPLORE], train=False,
                                 planner=planner, logger=probe, door_events=events, door_triggers=triggers,
@@ -289,9 +293,10 @@ def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM, *, seed: int,
             end_reason = arch.run(time_limit_s=world.time_limit_s)
             if not probe.rows or probe.rows[-1]["t_s"] < round(sim.t, 9):
                 probe.sample(sim.t, arch)  # the final pose
+            ok = True
         finally:
             if inner is not None:
-                inner.close()
+                inner.close(success=ok)
         wall = time.perf_counter() - wall0
         traj = pd.DataFrame(probe.rows)
         all_events = list(arch.events) + [
@@ -384,7 +389,7 @@ def write_json(obj: Any, path: str | Path) -> None:
     tmp.replace(path)
 
 
-def run_scenario(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM, *, seed: int,
+def run_scenario(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM | TargetReaching, *, seed: int,
                  out_dir: str | Path | None = None, logger_factory=None, name: str | None = None,
                  mcap: bool = True, avoidance=None) -> dict[str, Any]:
     """Run one scenario world and return its summary; with ``out_dir``, write
@@ -414,7 +419,7 @@ def variant_worlds(world: WorldConfig, sampler: Sampler, n: int, seed: int):
         yield w, params, int(rng.integers(0, 2**31 - 1))
 
 
-def run_variants(cfg: ExperimentConfig, name: str, ekm: EKM, n: int, *, seed: int,
+def run_variants(cfg: ExperimentConfig, name: str, ekm: EKM | TargetReaching, n: int, *, seed: int,
                  out_dir: str | Path, world: WorldConfig | None = None, mcap: bool = False,
                  progress: Callable[[int, dict], None] | None = None,
                  avoidance=None) -> dict[str, Any]:
