@@ -17,7 +17,6 @@ from it (docs/findings.md, item 7).
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -28,6 +27,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
+from studies import show, write_rows  # noqa: E402
+
 ROBOTS = {"sourced": "robots/khepera.yaml", "fast_accel_25x": "robots/khepera_fast_accel.yaml"}
 
 
@@ -90,16 +91,8 @@ def main() -> None:
         for part in ex.map(run, jobs):
             rows += part
             for r in part:
-                print(" ".join(f"{k}={v}" for k, v in r.items()), flush=True)
-    out = Path(a.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    with tmp.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    tmp.replace(out)
-    print(f"-> {out}")
+                show(r)
+    write_rows(rows, a.out)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,6 @@ Z scale and scenario.
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import json
 import statistics
@@ -36,6 +35,7 @@ from pathlib import Path
 from tempfile import TemporaryDirectory
 
 import yaml
+from studies import show, write_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ("ekm", "proportional")
@@ -136,15 +136,8 @@ def main() -> None:
         rows = []
         for row in ex.map(scenario, jobs):
             rows.append(row)
-            print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    part = out.with_name(out.name + ".tmp")
-    with part.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    part.replace(out)
-    print(f"-> {out}")
+            show(row)
+    write_rows(rows, out)
 
 
 if __name__ == "__main__":
