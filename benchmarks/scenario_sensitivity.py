@@ -34,7 +34,6 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from tempfile import TemporaryDirectory
 
-import yaml
 from studies import show, write_rows
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,17 +42,6 @@ CONFIG = ROOT / "configs" / "paper.yaml"
 ROBOTS = {"sourced": ROOT / "configs" / "robots" / "khepera.yaml",
           "fast_accel_25x": ROOT / "configs" / "robots" / "khepera_fast_accel.yaml"}
 SCENARIOS = ("static_obstacle", "moving_obstacle", "changed_environment")
-
-
-def robot_file(tmp: Path, robot: str, z_scale: float) -> Path:
-    """The robot file with Z's negative entries scaled (the file itself for scale 1)."""
-    if z_scale == 1:
-        return ROBOTS[robot]
-    data = yaml.safe_load(ROBOTS[robot].read_text())
-    data["avoidance_Z"] = [[w * z_scale if w < 0 else w for w in row] for row in data["avoidance_Z"]]
-    p = tmp / f"{robot}_z{z_scale:g}.yaml"
-    p.write_text(yaml.safe_dump(data, sort_keys=False))
-    return p
 
 
 def config(robot_path: Path, steps: int | None = None):
@@ -93,8 +81,11 @@ def scenario(args) -> dict:
     from hybridnav.experiments import scenarios as S
 
     t0 = time.perf_counter()
-    cfg = config(robot_file(Path(tmp), robot, z_scale))
-    res = S.run_variants(cfg, name, controller(kind, model), n, seed=0,
+    from hybridnav.control.avoidance import Avoidance
+
+    cfg = config(ROBOTS[robot])
+    avoid = Avoidance.from_robot(cfg.load_robot(), negative_scale=z_scale)
+    res = S.run_variants(cfg, name, controller(kind, model), n, seed=0, avoidance=avoid,
                          out_dir=Path(tmp) / "runs" / f"{kind}_{robot}_z{z_scale:g}_{name}")
     runs = res["variants"]
     bodies: Counter = Counter()

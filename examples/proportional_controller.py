@@ -55,8 +55,7 @@ def cautious_avoidance(robot, scale: float = 2.0):
     avoidance module is any callable from the 8 IR readings to c_o (speed units)."""
     from hybridnav.control.avoidance import Avoidance
 
-    z = np.array(robot.avoidance_Z, dtype=float)
-    return Avoidance(np.where(z < 0, z * scale, z), robot.ir.max_reading, robot.ir.background_max)
+    return Avoidance.from_robot(robot, negative_scale=scale)
 
 
 def main() -> None:

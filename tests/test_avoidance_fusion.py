@@ -104,3 +104,11 @@ def test_motor_state_recomputes_on_each_update():
     c = m.update_p((1, 1))
     c[0] = 99.0  # the returned array is a copy
     assert m.c == pytest.approx([0.8, 0.8])
+
+
+def test_from_robot_scales_only_the_negative_weights():
+    robot = load_robot(ROOT / "configs/robots/khepera.yaml")
+    z = np.array(robot.avoidance_Z, dtype=float)
+    scaled = Avoidance.from_robot(robot, negative_scale=3.0).Z
+    assert np.array_equal(scaled[z < 0], 3.0 * z[z < 0]) and np.array_equal(scaled[z >= 0], z[z >= 0])
+    assert np.array_equal(Avoidance.from_robot(robot).Z, z)

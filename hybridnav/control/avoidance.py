@@ -44,8 +44,13 @@ class Avoidance:
         self._scale = 1.0 / (self.max_reading - self.threshold)
 
     @classmethod
-    def from_robot(cls, robot: RobotConfig) -> Avoidance:
-        return cls(robot.avoidance_Z, robot.ir.max_reading, robot.ir.background_max)
+    def from_robot(cls, robot: RobotConfig, negative_scale: float = 1.0) -> Avoidance:
+        """The robot's Z (``avoidance_Z``), with its negative (crossed, forward) weights
+        times ``negative_scale`` (1: as configured; the scenario study tries 3 and 6)."""
+        Z = np.array(robot.avoidance_Z, dtype=float)
+        if negative_scale != 1.0:
+            Z = np.where(Z < 0, Z * negative_scale, Z)
+        return cls(Z, robot.ir.max_reading, robot.ir.background_max)
 
     @property
     def n_sensors(self) -> int:
