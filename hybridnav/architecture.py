@@ -430,8 +430,9 @@ class Architecture:
                     a1, d1 = bearing_distance(*pose, *self._prev_target)
                     v_alpha, v_d = wrap_angle(self._prev_u[0] - a1), self._prev_u[1] - d1
                 self.ekm.train(v_alpha, v_d, self._prev_c_p)  # Eqs. 6-8
-        unit = sim.robot.speed_unit_m_s
-        start_units = (sim.v_wheels[0] / unit, sim.v_wheels[1] / unit)
+        if self.train and self.attributable_within_units > 0:  # the wheels as this move starts
+            unit = sim.robot.speed_unit_m_s
+            self._prev_start_units = (sim.v_wheels[0] / unit, sim.v_wheels[1] / unit)
         target = self.mission.target(self)
         for _ in range(2):  # a second pass when a training target ends: pursue the next now
             if target is None:
@@ -457,7 +458,7 @@ class Architecture:
         if self.train_target == "executed":
             c_train = np.array(applied, dtype=float) / self.config.beta
         self._prev_pose, self._prev_c_p = pose, c_train
-        self._prev_start_units, self._prev_applied = start_units, applied
+        self._prev_applied = applied
         self._prev_target, self._prev_u = target, self.u_p
         self.tr_ticks += 1
         if len(self.tick_log) < 4096:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -65,6 +66,22 @@ def new_ekm(cfg: ExperimentConfig, method: str, seed: int) -> EKM:
     return EKM(cfg.ekm, method, c_star, seed_streams(seed)[STREAM_INIT])
 
 
+@contextmanager
+def run_logger(logger_factory, sim):
+    """The run's logger, ``logger_factory(sim)`` (None without a factory), closed when the
+    run ends: complete if it ended normally, left ``.partial`` if it raised (as a killed
+    run's is), so a failed run's log never passes for a complete one."""
+    logger = logger_factory(sim) if logger_factory is not None else None
+    try:
+        yield logger
+    except BaseException:
+        if logger is not None:
+            logger.close(success=False)
+        raise
+    if logger is not None:
+        logger.close()
+
+
 def progress(total: int, desc: str, unit: str = "step"):
     """A tqdm bar on a terminal (rate and ETA); silent in logs and pipes."""
     from tqdm import tqdm
@@ -105,8 +122,7 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
     meta = {"method": method, "seed": seed, "config": cfg.as_dict()}
     paths = []
     snaps = cfg.snapshot_steps()
-    with Simulation(world, robot, streams[STREAM_SIM]) as sim:
-        logger = logger_factory(sim) if logger_factory else None
+    with Simulation(world, robot, streams[STREAM_SIM]) as sim, run_logger(logger_factory, sim) as logger:
         pose_box[0] = sim  # around_targets reads sim.x, sim.y lazily
         arch = Architecture(sim, ekm, cfg.architecture, mission, rng=streams[STREAM_EXPLORE],
                             train=True, exploration_units=t.exploration_noise_units,
@@ -114,7 +130,7 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
                             attributable_within_units=t.attributable_within_units,
                             logger=logger)
         bar = progress(t.steps, f"train {method} seed {seed}") if show_progress else None
-        done, ok = 0, False
+        done = 0
         try:
             for target_step in snaps:
                 if target_step > done:
@@ -126,12 +142,9 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
                 ekm.save(p, {**meta, "targets_done": mission.n_ended,
                                "moves_skipped": arch.moves_skipped})
                 paths.append(p)
-            ok = True
         finally:
             if bar is not None:
                 bar.close()
-            if logger is not None:
-                logger.close(success=ok)
     return paths
 
 
@@ -148,18 +161,10 @@ def evaluate(cfg: ExperimentConfig, ekm, test: TestConfig | None = None, seed: i
     targets = test_targets(test)
     mission = TargetSequence(targets, test.step_cap, settle=True, start_xy=world.start.xy)
     sim_rng = seed_streams(test.seed + 7919 * seed)[STREAM_SIM]
-    with Simulation(world, robot, sim_rng) as sim:
-        logger = logger_factory(sim) if logger_factory else None
-        ok = False
-        try:
-            arch = Architecture(sim, ekm, cfg.architecture, mission, rng=np.random.default_rng(0),
-                                train=False, logger=logger)
-            max_steps = test.n_targets * (test.step_cap + 2) + 2
-            arch.run(max_steps=max_steps)
-            ok = True
-        finally:
-            if logger is not None:
-                logger.close(success=ok)
+    with Simulation(world, robot, sim_rng) as sim, run_logger(logger_factory, sim) as logger:
+        arch = Architecture(sim, ekm, cfg.architecture, mission, rng=np.random.default_rng(0),
+                            train=False, logger=logger)
+        arch.run(max_steps=test.n_targets * (test.step_cap + 2) + 2)
     return records_frame(mission.records)
 
 

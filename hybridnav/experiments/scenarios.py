@@ -44,7 +44,13 @@ import pandas as pd
 from hybridnav.control.ekm import EKM
 from hybridnav.errors import UserError
 from hybridnav.experiments.config import ExperimentConfig
-from hybridnav.experiments.protocols import STREAM_EXPLORE, STREAM_SIM, seed_streams, write_parquet
+from hybridnav.experiments.protocols import (
+    STREAM_EXPLORE,
+    STREAM_SIM,
+    run_logger,
+    seed_streams,
+    write_parquet,
+)
 from hybridnav.params import WorldConfig
 from hybridnav.planning import plan
 
@@ -238,10 +244,6 @@ class _Probe:
         if self.inner is not None:
             self.inner.log_target_reaching(t, arch, target, applied)
 
-    def close(self, success: bool = True) -> None:
-        if self.inner is not None:
-            self.inner.close(success=success)
-
 
 @dataclass
 class ScenarioRun:
@@ -283,20 +285,14 @@ def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM | TargetReachin
     events, triggers = door_rules(world)
     wall0 = time.perf_counter()
     with Simulation(world, robot, streams[STREAM_SIM]) as sim:
-        inner = logger_factory(sim) if logger_factory is not None else None
-        probe = _Probe(sim, inner)
-        ok = False
-        try:
+        with run_logger(logger_factory, sim) as inner:
+            probe = _Probe(sim, inner)
             arch = Architecture(sim, ekm, arch_cfg, mission, rng=streams[STREAM_EXPLORE], train=False,
                                 planner=planner, logger=probe, door_events=events, door_triggers=triggers,
                                 avoidance=avoidance)
             end_reason = arch.run(time_limit_s=world.time_limit_s)
             if not probe.rows or probe.rows[-1]["t_s"] < round(sim.t, 9):
                 probe.sample(sim.t, arch)  # the final pose
-            ok = True
-        finally:
-            if inner is not None:
-                inner.close(success=ok)
         wall = time.perf_counter() - wall0
         traj = pd.DataFrame(probe.rows)
         all_events = list(arch.events) + [
