@@ -701,3 +701,36 @@ def test_layout_refers_to_recorded_topics():
         return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
 
     assert sorted(leaves(layout["layout"])) == sorted(cfg)
+
+
+def test_every_khepera_sensor_gets_its_own_bin_in_the_ir_scan(tmp_path):
+    # The two rear sensors both face 180°: drawn on one bearing, one reading was lost.
+    from hybridnav.experiments.logging import scan_angles
+    from hybridnav.params import load_robot
+
+    ir = load_robot(REPO / "configs" / "robots" / "khepera.yaml").ir
+    angles = scan_angles(ir.directions_deg, ir.positions_deg)
+    assert [round(math.degrees(a), 6) for a in angles[:6]] == list(ir.directions_deg[:6])
+    rear = [i for i, d in enumerate(ir.directions_deg) if d == 180]
+    left, right = sorted(rear, key=lambda i: -ir.positions_deg[i])  # left: position > 0
+    assert math.degrees(angles[left]) < 180 < math.degrees(angles[right])
+    path = tmp_path / "scan.mcap"
+    with Recorder(path) as rec:
+        rec.laser_scan(0.0, [0.01 * (i + 1) for i in range(8)], angles, [100.0 + i for i in range(8)])
+    msg = next(m for _t, _s, _tt, m in iter_messages(path, ["/sensors/ir"]))
+    step = (msg["end_angle"] - msg["start_angle"]) / (len(msg["ranges"]) - 1)
+    got = {round(msg["intensities"][b]): msg["start_angle"] + b * step
+           for b, r in enumerate(msg["ranges"]) if r}
+    assert sorted(got) == [100 + i for i in range(8)]  # all eight readings are in the scan
+    for i, a in enumerate(angles):
+        assert got[100 + i] == pytest.approx(a, abs=math.radians(0.25))
+    assert len(msg["ranges"]) == 57  # a 5° grid from -90° to 190°, not 721 bins
+
+
+def test_scan_angles_fans_any_shared_bearing_and_leaves_distinct_ones():
+    from hybridnav.experiments.logging import SHARED_BEARING_FAN_DEG, scan_angles
+
+    assert scan_angles([0, 90], [0, 90]) == [0.0, math.radians(90)]
+    three = [math.degrees(a) for a in scan_angles([0, 0, 0], [-20, 20, 0])]
+    f = SHARED_BEARING_FAN_DEG
+    assert three == pytest.approx([-f, f, 0.0])  # the one at -20° (right) goes right of 0°

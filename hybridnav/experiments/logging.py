@@ -59,6 +59,32 @@ def world_entities(world, closed_doors=(), checkpoints=()) -> list[dict]:
     return out
 
 
+# Sensors facing one way are drawn this far apart in /sensors/ir: the Khepera's rear pair
+# sit at ±158° on the body and face 180°, so a hit 2-3 cm behind one is seen from the
+# robot's centre at about 180° ∓ 10°.
+SHARED_BEARING_FAN_DEG = 20.0
+
+
+def scan_angles(directions_deg, positions_deg) -> list[float]:
+    """The bearings [rad] at which ``/sensors/ir`` draws each IR sensor: its direction, except
+    that sensors sharing a direction (the Khepera's two rear sensors both face 180°) are
+    fanned ``SHARED_BEARING_FAN_DEG`` apart around it, each to the side of the body it sits
+    on, so that every sensor keeps a bin of its own. (A ``foxglove.LaserScan`` has one ray
+    per angle; two sensors on one bearing would share a bin and one reading would be lost.
+    The fan also lets the scan's grid be coarse: 57 bins for the Khepera, not 721.)"""
+    out = [float(d) for d in directions_deg]
+    groups: dict[float, list[int]] = {}
+    for i, d in enumerate(out):
+        groups.setdefault(round(d % 360.0, 6), []).append(i)
+    for members in groups.values():
+        if len(members) > 1:  # order by where on the body each sits, relative to the bearing
+            members.sort(key=lambda i: math.remainder(positions_deg[i] - out[i], 360.0))
+            base = out[members[0]]
+            for k, i in enumerate(members):
+                out[i] = base + SHARED_BEARING_FAN_DEG * (k - 0.5 * (len(members) - 1))
+    return [math.radians(a) for a in out]
+
+
 class RunLogger:
     """Logs an Architecture run to a Recorder. ``every`` decimates target-reaching logs;
     ``full`` also logs every avoidance tick (pose, IR) and the moving obstacles."""
@@ -71,7 +97,7 @@ class RunLogger:
         self._contacts = 0
         self._n_tr = 0
         self._scene_ids: set[str] = set()
-        self.angles = [math.radians(a) for a in sim.robot.ir.directions_deg]
+        self.angles = scan_angles(sim.robot.ir.directions_deg, sim.robot.ir.positions_deg)
         self.rec.open()
 
     def close(self, success: bool = True) -> None:
