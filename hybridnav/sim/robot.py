@@ -40,28 +40,46 @@ PHYSICS_BATCH = 8  # physics steps near obstacles between two clearance queries
 
 
 class UniformBuffer:
-    """Uniform [0, 1) draws from a Generator, fetched in blocks (cheap per draw, seeded)."""
+    """Uniform [0, 1) draws from a Generator, fetched in blocks (cheap per draw, seeded).
 
-    def __init__(self, rng: np.random.Generator, block: int = 4096):
+    ``take_noise`` hands out the same draws u as ``take`` (one stream, one position), as the
+    noise factors 1 + a (2u - 1) of ``noise_amplitude`` a, transformed a block at a time
+    (the same doubles as transforming each draw in Python: the same operations in order).
+    """
+
+    def __init__(self, rng: np.random.Generator, block: int = 4096, noise_amplitude: float = 0.0):
         self.rng = rng
         self.block = block
+        self.a = float(noise_amplitude)
         self._buf: list[float] = []
+        self._fac: list[float] = []
+        self._i = 0
+
+    def _refill(self, k: int) -> None:
+        new = self.rng.random(max(self.block, k))
+        self._buf = self._buf[self._i:] + new.tolist()
+        self._fac = self._fac[self._i:] + (1.0 + self.a * (2.0 * new - 1.0)).tolist()
         self._i = 0
 
     def take(self, k: int) -> list[float]:
         """The next k draws as a list."""
         if self._i + k > len(self._buf):
-            rest = self._buf[self._i:]
-            self._buf = rest + self.rng.random(max(self.block, k)).tolist()
-            self._i = 0
+            self._refill(k)
         out = self._buf[self._i:self._i + k]
+        self._i += k
+        return out
+
+    def take_noise(self, k: int) -> list[float]:
+        """The next k draws u as noise factors 1 + a (2u - 1)."""
+        if self._i + k > len(self._buf):
+            self._refill(k)
+        out = self._fac[self._i:self._i + k]
         self._i += k
         return out
 
     def next(self) -> float:
         if self._i >= len(self._buf):
-            self._buf = self.rng.random(self.block).tolist()
-            self._i = 0
+            self._refill(1)
         u = self._buf[self._i]
         self._i += 1
         return u
@@ -89,7 +107,7 @@ class Simulation:
         self.world = world
         self.robot = robot
         self.rng = rng
-        self._u = UniformBuffer(rng)
+        self._u = UniformBuffer(rng, noise_amplitude=robot.motion_noise)
         self.client = pb.connect(pb.DIRECT)
         try:
             self._setup(pose)
@@ -228,8 +246,7 @@ class Simulation:
         """2n per-step noise factors (left, right, left, ...) or None when held per command."""
         if not self._noise_per_step:
             return None
-        a = self.robot.motion_noise
-        return [1.0 + a * (2.0 * u - 1.0) for u in self._u.take(2 * n)]
+        return self._u.take_noise(2 * n)
 
     @property
     def stopped(self) -> bool:
