@@ -42,38 +42,32 @@ PHYSICS_BATCH = 8  # physics steps near obstacles between two clearance queries
 class UniformBuffer:
     """Uniform [0, 1) draws from a Generator, fetched in blocks (cheap per draw, seeded).
 
-    ``take_noise`` hands out the same draws u as ``take`` (one stream, one position), as the
-    noise factors 1 + a (2u - 1) of ``noise_amplitude`` a, transformed a block at a time
-    (the same doubles as transforming each draw in Python: the same operations in order).
+    ``take(k, view)`` hands out the next k draws u (one stream, one position) as they are
+    (``view`` None) or through a named elementwise transform given at construction, e.g.
+    the noise factors 1 + a (2u - 1). A view is computed a block at a time; it holds the
+    same doubles as transforming each draw in Python (the same operations, in order).
     """
 
-    def __init__(self, rng: np.random.Generator, block: int = 4096, noise_amplitude: float = 0.0):
+    def __init__(self, rng: np.random.Generator, block: int = 4096, views=None):
         self.rng = rng
         self.block = block
-        self.a = float(noise_amplitude)
+        self._f = dict(views or {})
         self._buf: list[float] = []
-        self._fac: list[float] = []
+        self._views: dict[str, list[float]] = dict.fromkeys(self._f, [])
         self._i = 0
 
     def _refill(self, k: int) -> None:
-        new = self.rng.random(max(self.block, k))
-        self._buf = self._buf[self._i:] + new.tolist()
-        self._fac = self._fac[self._i:] + (1.0 + self.a * (2.0 * new - 1.0)).tolist()
+        new, i = self.rng.random(max(self.block, k)), self._i
+        self._buf = self._buf[i:] + new.tolist()
+        self._views = {n: self._views[n][i:] + f(new).tolist() for n, f in self._f.items()}
         self._i = 0
 
-    def take(self, k: int) -> list[float]:
-        """The next k draws as a list."""
+    def take(self, k: int, view: str | None = None) -> list[float]:
+        """The next k draws as a list (through transform ``view``)."""
         if self._i + k > len(self._buf):
             self._refill(k)
-        out = self._buf[self._i:self._i + k]
-        self._i += k
-        return out
-
-    def take_noise(self, k: int) -> list[float]:
-        """The next k draws u as noise factors 1 + a (2u - 1)."""
-        if self._i + k > len(self._buf):
-            self._refill(k)
-        out = self._fac[self._i:self._i + k]
+        src = self._buf if view is None else self._views[view]
+        out = src[self._i:self._i + k]
         self._i += k
         return out
 
@@ -107,7 +101,11 @@ class Simulation:
         self.world = world
         self.robot = robot
         self.rng = rng
-        self._u = UniformBuffer(rng, noise_amplitude=robot.motion_noise)
+        a, bg = robot.motion_noise, robot.ir.background_max + 1.0
+        self._u = UniformBuffer(rng, views={
+            "wheel_noise": lambda u: 1.0 + a * (2.0 * u - 1.0),  # noise_factors
+            "ir_background": lambda u: np.floor(u * bg),  # read_ir: float(int(u * bg)), u >= 0
+        })
         self.client = pb.connect(pb.DIRECT)
         try:
             self._setup(pose)
@@ -246,7 +244,7 @@ class Simulation:
         """2n per-step noise factors (left, right, left, ...) or None when held per command."""
         if not self._noise_per_step:
             return None
-        return self._u.take_noise(2 * n)
+        return self._u.take(2 * n, "wheel_noise")
 
     @property
     def stopped(self) -> bool:
@@ -402,8 +400,7 @@ class Simulation:
         ir = self.robot.ir
         u = self._u
         if self._clear_lb > ir.range_m + 2 * self.ir_offset_m:
-            bg = ir.background_max + 1.0
-            out = [float(int(v * bg)) for v in u.take(len(self._ir))]
+            out = u.take(len(self._ir), "ir_background")
         else:
             self.arena.place_movers(self.t)
             x, y, th, z = self.x, self.y, self.theta, self.ir_z
