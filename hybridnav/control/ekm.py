@@ -192,7 +192,7 @@ class EKM:
         eta, sigma = self.schedule()
         k = self.winner(v_alpha, v_d)
         g = np.exp(self._nbr_d2[k] * (-0.5 / (sigma * sigma)))  # non-increasing
-        m = int(np.searchsorted(-g, -self.config.neighbourhood_cutoff, side="right"))
+        m = int(np.count_nonzero(g >= self.config.neighbourhood_cutoff))  # g is sorted
         idx = self._nbr[k][:m]  # the neurons with G(k, i) >= neighbourhood_cutoff
         eg = eta * g[:m]  # (m,)
         wa, wd = self._wa, self._wd
