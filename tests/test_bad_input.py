@@ -316,6 +316,10 @@ CASES: dict[str, Case] = {
     "arg: --out not .parquet": cli(lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--snapshot",
                                                     str(fx.snapshot), "--out", "{out}"],
                                    "out.csv", ["--out", "out.csv", ".parquet"]),
+    "arg: several snapshots, --out without {step}": cli(
+        lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--snapshot", str(fx.snapshot),
+                         str(fx.snapshot), "--out", "{out}"],
+        "out.parquet", ["--out", "{step}", "several snapshots"]),
     "arg: unknown figure": cli(lambda tmp, fx: ["figures", "--config", str(fx.config), "--only", "12",
                                                 "--out", "{outdir}"],
                                "figs/fig1.png", ["--only", "12"]),

@@ -92,6 +92,24 @@ def test_train_and_evaluate_write_their_mcap_logs_unless_told_not_to(tmp_path):
                                   check_exact=True)
 
 
+def test_one_evaluate_of_several_snapshots_equals_one_run_each(tmp_path):
+    # the DAG's evaluate job: every snapshot of a trial in one process, {step} from the name
+    from hybridnav.cli import main
+
+    base = ["--config", "configs/ci_small.yaml"]
+    assert main(["train", *base, "--method", "direct", "--seed", "1", "--steps", "20",
+                 "--out", str(tmp_path / "t"), "--no-mcap"]) == 0
+    snaps = sorted(str(p) for p in (tmp_path / "t").glob("snap_*.npz"))
+    assert len(snaps) == 2
+    assert main(["evaluate", *base, "--snapshot", *snaps,
+                 "--out", str(tmp_path / "all" / "step{step}.parquet")]) == 0
+    for snap, step in zip(snaps, (0, 20), strict=True):
+        one = tmp_path / "one" / f"step{step}.parquet"
+        assert main(["evaluate", *base, "--snapshot", snap, "--out", str(one), "--no-mcap"]) == 0
+        assert (tmp_path / "all" / f"step{step}.parquet").read_bytes() == one.read_bytes()
+        assert (tmp_path / "all" / f"step{step}.mcap").is_file()
+
+
 def test_training_log_has_one_event_per_ended_target(tmp_path):
     """The training MCAP says when each training checkpoint ended (stopped or step cap),
     as the test's log does: one /log "target_ended" per target the snapshot counts."""

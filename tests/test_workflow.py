@@ -140,7 +140,7 @@ def test_seeds_override_runs_only_the_new_seed(run_dir):
     assert r.returncode == 0, r.stderr
     counts = job_counts(r.stdout + r.stderr)
     assert counts["train"] == 2  # seed 2 of both methods; seeds 0 and 1 are not rerun
-    assert counts["evaluate"] == 2 * 4
+    assert counts["evaluate"] == 2  # one job per trial tests all of its snapshots
     assert "scenario" not in counts  # the scenarios use the first seed only
 
 

@@ -17,7 +17,9 @@ HELP = "run the fixed target test on a snapshot (no learning); per-target traces
 def configure(p) -> None:
     add_config(p)
     which = p.add_mutually_exclusive_group(required=True)
-    which.add_argument("--snapshot", help="snap_<step>.npz from hybridnav train")
+    which.add_argument("--snapshot", nargs="+", metavar="SNAPSHOT",
+                       help="snap_<step>.npz from hybridnav train; several are tested one after "
+                            "the other in one process (then --out holds {step})")
     which.add_argument("--controller", metavar="FILE.py:NAME",
                        help="a target-reaching module of one's own instead of an EKM, e.g. "
                             "examples/proportional_controller.py:Proportional (docs/extending.md)")
@@ -26,42 +28,73 @@ def configure(p) -> None:
                             "dwa; hybridnav/experiments/baselines.py)")
     p.add_argument("--seed", type=int, default=None,
                    help="noise seed of the run (default: a snapshot's training seed, else 0)")
-    p.add_argument("--out", required=True, help="output .parquet (one row per target)")
+    p.add_argument("--out", required=True,
+                   help="output .parquet (one row per target); '{step}' in it is replaced by "
+                        "the snapshot's training step (required with several snapshots)")
     p.add_argument("--set", default="test", choices=["test", "validation"],
                    help="target set: the fixed test set (default) or the validation set")
-    p.add_argument("--mcap", default=None, help="the run's log (MCAP; default OUT with .mcap)")
+    p.add_argument("--mcap", default=None,
+                   help="the run's log (MCAP; default OUT with .mcap; '{step}' as in --out)")
     p.add_argument("--no-mcap", action="store_true", help="write no MCAP log")
     add_live(p)
 
 
 def run(args) -> int:
-    from hybridnav import metrics
     from hybridnav.control.ekm import EKM
     from hybridnav.errors import UserError
-    from hybridnav.experiments import protocols
 
     if not args.out.endswith(".parquet"):
         raise UserError(f"--out: {args.out!r} must end with .parquet")
     if args.seed is not None and args.seed < 0:
         raise UserError(f"--seed: {args.seed} is negative (allowed: >= 0)")
+    snapshots = args.snapshot or [None]
+    for opt, value in (("--out", args.out), ("--mcap", args.mcap)):
+        if value is not None and len(snapshots) > 1 and "{step}" not in value:
+            raise UserError(f"{opt}: {value!r} must contain {{step}} when several snapshots "
+                            "are given (one output per snapshot)")
     cfg = load_config(args)
-    avoidance = None
+    # every snapshot is read before any test runs: a bad one fails before anything is written
+    maps = [None if s is None else EKM.load(existing_file(s, "snapshot")) for s in snapshots]
+    for snap, loaded in zip(snapshots, maps, strict=True):
+        if loaded is None:
+            ekm, header, avoidance, source = _module(args, cfg)
+        else:
+            (ekm, header), avoidance, source = loaded, None, snap
+        _test(args, cfg, ekm, header, avoidance, source, _file_step(snap, header))
+    return 0
+
+
+def _file_step(snapshot, header) -> str:
+    """What {step} stands for: the step in the name snap_<step>.npz that hybridnav train
+    gives a snapshot (the DAG's file step), else the step in the snapshot's header."""
+    import re
+    from pathlib import Path
+
+    m = re.fullmatch(r"snap_(\d+)\.npz", Path(snapshot).name) if snapshot else None
+    return str(int(m.group(1))) if m else str(header.get("step"))
+
+
+def _module(args, cfg):
+    """A baseline or a module of one's own: (controller, header, avoidance, source)."""
     if args.baseline is not None:
         from hybridnav.experiments.baselines import make_baseline
 
         ekm, avoidance = make_baseline(cfg, args.baseline)
-        header = {"method": args.baseline, "step": None, "meta": {}}
-        source = f"baseline {args.baseline}"
-    elif args.controller is not None:
-        from hybridnav.experiments.scenarios import model_info
+        return ekm, {"method": args.baseline, "step": None, "meta": {}}, avoidance, \
+            f"baseline {args.baseline}"
+    from hybridnav.experiments.scenarios import model_info
 
-        ekm = load_controller(args.controller)
-        info = model_info(ekm)
-        header = {"method": info["method"], "step": info["step"], "meta": {}}
-        source = args.controller
-    else:
-        ekm, header = EKM.load(existing_file(args.snapshot, "snapshot"))
-        source = args.snapshot
+    ekm = load_controller(args.controller)
+    info = model_info(ekm)
+    return ekm, {"method": info["method"], "step": info["step"], "meta": {}}, None, args.controller
+
+
+def _test(args, cfg, ekm, header, avoidance, source, step_text) -> None:
+    """One test of one controller: its parquet, its log and its summary line."""
+    from hybridnav import metrics
+    from hybridnav.experiments import protocols
+
+    out = args.out.replace("{step}", step_text)
     test = cfg.test if args.set == "test" else cfg.validation
     seed = args.seed if args.seed is not None else int(header.get("meta", {}).get("seed", 0))
     if args.seed is not None:
@@ -73,7 +106,7 @@ def run(args) -> int:
 
             from hybridnav.experiments.logging import evaluation_logger_factory
 
-            mcap = args.mcap or args.out[: -len(".parquet")] + ".mcap"
+            mcap = (args.mcap or args.out[: -len(".parquet")] + ".mcap").replace("{step}", step_text)
             Path(mcap).parent.mkdir(parents=True, exist_ok=True)
             factory = evaluation_logger_factory(mcap, cfg, header, source, live=live)
         df = protocols.evaluate(cfg, ekm, test, seed=seed, logger_factory=factory,
@@ -81,8 +114,7 @@ def run(args) -> int:
     df.insert(0, "method", header["method"])
     df.insert(1, "seed", int(header.get("meta", {}).get("seed", -1)))
     df.insert(2, "snapshot_step", header["step"])
-    protocols.write_parquet(df, args.out)
+    protocols.write_parquet(df, out)
     s = metrics.summary(df, [0.01])
     print(f"{source}: E = {s['E_m'] * 1000:.2f} mm, P(10 mm) = {s['P_10mm']:.2f}, "
-          f"T(10 mm) = {s['T_10mm']:.1f} steps/m")
-    return 0
+          f"T(10 mm) = {s['T_10mm']:.1f} steps/m", flush=True)

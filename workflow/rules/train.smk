@@ -28,24 +28,28 @@ rule train:
 
 
 rule evaluate:
-    """The fixed 50-target test (§3.1) of one frozen snapshot."""
+    """The fixed 50-target test (§3.1) of every snapshot of one training trial, one after
+    the other in one process (one job per trial: the start-up of a job costs about as much
+    as a test of a good map)."""
     input:
         config=CONFIG_RUN,
         files=CONFIG_FILES,
-        snapshot=lambda wc: snapshot(wc.method, wc.seed, wc.step),
+        snapshots=lambda wc: [snapshot(wc.method, wc.seed, s) for s in SNAP_STEPS],
     output:
-        parquet=f"{RESULTS}/eval/{{method}}/seed{{seed}}/step{{step}}.parquet",
-        mcap=f"{RESULTS}/eval/{{method}}/seed{{seed}}/step{{step}}.mcap",
+        parquet=expand(f"{RESULTS}/eval/{{{{method}}}}/seed{{{{seed}}}}/step{{step}}.parquet", step=SNAP_STEPS),
+        mcap=expand(f"{RESULTS}/eval/{{{{method}}}}/seed{{{{seed}}}}/step{{step}}.mcap", step=SNAP_STEPS),
+    params:
+        out=lambda wc: f"{RESULTS}/eval/{wc.method}/seed{wc.seed}/step{{step}}",
     log:
-        f"{RESULTS}/logs/eval/{{method}}/seed{{seed}}/step{{step}}.log",
+        f"{RESULTS}/logs/eval/{{method}}/seed{{seed}}.log",
     benchmark:
-        f"{RESULTS}/benchmarks/eval/{{method}}/seed{{seed}}/step{{step}}.tsv"
+        f"{RESULTS}/benchmarks/eval/{{method}}/seed{{seed}}.tsv"
     threads: 1
     conda:
         "../envs/hybridnav.yaml"
     resources:
         mem_mb=500,
-        runtime=10,
+        runtime=30,
     shell:
-        "hybridnav evaluate --config {input.config} --snapshot {input.snapshot} "
-        "--out {output.parquet} --mcap {output.mcap} > {log} 2>&1"
+        "hybridnav evaluate --config {input.config} --snapshot {input.snapshots} "
+        "--out {params.out}.parquet --mcap {params.out}.mcap > {log} 2>&1"

@@ -15,9 +15,3 @@ default-resources:
   runtime: 30
   # slurm_account: "my_account"
   # slurm_partition: "short"
-# The 110 evaluations are ~0.5 s each: group them per training trial so SLURM sees 10 jobs,
-# not 110 (groups are formed per connected component of the DAG).
-groups:
-  evaluate: evaluate
-group-components:
-  evaluate: 11
