@@ -11,7 +11,7 @@ import numpy as np
 
 from hybridnav.figures.common import figure, method_order, read_csv, save_named, style_of
 
-PANELS = (("E_m", "E (mm)", 1000.0), ("P_10mm", "P(10 mm)", 1.0), ("T_10mm", "T(10 mm) (steps per m)", 1.0))
+PANELS = (("E_m", "E (mm, log)", 1000.0), ("P_10mm", "P(10 mm)", 1.0), ("T_10mm", "T(10 mm) (steps per m)", 1.0))
 
 
 def make(table: str | Path, summary: str | Path, out_dir: str | Path, name: str, label: str,
@@ -47,7 +47,7 @@ def make(table: str | Path, summary: str | Path, out_dir: str | Path, name: str,
                                   "y": s[key].to_numpy(float)}}
         numbers["methods"][m] = out
     axes[1].set_ylim(0, 1.02)
-    axes[0].set_ylim(bottom=0)
+    axes[0].set_yscale("log")  # E runs from millimetres to the metres of a map that drives off
     axes[2].set_ylim(bottom=0)
     axes[0].legend(frameon=False, fontsize=6)
     return save_named(fig, out_dir, name, numbers)
