@@ -349,7 +349,6 @@ class Architecture:
         self.motor = MotorState(config.beta)
         self.c_p = np.zeros(2)
         self.c_o = np.zeros(2)
-        self._c_o_live = False  # whether self.c_o has a non-zero value
         self.c = np.zeros(2)
         self.winner = -1
         self.u_p = (0.0, 0.0)
@@ -437,9 +436,9 @@ class Architecture:
         # In free space c_o is 0 at most ticks. When it was 0 before as well, the fused
         # command is unchanged, and so is the motor command unless sending one draws noise
         # (motion_noise_per: command): skip the resend (a third of a trial's time).
-        live = any(c_o)  # (builtin any over the two values: a numpy reduction costs 5x more)
-        if sim.command_draws_noise or self._c_o_live or live:
-            self.c_o, self._c_o_live = c_o, live
+        # (builtin any over the two values: a numpy reduction costs 5x more)
+        if sim.command_draws_noise or any(c_o) or any(self.c_o):
+            self.c_o = c_o
             self.c = self.motor.update_o(c_o)
             sim.command(self.c[0], self.c[1])
         self.av_ticks += 1

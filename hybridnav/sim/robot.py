@@ -71,10 +71,11 @@ class UniformBuffer:
         self._i += k
         return out
 
-    def next(self) -> float:
+    def next(self, view: str | None = None) -> float:
+        """The next draw (through transform ``view``)."""
         if self._i >= len(self._buf):
             self._refill(1)
-        u = self._buf[self._i]
+        u = (self._buf if view is None else self._views[view])[self._i]
         self._i += 1
         return u
 
@@ -231,7 +232,7 @@ class Simulation:
         self._target = (cl * unit, cr * unit)
         n = self.robot.motion_noise
         if n > 0.0 and not self._noise_per_step:
-            self._noise = (1.0 + n * (2.0 * self._u.next() - 1.0), 1.0 + n * (2.0 * self._u.next() - 1.0))
+            self._noise = (self._u.next("wheel_noise"), self._u.next("wheel_noise"))
         return self.cmd
 
     @property
@@ -417,7 +418,7 @@ class Simulation:
                     to.append((wx + (off + rng_m) * ca, wy + (off + rng_m) * sa, z))
             hits = pb.rayTestBatch(frm, to, physicsClientId=self.client)
             out = []
-            mx, nz, bg = ir.max_reading, ir.noise, ir.background_max + 1.0
+            mx, nz = ir.max_reading, ir.noise
             n_rays = len(offsets)
             for i in range(len(self._ir)):
                 frac = min(
@@ -425,7 +426,7 @@ class Simulation:
                     default=None,
                 )
                 if frac is None:
-                    out.append(float(int(u.next() * bg)))
+                    out.append(u.next("ir_background"))
                 else:
                     dist = off + frac * rng_m
                     r = self.ir_response(dist) * (1.0 + nz * (2.0 * u.next() - 1.0))
