@@ -56,7 +56,7 @@ def run(args) -> list[dict]:
     robot, seed, steps, every = args
     from tune_ekm import load_with
 
-    from hybridnav import metrics
+    from hybridnav.analysis import metrics
     from hybridnav.control.ekm import EKM
     from hybridnav.experiments import protocols
 

@@ -50,7 +50,7 @@ def _dwa(cfg, w):
 
 
 def run_one(job):
-    from hybridnav import metrics
+    from hybridnav.analysis import metrics
     from hybridnav.experiments import protocols
     from hybridnav.experiments import scenarios as S
     from hybridnav.experiments.config import load_experiment

@@ -26,10 +26,10 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from tempfile import TemporaryDirectory
 
-from hybridnav import metrics
-from hybridnav.config import read_yaml
+from hybridnav.analysis import metrics
 from hybridnav.control.ekm import EKM
-from hybridnav.errors import ConfigError
+from hybridnav.core.config import read_yaml
+from hybridnav.core.errors import ConfigError
 from hybridnav.experiments import protocols
 from hybridnav.experiments.config import load_experiment
 

@@ -90,7 +90,7 @@ bands:
     gt: 0.0
     strict: true              # met by the speed-mode run (0.143 vs 0.100 m): the d grid to 0.1 m
 
-# The paper's qualitative claims (hybridnav/check.py, claim_checks). A claim is strict
+# The paper's qualitative claims (hybridnav/analysis/check.py, claim_checks). A claim is strict
 # (fails `hybridnav check`'s exit) unless listed here with strict: false. Same ratchet as
 # the bands: set strict: true as soon as the reproduction meets a claim, never back.
 # The scenario claims are not yet met (see results/reference/REPORT.md); the ordering

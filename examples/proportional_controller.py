@@ -36,7 +36,7 @@ def scaled_avoidance(robot, scale: float = 0.5):
 
 
 def main() -> None:
-    from hybridnav import metrics
+    from hybridnav.analysis import metrics
     from hybridnav.experiments import protocols
     from hybridnav.experiments import scenarios as S
     from hybridnav.experiments.config import load_experiment

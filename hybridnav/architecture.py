@@ -29,9 +29,23 @@ import numpy as np
 from hybridnav.control.avoidance import Avoidance
 from hybridnav.control.ekm import EKM
 from hybridnav.control.fusion import MotorState
-from hybridnav.errors import PlanningError
-from hybridnav.experiments.config import ArchitectureConfig
-from hybridnav.sim.kinematics import bearing_distance, wrap_angle
+from hybridnav.core.config import rng
+from hybridnav.core.errors import PlanningError
+from hybridnav.core.kinematics import bearing_distance, wrap_angle
+
+
+@dataclass(frozen=True)
+class ArchitectureConfig:
+    """Module rates and fusion (paper §2.1, §2.5)."""
+
+    target_reaching_period_s: float = field(default=1.024, metadata=rng(gt=0))
+    avoidance_period_s: float = field(default=0.128, metadata=rng(gt=0))
+    planner_delay_s: float = field(default=0.256, metadata=rng(min=0))  # world change -> new plan
+    planner_period_s: float = field(default=0.0, metadata=rng(min=0))  # 0: only on change
+    beta: float = field(default=0.8, metadata=rng(min=0, max=1))  # Eq. 10
+    use_planner: bool = True  # False: decapitated, straight for the goal
+    checkpoint_reach_m: float = field(default=0.005, metadata=rng(gt=0))  # §3.2: within 5 mm
+
 
 
 def period_steps(period_s: float, dt: float) -> int:

@@ -1,7 +1,7 @@
 """The ``hybridnav`` command line: one subcommand per module in ``hybridnav/commands/``.
 
 Each command module defines ``HELP`` (one line), ``configure(parser)`` and
-``run(args) -> int``. User errors (:class:`hybridnav.errors.UserError`) print one line,
+``run(args) -> int``. User errors (:class:`hybridnav.core.errors.UserError`) print one line,
 ``hybridnav: error: ...``, and exit with their code (2); nothing is half-written.
 """
 
@@ -44,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from hybridnav.errors import UserError
+    from hybridnav.core.errors import UserError
 
     argv = sys.argv[1:] if argv is None else argv
     parser = build_parser()

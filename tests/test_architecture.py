@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from hybridnav.architecture import Architecture, CheckpointMission
+from hybridnav.core.kinematics import bearing_distance, quantize_command
 from hybridnav.experiments import protocols
 from hybridnav.experiments.config import load_experiment
 from hybridnav.sim import Simulation
-from hybridnav.sim.kinematics import bearing_distance, quantize_command
 
 CONFIG = "configs/paper.yaml"
 

@@ -9,7 +9,7 @@ import pytest
 
 from hybridnav.control.avoidance import Avoidance
 from hybridnav.control.fusion import MotorState, fuse
-from hybridnav.params import load_robot
+from hybridnav.core.robot import load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 

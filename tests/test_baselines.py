@@ -15,11 +15,11 @@ import pytest
 
 from hybridnav.control.baselines import DynamicWindow, KinematicOracle, Proportional
 from hybridnav.control.motion_model import MotionModel
+from hybridnav.core.kinematics import arc_step, speed_response
 from hybridnav.experiments import protocols
 from hybridnav.experiments import scenarios as S
 from hybridnav.experiments.baselines import BASELINES, make_baseline
 from hybridnav.experiments.config import load_experiment
-from hybridnav.sim.kinematics import arc_step, speed_response
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -48,7 +48,7 @@ def scalar_rollout(robot, v0, cmd, n):
 
 @pytest.mark.parametrize("robot_file", ["khepera.yaml", "khepera_position_mode.yaml"])
 def test_the_vectorised_model_is_the_scalar_motor_and_arc(robot_file):
-    from hybridnav.params import load_robot
+    from hybridnav.core.robot import load_robot
 
     robot = load_robot(ROOT / "configs" / "robots" / robot_file)
     m = MotionModel.from_robot(robot)

@@ -8,7 +8,7 @@ import json
 import pytest
 import yaml
 
-from hybridnav import check
+from hybridnav.analysis import check
 from hybridnav.cli import main
 
 SCENARIOS = ["static_obstacle", "moving_obstacle", "changed_environment"]
@@ -211,7 +211,7 @@ def test_report_wall_time_counts_only_the_latest_dag_run(tmp_path):
     the reported DAG wall time: it once read 202.6 min for a 4.7-min run."""
     import os
 
-    from hybridnav.report import RUN_GAP_S, wall_times
+    from hybridnav.analysis.report import RUN_GAP_S, wall_times
 
     def job(name, start, seconds):
         f = tmp_path / "bench" / f"{name}.tsv"
@@ -234,9 +234,9 @@ def test_report_wall_time_counts_only_the_latest_dag_run(tmp_path):
 
 def test_report_commit_is_the_logs_git_revision(tmp_path):
     """The report's commit and a log's git_revision come from one place
-    (hybridnav/provenance.py), so they name the same revision."""
-    from hybridnav.provenance import git_revision
-    from hybridnav.report import git_commit
+    (hybridnav/core/provenance.py), so they name the same revision."""
+    from hybridnav.analysis.report import git_commit
+    from hybridnav.core.provenance import git_revision
 
     rev, dirty = git_revision()
     assert git_commit() in (rev, rev + " (with uncommitted changes)")

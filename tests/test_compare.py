@@ -1,4 +1,4 @@
-"""Every controller side by side (hybridnav/compare.py, hybridnav/report_extras.py) on
+"""Every controller side by side (hybridnav/analysis/compare.py, hybridnav/analysis/beyond_paper.py) on
 hand-made test records and scenario summaries."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from hybridnav.compare import aggregate_controllers
+from hybridnav.analysis.beyond_paper import baselines_section
+from hybridnav.analysis.compare import aggregate_controllers
 from hybridnav.experiments.config import load_experiment
-from hybridnav.report_extras import baselines_section
 
 ROOT = Path(__file__).resolve().parents[1]
 

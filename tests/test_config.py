@@ -10,8 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from hybridnav.errors import ConfigError, UserError
-from hybridnav.params import load_robot, load_world
+from hybridnav.core.errors import ConfigError, UserError
+from hybridnav.core.robot import load_robot
+from hybridnav.core.world import load_world
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 ROOT = CONFIGS.parent

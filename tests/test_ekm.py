@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hybridnav.control.ekm import EKM, EKMConfig
-from hybridnav.errors import DataError
+from hybridnav.core.errors import DataError
 
 
 def tiny(method="indirect", **kw) -> EKM:

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybridnav import metrics
+from hybridnav.analysis import metrics
 from hybridnav.experiments import protocols
 from hybridnav.experiments import scenarios as S
 from hybridnav.experiments.config import load_experiment

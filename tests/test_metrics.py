@@ -7,7 +7,7 @@ import math
 import pandas as pd
 import pytest
 
-from hybridnav import metrics
+from hybridnav.analysis import metrics
 
 
 @pytest.fixture

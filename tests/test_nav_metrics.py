@@ -1,5 +1,5 @@
-"""Navigation metrics of a scenario run (hybridnav/metrics.py) on hand-made trajectories,
-and the bootstrap intervals (hybridnav/stats.py)."""
+"""Navigation metrics of a scenario run (hybridnav/analysis/metrics.py) on hand-made trajectories,
+and the bootstrap intervals (hybridnav/analysis/intervals.py)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from hybridnav import metrics
-from hybridnav.stats import diff_ci, mean_ci
+from hybridnav.analysis import metrics
+from hybridnav.analysis.intervals import diff_ci, mean_ci
 
 
 def test_path_length_of_a_345_triangle_walk():

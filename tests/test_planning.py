@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 import shapely
 
-from hybridnav.errors import PlanningError
-from hybridnav.params import Door, Wall, load_world
+from hybridnav.core.errors import PlanningError
+from hybridnav.core.world import Door, Wall, load_world
 from hybridnav.planning import decompose, free_space, plan
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -164,7 +164,7 @@ def test_three_rooms_cells(world):
 
 
 def test_rotated_box_and_cylinder_geometry(world):
-    from hybridnav.params import Box, Cylinder
+    from hybridnav.core.world import Box, Cylinder
 
     w = dataclasses.replace(
         world,
@@ -199,7 +199,7 @@ def test_checkpoints_are_in_free_space(world):
 
 
 def test_prune_keeps_only_doorways_and_goal(world):
-    from hybridnav.params import Box, Cylinder
+    from hybridnav.core.world import Box, Cylinder
 
     w = dataclasses.replace(
         world,

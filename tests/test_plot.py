@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 
 from hybridnav.control.baselines import Proportional
+from hybridnav.core.world import load_world
 from hybridnav.experiments import protocols
 from hybridnav.experiments import scenarios as S
 from hybridnav.experiments.config import load_experiment
-from hybridnav.params import load_world
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -17,8 +17,8 @@ from mcap.reader import make_reader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from hybridnav.commands.inspect import main as inspect_main
-from hybridnav.errors import DataError, UserError
+from hybridnav.cli import main as cli_main
+from hybridnav.core.errors import DataError, UserError
 from hybridnav.recording import (
     TOPIC_SCHEMAS,
     Recorder,
@@ -29,6 +29,14 @@ from hybridnav.recording import (
     validate_file,
 )
 from hybridnav.recording.writer import controller_schema
+
+
+def inspect_main(argv: list[str]) -> int:
+    """``hybridnav inspect ARGV...``: its exit status (usage errors too)."""
+    try:
+        return cli_main(["inspect", *argv])
+    except SystemExit as e:  # argparse: usage error or --help
+        return e.code if isinstance(e.code, int) else 2
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_SCHEMAS = REPO.parent / "shared" / "foxglove-schemas"
@@ -705,8 +713,8 @@ def test_layout_refers_to_recorded_topics():
 
 def test_every_khepera_sensor_gets_its_own_bin_in_the_ir_scan(tmp_path):
     # The two rear sensors both face 180°: drawn on one bearing, one reading was lost.
+    from hybridnav.core.robot import load_robot
     from hybridnav.experiments.logging import scan_angles
-    from hybridnav.params import load_robot
 
     ir = load_robot(REPO / "configs" / "robots" / "khepera.yaml").ir
     angles = scan_angles(ir.directions_deg, ir.positions_deg)

@@ -280,7 +280,7 @@ def test_stalled_scenario_ends_at_the_simulated_time_limit(trained, time_limit_s
 
         def control(self, alpha, d):
             return np.array([12.0, -12.0]), -1
-    from hybridnav.params import load_world
+    from hybridnav.core.world import load_world
 
     cfg, _, d = trained
     boxes = "".join(

@@ -16,10 +16,10 @@ import pandas as pd
 import pytest
 
 from hybridnav.cli import main
+from hybridnav.core.world import load_world
 from hybridnav.experiments import protocols
 from hybridnav.experiments import scenarios as S
 from hybridnav.experiments.config import load_experiment
-from hybridnav.params import load_world
 
 CONFIG = "configs/paper.yaml"
 CUSTOM = "configs/worlds/custom_example.yaml"

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import hybridnav.sim.robot as sim_robot
-from hybridnav.params import Wall, WorldConfig, load_robot, load_world
+from hybridnav.core.robot import load_robot
+from hybridnav.core.world import Wall, WorldConfig, load_world
 from hybridnav.sim import Simulation
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -307,7 +308,7 @@ def test_robot_stops_at_wall_and_counts_one_contact(quiet, dynamics):
 
 
 def test_contacts_name_the_box_or_cylinder_they_are_with(quiet):
-    from hybridnav.params import Box, Cylinder
+    from hybridnav.core.world import Box, Cylinder
 
     world = WorldConfig(name="objects", bounds=(-1.0, -1.0, 1.0, 1.0), walls=[],
                         boxes=[Box(name="crate", center=(0.2, 0.0), size=(0.04, 0.04))],

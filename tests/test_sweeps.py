@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from hybridnav.errors import ConfigError
+from hybridnav.core.errors import ConfigError
 from hybridnav.experiments.sweeps import load_sweeps, own_overrides, point_id, points
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -7,7 +7,7 @@ import dataclasses
 import pandas as pd
 import pytest
 
-from hybridnav import metrics
+from hybridnav.analysis import metrics
 from hybridnav.control.ekm import EKM
 from hybridnav.experiments import protocols
 from hybridnav.experiments.config import load_experiment

@@ -12,7 +12,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from hybridnav import aggregate, check
+from hybridnav.analysis import aggregate, check
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -5,7 +5,7 @@
 # pillar (a cylinder the planner knows) stands in the left room.
 # Run:  hybridnav scenario custom --world configs/worlds/custom_example.yaml \
 #           --model SNAPSHOT --out DIR
-# Format: the same as configs/worlds/three_rooms.yaml (hybridnav/params.py WorldConfig).
+# Format: the same as configs/worlds/three_rooms.yaml (hybridnav/core/world.py, WorldConfig).
 # Units: m, s, degrees. Walls are centre lines `from` -> `to`, `thickness_m` wide.
 name: custom_example
 bounds: [-0.4, -0.2, 0.4, 0.2]   # [m] xmin, ymin, xmax, ymax

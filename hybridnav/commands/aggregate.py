@@ -1,4 +1,4 @@
-"""hybridnav aggregate: tidy CSV tables and metrics.json from a run (hybridnav/aggregate.py)."""
+"""hybridnav aggregate: tidy CSV tables and metrics.json from a run (hybridnav/analysis/aggregate.py)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ def configure(p) -> None:
 
 
 def run(args) -> int:
-    from hybridnav.aggregate import aggregate
+    from hybridnav.analysis.aggregate import aggregate
 
     cfg = load_config(args)
     written = aggregate(cfg, args.evals, args.train, args.scenarios, args.out)

@@ -1,24 +1,22 @@
 """hybridnav bench: performance figures of the simulator, a training trial and the EKM.
 
-The measuring code lives in ``benchmarks/bench_{sim,train,ekm}.py`` of the source
-checkout (outside the package: the bare PyBullet loop must not live in the package,
-where only ``hybridnav/sim`` imports PyBullet). Benchmarks print figures; no test asserts
-a timing.
+The measuring code lives beside what it measures: :mod:`hybridnav.sim.bench` (the robot
+loop against a bare PyBullet loop; in ``sim/``, the only package that imports PyBullet),
+:mod:`hybridnav.experiments.bench_train` and :mod:`hybridnav.experiments.bench_ekm`, so
+the command works from any installation. The studies and before/after comparisons that
+rerun old revisions stay scripts in ``benchmarks/``, which import the package. Benchmarks
+print figures; no test asserts a timing.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 from hybridnav.commands.common import DEFAULT_CONFIG
-from hybridnav.errors import UserError
 
 HELP = "benchmarks: 'sim' (real-time factor vs a bare PyBullet loop), 'train', 'ekm'"
 
-BENCH_DIR = Path(__file__).resolve().parents[2] / "benchmarks"
-DEFAULT_WORLD = "configs/worlds/free.yaml"  # of the checkout, wherever bench runs
+DEFAULT_WORLD = "configs/worlds/free.yaml"  # relative to the working directory, as DEFAULT_CONFIG
 DEFAULT_ROBOT = "configs/robots/khepera.yaml"
 
 
@@ -41,26 +39,18 @@ def configure(p) -> None:
     e.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def load_bench(name: str):
-    """The module benchmarks/bench_<name>.py of the source checkout."""
-    path = BENCH_DIR / f"bench_{name}.py"
-    if not path.is_file():
-        raise UserError(f"{path}: benchmark not found (bench needs the source checkout)")
-    spec = importlib.util.spec_from_file_location(f"hybridnav_bench_{name}", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def run(args) -> int:
-    mod = load_bench(args.bench)
-    root = BENCH_DIR.parent
     if args.bench == "sim":
-        r = mod.measure(args.world or root / DEFAULT_WORLD, args.robot or root / DEFAULT_ROBOT,
-                        args.seconds)
+        from hybridnav.sim import bench as mod
+
+        r = mod.measure(args.world or DEFAULT_WORLD, args.robot or DEFAULT_ROBOT, args.seconds)
     elif args.bench == "train":
-        r = mod.measure(args.config or root / DEFAULT_CONFIG, args.steps, args.method)
+        from hybridnav.experiments import bench_train as mod
+
+        r = mod.measure(args.config or DEFAULT_CONFIG, args.steps, args.method)
     else:
-        r = mod.measure(args.config or root / DEFAULT_CONFIG, args.steps)
+        from hybridnav.experiments import bench_ekm as mod
+
+        r = mod.measure(args.config or DEFAULT_CONFIG, args.steps)
     print(json.dumps(r) if args.json else mod.report(r))
     return 0

@@ -1,4 +1,4 @@
-"""hybridnav check: paper bands, regression tolerances and claims (hybridnav/check.py)."""
+"""hybridnav check: paper bands, regression tolerances and claims (hybridnav/analysis/check.py)."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ def run(args) -> int:
     import sys
     from pathlib import Path
 
-    from hybridnav import check
+    from hybridnav.analysis import check
 
     if args.update_reference:
         written = check.update_reference(args.update_reference, args.aggregate, args.figures, args.report)

@@ -6,7 +6,7 @@ import argparse
 import contextlib
 from pathlib import Path
 
-from hybridnav.errors import UserError
+from hybridnav.core.errors import UserError
 
 DEFAULT_CONFIG = "configs/paper.yaml"
 

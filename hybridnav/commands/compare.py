@@ -18,7 +18,7 @@ def configure(p) -> None:
 
 
 def run(args) -> int:
-    from hybridnav.compare import aggregate_controllers
+    from hybridnav.analysis.compare import aggregate_controllers
     from hybridnav.figures import baselines as fig
 
     cfg = load_config(args)

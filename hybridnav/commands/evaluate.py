@@ -41,7 +41,7 @@ def configure(p) -> None:
 
 def run(args) -> int:
     from hybridnav.control.ekm import EKM
-    from hybridnav.errors import UserError
+    from hybridnav.core.errors import UserError
 
     if not args.out.endswith(".parquet"):
         raise UserError(f"--out: {args.out!r} must end with .parquet")
@@ -91,7 +91,7 @@ def _module(args, cfg):
 
 def _test(args, cfg, ekm, header, avoidance, source, step_text) -> None:
     """One test of one controller: its parquet, its log and its summary line."""
-    from hybridnav import metrics
+    from hybridnav.analysis import metrics
     from hybridnav.experiments import protocols
 
     out = args.out.replace("{step}", step_text)

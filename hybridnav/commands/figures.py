@@ -52,7 +52,7 @@ def plan_inputs(numbers: list[int], cfg, args) -> dict[int, list[Path]]:
 def _indirect_snapshot(snaps: list[Path]) -> Path:
     """The first given snapshot holding an indirect map (else the first one: Fig. 2 says why)."""
     from hybridnav.control.ekm import EKM
-    from hybridnav.errors import DataError
+    from hybridnav.core.errors import DataError
 
     for s in snaps:
         try:
@@ -64,7 +64,7 @@ def _indirect_snapshot(snaps: list[Path]) -> Path:
 
 
 def run(args) -> int:
-    from hybridnav.errors import DataError, UserError
+    from hybridnav.core.errors import DataError, UserError
     from hybridnav.figures import fig1, fig2, fig3, fig4, fig5, fig6, scenario_plot
 
     numbers = sorted(set(args.only)) if args.only else ALL

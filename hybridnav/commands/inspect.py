@@ -2,7 +2,7 @@
 
 Exit status: 0 ok (also for a truncated file, unless ``--strict``), 1 truncated with
 ``--strict`` or problems with ``--validate``, 2 unreadable input or bad usage.
-``python -m hybridnav.recording FILE ...`` is the same command.
+``python -m hybridnav.recording FILE ...`` is the same command (recording/__main__.py).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hybridnav.errors import DataError
+from hybridnav.core.errors import DataError
 
 HELP = "summarise an MCAP log (topics, schemas, counts, time span, metadata) or export a topic"
 
@@ -30,16 +30,6 @@ def configure(p) -> None:
                    help="write the recoverable messages to OUT as a complete MCAP file")
     p.add_argument("--strict", action="store_true",
                    help="exit 1 if the file is truncated (default: report it and exit 0)")
-
-
-def main(argv: list[str]) -> int:
-    """``hybridnav inspect ARGV...`` as a function: its exit status (usage errors too)."""
-    from hybridnav.cli import main as cli_main
-
-    try:
-        return cli_main(["inspect", *argv])
-    except SystemExit as e:  # argparse: usage error or --help
-        return e.code if isinstance(e.code, int) else 2
 
 
 def _fmt_t(t: float | None) -> str:

@@ -1,4 +1,4 @@
-"""hybridnav report: the generated results/REPORT.md (hybridnav/report.py).
+"""hybridnav report: the generated results/REPORT.md (hybridnav/analysis/report.py).
 
 Until "report" is listed in hybridnav.cli.COMMANDS, run it as
 ``python -m hybridnav.commands.report ...`` (the Snakefile picks whichever exists).
@@ -29,14 +29,19 @@ def configure(p) -> None:
 
 
 def run(args) -> int:
+    from hybridnav.analysis.report import write_report
     from hybridnav.commands.common import existing_file
-    from hybridnav.report import write_report
 
     existing_file(args.config, "config")
+    spec = None
+    if args.sweeps is not None and args.sweeps_file is not None:
+        from hybridnav.experiments.sweeps import load_sweeps
+
+        spec = load_sweeps(args.sweeps_file)
     out = write_report(args.config, args.aggregate, args.figures, args.check, args.out,
                        targets=args.targets, benchmarks=args.benchmarks, notes=args.notes,
                        baselines=args.baselines, baselines_figures=args.baselines_figures,
-                       sweeps=args.sweeps, sweeps_file=args.sweeps_file)
+                       sweeps=args.sweeps, sweeps_file=args.sweeps_file, sweeps_spec=spec)
     print(f"wrote {out}")
     return 0
 
@@ -45,7 +50,7 @@ if __name__ == "__main__":
     import argparse
     import sys
 
-    from hybridnav.errors import UserError
+    from hybridnav.core.errors import UserError
 
     parser = argparse.ArgumentParser(prog="hybridnav report", description=HELP)
     configure(parser)

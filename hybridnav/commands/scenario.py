@@ -53,9 +53,9 @@ def one_line(s: dict) -> str:
 
 def run(args) -> int:
     from hybridnav.control.ekm import EKM
-    from hybridnav.errors import UserError
+    from hybridnav.core.errors import UserError
+    from hybridnav.core.world import load_world
     from hybridnav.experiments import scenarios as S
-    from hybridnav.params import load_world
 
     name = args.name
     if name == "custom":

@@ -32,7 +32,7 @@ def configure(p) -> None:
 def parse_set(items: list[str]) -> dict:
     import yaml
 
-    from hybridnav.errors import UserError
+    from hybridnav.core.errors import UserError
 
     out = {}
     for item in items:
@@ -52,7 +52,7 @@ def write_config(base: str, sets: dict, out: str) -> None:
 
     import yaml
 
-    from hybridnav.errors import ConfigError
+    from hybridnav.core.errors import ConfigError
     from hybridnav.experiments.config import load_experiment
     from hybridnav.experiments.sweeps import apply
 
@@ -86,12 +86,12 @@ def results(args) -> int:
     import pandas as pd
     import yaml
 
-    from hybridnav import metrics
-    from hybridnav.aggregate import write_atomic
-    from hybridnav.errors import DataError, UserError
+    from hybridnav.analysis import metrics
+    from hybridnav.analysis.aggregate import write_atomic
+    from hybridnav.analysis.intervals import mean_ci
+    from hybridnav.core.errors import DataError, UserError
     from hybridnav.experiments.sweeps import load_sweeps
     from hybridnav.figures import sweep as fig
-    from hybridnav.stats import mean_ci
 
     sw = load_sweeps(args.sweeps)
     s = sw.get(args.sweep)

@@ -22,7 +22,7 @@ def configure(p) -> None:
 def run(args) -> int:
     import dataclasses
 
-    from hybridnav.errors import UserError
+    from hybridnav.core.errors import UserError
     from hybridnav.experiments import protocols
 
     cfg = load_config(args)

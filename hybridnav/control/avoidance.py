@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybridnav.params import RobotConfig
+from hybridnav.core.robot import RobotConfig
 
 
 class Avoidance:

@@ -30,8 +30,8 @@ from typing import Literal
 
 import numpy as np
 
-from hybridnav.config import from_dict, rng, to_dict
-from hybridnav.errors import DataError
+from hybridnav.core.config import from_dict, rng, to_dict
+from hybridnav.core.errors import DataError
 
 Method = Literal["indirect", "direct"]
 

@@ -4,9 +4,9 @@ The baselines that plan with a model of the robot (the kinematic oracle and the 
 window approach, :mod:`hybridnav.control.baselines`) predict where each candidate command
 takes it. :class:`MotionModel` does that exactly as the simulator moves the robot in free
 space, one physics step at a time: each wheel's speed follows its command through
-:func:`hybridnav.sim.kinematics.speed_response` (the same gain and clip,
+:func:`hybridnav.core.kinematics.speed_response` (the same gain and clip,
 ``RobotConfig.motor_gains``), then the body follows the arc of those speeds
-(:func:`hybridnav.sim.kinematics.arc_step`). Only the motion noise is left out (its mean
+(:func:`hybridnav.core.kinematics.arc_step`). Only the motion noise is left out (its mean
 factor is 1). ``tests/test_baselines.py`` holds the vectorised steps to the scalar ones.
 
 Poses are egocentric: the robot starts at (0, 0) heading along +x unless a start pose is
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hybridnav.sim.kinematics import SPEED_SNAP_M_S
+from hybridnav.core.kinematics import SPEED_SNAP_M_S
 
 
 @dataclass

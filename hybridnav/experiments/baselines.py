@@ -26,7 +26,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from hybridnav.errors import UserError
+from hybridnav.core.errors import UserError
 
 
 @dataclass(frozen=True)

@@ -11,25 +11,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from hybridnav.config import load_yaml, rng, to_dict
+from hybridnav.architecture import ArchitectureConfig
 from hybridnav.control.ekm import EKMConfig
-from hybridnav.errors import ConfigError
-from hybridnav.params import RobotConfig, WorldConfig, load_robot, load_world
+from hybridnav.core.config import load_yaml, rng, to_dict
+from hybridnav.core.errors import ConfigError
+from hybridnav.core.robot import RobotConfig, load_robot
+from hybridnav.core.world import WorldConfig, load_world
 
 Region = tuple[float, float, float, float]  # xmin, ymin, xmax, ymax [m]
-
-
-@dataclass(frozen=True)
-class ArchitectureConfig:
-    """Module rates and fusion (paper §2.1, §2.5)."""
-
-    target_reaching_period_s: float = field(default=1.024, metadata=rng(gt=0))
-    avoidance_period_s: float = field(default=0.128, metadata=rng(gt=0))
-    planner_delay_s: float = field(default=0.256, metadata=rng(min=0))  # world change -> new plan
-    planner_period_s: float = field(default=0.0, metadata=rng(min=0))  # 0: only on change
-    beta: float = field(default=0.8, metadata=rng(min=0, max=1))  # Eq. 10
-    use_planner: bool = True  # False: decapitated, straight for the goal
-    checkpoint_reach_m: float = field(default=0.005, metadata=rng(gt=0))  # §3.2: within 5 mm
 
 
 @dataclass(frozen=True)

@@ -41,10 +41,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from hybridnav import metrics
-from hybridnav.config import to_dict
+from hybridnav.analysis import metrics
 from hybridnav.control.ekm import EKM
-from hybridnav.errors import UserError
+from hybridnav.core.config import to_dict
+from hybridnav.core.errors import UserError
+from hybridnav.core.world import WorldConfig
 from hybridnav.experiments.config import ExperimentConfig
 from hybridnav.experiments.protocols import (
     STREAM_EXPLORE,
@@ -54,7 +55,6 @@ from hybridnav.experiments.protocols import (
     seed_streams,
     write_parquet,
 )
-from hybridnav.params import WorldConfig
 from hybridnav.planning import plan
 
 if TYPE_CHECKING:  # the architecture imports PyBullet: only for the type hints
@@ -324,7 +324,7 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
     touched: ``walls`` (all walls together), and each box, cylinder, door and moving
     obstacle by its name in the world file.
 
-    Navigation metrics (defined in :mod:`hybridnav.metrics`): ``path_length_m`` (the
+    Navigation metrics (defined in :mod:`hybridnav.analysis.metrics`): ``path_length_m`` (the
     driven path through the 0.128 s samples), ``path_efficiency`` (the start-to-goal
     checkpoint polyline's length over the driven length; None unless the robot stopped at
     the goal), ``min_clearance_m``, ``contacts_by_body``, ``time_to_goal_s`` (None unless

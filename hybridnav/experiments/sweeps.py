@@ -27,7 +27,7 @@ from typing import Any
 
 import yaml
 
-from hybridnav.errors import ConfigError
+from hybridnav.core.errors import ConfigError
 
 BASE_POINT = "base"
 TOP_KEYS = {"seeds", "methods", "overrides", "sweeps"}

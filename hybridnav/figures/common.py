@@ -23,7 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import patches  # noqa: E402
 
-from hybridnav.errors import DataError  # noqa: E402
+from hybridnav.core.errors import DataError  # noqa: E402
 
 DPI = 150
 SIG_DIGITS = 9
@@ -289,7 +289,7 @@ def run_main(fn, argv=None) -> int:
     """Run a figure script's body; a UserError prints one line and exits with its code."""
     import sys
 
-    from hybridnav.errors import UserError
+    from hybridnav.core.errors import UserError
 
     try:
         fn(argv)

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.patches import ConnectionPatch, Rectangle
 
-from hybridnav.errors import DataError
+from hybridnav.core.errors import DataError
 from hybridnav.figures.common import figure, need, parser, run_main, savefig
 
 N = 2

@@ -58,7 +58,7 @@ def make(aggregate: str | Path, out_dir: str | Path) -> dict:
             "snapshot_step": s["snapshot_step"].astype(int).tolist(),
             "E_mean_m": mean, "E_std_m": std, "E_min_m": lo, "E_max_m": hi,
             "n_seeds": s["n_seeds"].astype(int).tolist(),
-            # 95 % bootstrap interval of the mean over seeds (hybridnav.stats)
+            # 95 % bootstrap interval of the mean over seeds (hybridnav.analysis.intervals)
             "E_ci_low_m": s["E_ci_low_m"].to_numpy(float) if "E_ci_low_m" in s else None,
             "E_ci_high_m": s["E_ci_high_m"].to_numpy(float) if "E_ci_high_m" in s else None,
             "seeds": seeds,

@@ -40,7 +40,7 @@ def make(aggregate: str | Path, out_dir: str | Path) -> dict:
             mean = g[f"{key}_mean"].to_numpy(float)
             std = g[f"{key}_std"].fillna(0.0).to_numpy(float)
             ok = np.isfinite(mean)  # T is undefined where no target came that close
-            if f"{key}_ci_low" in g:  # the 95 % bootstrap interval over seeds (hybridnav.stats)
+            if f"{key}_ci_low" in g:  # the 95 % bootstrap interval over seeds (hybridnav.analysis.intervals)
                 lo, hi = g[f"{key}_ci_low"].to_numpy(float), g[f"{key}_ci_high"].to_numpy(float)
             else:  # an older table: mean ± std
                 lo, hi = mean - std, mean + std

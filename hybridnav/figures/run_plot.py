@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.lines import Line2D
 
-from hybridnav.errors import DataError
+from hybridnav.core.errors import DataError
 from hybridnav.figures.common import draw_world, figure, save_named
 
 STEM = "plot"

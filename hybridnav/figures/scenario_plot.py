@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from matplotlib.lines import Line2D
 
-from hybridnav.errors import DataError
+from hybridnav.core.errors import DataError
 from hybridnav.figures.common import (
     ROBOT_GRAY,
     draw_bodies,
@@ -268,8 +268,8 @@ def run_world(summary: dict, fallback, where: str):
     shifted obstacle included), else ``fallback()``."""
     setup = summary.get("run_setup") or {}
     if isinstance(setup.get("world"), dict):
-        from hybridnav.config import from_dict
-        from hybridnav.params import WorldConfig
+        from hybridnav.core.config import from_dict
+        from hybridnav.core.world import WorldConfig
 
         try:
             w = from_dict(WorldConfig, setup["world"], where)

@@ -28,7 +28,7 @@ import networkx as nx
 import shapely
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
 
-from hybridnav.params import WorldConfig
+from hybridnav.core.world import WorldConfig
 
 XY = tuple[float, float]
 

@@ -21,7 +21,7 @@ doorway and that cell's exit (entry) face gets no checkpoint. Crossing checkpoin
 within ``skip_tol_m`` of the start are skipped (already there: the paper's 5 mm reach
 criterion).
 
-Errors raise :class:`~hybridnav.errors.PlanningError` with a one-line message: start or
+Errors raise :class:`~hybridnav.core.errors.PlanningError` with a one-line message: start or
 goal outside the bounds, inside an obstacle or closer to one than the robot radius, or a
 goal that no passage reaches (portals shorter than the robot diameter are impassable).
 Pure Python (shapely, networkx); no PyBullet.
@@ -36,8 +36,8 @@ from dataclasses import dataclass, field
 import networkx as nx
 from shapely.geometry import Point
 
-from hybridnav.errors import PlanningError
-from hybridnav.params import WorldConfig
+from hybridnav.core.errors import PlanningError
+from hybridnav.core.world import WorldConfig
 from hybridnav.planning.cells import (
     Cell,
     _segment_rect,

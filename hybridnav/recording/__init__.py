@@ -4,7 +4,7 @@ live), :mod:`~hybridnav.recording.reader` reads it back, also cut off mid-write 
 and jsonschema imported only when needed). ``hybridnav inspect`` is the command line on top.
 """
 
-from hybridnav.provenance import provenance  # the metadata's versions and git revision
+from hybridnav.core.provenance import provenance  # the metadata's versions and git revision
 from hybridnav.recording.reader import (
     iter_messages,
     read_topic,

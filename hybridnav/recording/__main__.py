@@ -1,7 +1,11 @@
-"""``python -m hybridnav.recording FILE ...`` == ``hybridnav inspect FILE ...``."""
+"""``python -m hybridnav.recording FILE ...`` == ``hybridnav inspect FILE ...`` (an entry
+point, like hybridnav/__main__.py: the only modules of a package that may import the CLI)."""
 
 import sys
 
-from hybridnav.commands.inspect import main
+from hybridnav.cli import main
 
-sys.exit(main(sys.argv[1:]))
+try:
+    sys.exit(main(["inspect", *sys.argv[1:]]))
+except SystemExit as e:  # argparse: usage error or --help
+    raise SystemExit(e.code if isinstance(e.code, int) else 2) from None

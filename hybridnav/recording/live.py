@@ -13,7 +13,7 @@ import time
 import foxglove
 from foxglove.websocket import Capability
 
-from hybridnav.errors import UserError
+from hybridnav.core.errors import UserError
 
 HOST = "127.0.0.1"  # localhost only, never any other address
 

@@ -16,7 +16,7 @@ from contextlib import suppress
 from pathlib import Path
 from typing import Any
 
-from hybridnav.errors import DataError
+from hybridnav.core.errors import DataError
 
 __all__ = ["summarize", "read_topic", "iter_messages", "validate_file", "flatten_message",
            "repair_file"]

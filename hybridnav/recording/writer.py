@@ -23,7 +23,7 @@ from foxglove import channels as fc
 from foxglove import messages as fm
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
-from hybridnav.errors import DataError
+from hybridnav.core.errors import DataError
 
 __all__ = ["Recorder", "LOG_LEVELS", "PARTIAL_SUFFIX", "TOPIC_SCHEMAS", "partial_path"]
 

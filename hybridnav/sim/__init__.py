@@ -1,7 +1,9 @@
 """The simulator: the only package that imports PyBullet.
 
-``Simulation`` is imported lazily, so that the pure-math module ``hybridnav.sim.kinematics``
-can be used (by the controllers in ``hybridnav.control``) without loading PyBullet.
+It builds the arena of a world file (:mod:`~hybridnav.sim.world`) and steps the Khepera of
+a robot file (:mod:`~hybridnav.sim.robot`; :mod:`~hybridnav.sim.wheels` for the wheel-joint
+dynamics). The maths it shares with the controllers lives below it, in
+:mod:`hybridnav.core.kinematics`. ``Simulation`` is imported lazily: importing the package alone does not load PyBullet.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ or on leaving its ``with`` block. Per physics step (``robot.physics_dt_s``, 16 m
 
 1. the motor model moves each wheel's speed toward its command (speed mode: a first-order
    lag of ``motor_time_constant_s``; or the position-mode ramp of ``accel_limit_m_s2``,
-   :func:`hybridnav.sim.kinematics.speed_response`) and multiplies it by a noise factor;
+   :func:`hybridnav.core.kinematics.speed_response`) and multiplies it by a noise factor;
 2. the body moves along the exact arc of those wheel speeds.
 
 Where the robot is provably far from every obstacle (its clearance, measured with one
@@ -29,8 +29,9 @@ import math
 import numpy as np
 import pybullet as pb
 
-from hybridnav.params import RobotConfig, WorldConfig
-from hybridnav.sim.kinematics import SPEED_SNAP_M_S, arc_step, quantize_command
+from hybridnav.core.kinematics import SPEED_SNAP_M_S, arc_step, quantize_command
+from hybridnav.core.robot import RobotConfig
+from hybridnav.core.world import WorldConfig
 from hybridnav.sim.world import Arena, mover_state, yaw_quat
 
 CLEARANCE_HORIZON_M = 0.25  # how far one clearance query looks [m]

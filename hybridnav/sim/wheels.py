@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import pybullet as pb
 
-from hybridnav.sim.kinematics import speed_response
+from hybridnav.core.kinematics import speed_response
 from hybridnav.sim.world import yaw_quat
 
 GRAVITY_M_S2 = 9.81

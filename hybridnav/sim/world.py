@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import pybullet as pb
 
-from hybridnav.params import MovingObstacle, WorldConfig
+from hybridnav.core.world import MovingObstacle, WorldConfig
 
 PARKED = (1.0e3, 1.0e3, -1.0e3)  # where an open door waits [m]
 IDENTITY = (0.0, 0.0, 0.0, 1.0)

@@ -1,7 +1,7 @@
 """Provenance: the git revision of the code and the versions of the packages that ran.
 
 Two consumers: the metadata record of every MCAP log (:func:`provenance`) and the
-report's provenance section (:func:`hybridnav.report.git_commit`).
+report's provenance section (:func:`hybridnav.analysis.report.git_commit`).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The metric check (``hybridnav check``): paper bands, regression tolerances, claims.
 
-Input: ``metrics.json`` from :mod:`hybridnav.aggregate` (``{"meta": ..., "methods":
+Input: ``metrics.json`` from :mod:`hybridnav.analysis.aggregate` (``{"meta": ..., "methods":
 {method: {key: float}}}``); metric names below are dotted, ``method.key``.
 
 Three kinds of check, each a dict with exactly the keys ``name``, ``paper`` (the paper's
@@ -44,7 +44,7 @@ from typing import Any
 
 import yaml
 
-from hybridnav.errors import ConfigError, DataError
+from hybridnav.core.errors import ConfigError, DataError
 
 CHECK_KEYS = ("name", "paper", "measured", "band", "pass", "strict")
 MEASURES = ("value", "ratio", "diff", "rel_change")
@@ -231,7 +231,7 @@ def claim_checks(metrics: dict, strict: dict[str, bool] | None = None) -> list[d
 
 def ordering_ci_checks(metrics: dict) -> list[dict]:
     """``ordering_ci:<claim>``: whether the 95 % bootstrap interval over seeds of the
-    difference between the methods (metrics.json ``orderings``, hybridnav.aggregate;
+    difference between the methods (metrics.json ``orderings``, hybridnav.analysis.aggregate;
     measured > 0 means indirect is better) lies above zero, i.e. whether the paper's
     ordering holds beyond the seed-to-seed spread. Reported, never strict."""
     out = []

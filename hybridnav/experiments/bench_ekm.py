@@ -2,25 +2,15 @@
 (Eqs. 6-8, which runs its own winner search for v) on the paper's 15 x 15 map, for both
 methods; control (Eq. 5) is timed on the side. Bar: < 30 µs per step.
 
-    python benchmarks/bench_ekm.py [--config configs/paper.yaml] [--steps N] [--json]
+    hybridnav bench ekm [--config configs/paper.yaml] [--steps N] [--json]
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import sys
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-import numpy as np  # noqa: E402
-
-DEFAULT_CONFIG = ROOT / "configs" / "paper.yaml"
+import numpy as np
 
 
 def time_method(ekm_cfg, method: str, c_star: float, steps: int, seed: int = 0) -> dict:
@@ -54,8 +44,8 @@ def time_method(ekm_cfg, method: str, c_star: float, steps: int, seed: int = 0) 
             "step_us": winner + train}
 
 
-def measure(config=DEFAULT_CONFIG, steps: int = 20000) -> dict:
-    from hybridnav.errors import UserError
+def measure(config, steps: int = 20000) -> dict:
+    from hybridnav.core.errors import UserError
     from hybridnav.experiments.config import load_experiment
 
     if steps < 1:
@@ -85,17 +75,3 @@ def report(r: dict) -> str:
         f"direct {r['direct_us']:.1f} us (bar: < {r['bar']['us_per_step_max']:.0f} us)",
     ])
 
-
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--config", default=str(DEFAULT_CONFIG))
-    p.add_argument("--steps", type=int, default=20000)
-    p.add_argument("--json", action="store_true")
-    a = p.parse_args(argv)
-    r = measure(a.config, a.steps)
-    print(json.dumps(r) if a.json else report(r))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

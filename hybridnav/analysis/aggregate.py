@@ -10,7 +10,7 @@ Outputs in ``OUT/`` (written atomically; columns exactly in this order):
 - ``E.csv``: method, seed, snapshot_step, E_m, E_stopped_m, stopped_frac, P_10mm, T_10mm
   (one row per method, seed and snapshot; E in m, T in steps/m).
 - ``E_summary.csv``: method, snapshot_step, E_mean_m, E_std_m, E_min_m, E_max_m, n_seeds,
-  E_ci_low_m, E_ci_high_m (95 % bootstrap interval of the mean over seeds, hybridnav.stats).
+  E_ci_low_m, E_ci_high_m (95 % bootstrap interval of the mean over seeds, hybridnav.analysis.intervals).
 - ``PT.csv``: method, seed, eps_m, P, T (final snapshot, every eps of config epsilons_m).
 - ``PT_summary.csv``: method, eps_m, P_mean, P_std, T_mean, T_std, P_ci_low, P_ci_high,
   T_ci_low, T_ci_high.
@@ -45,9 +45,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from hybridnav import metrics
-from hybridnav.errors import DataError
-from hybridnav.stats import diff_ci, mean_ci
+from hybridnav.analysis import metrics
+from hybridnav.analysis.intervals import diff_ci, mean_ci
+from hybridnav.core.errors import DataError
 
 E_COLUMNS = ["method", "seed", "snapshot_step", "E_m", "E_stopped_m", "stopped_frac", "P_10mm", "T_10mm"]
 E_SUMMARY_COLUMNS = ["method", "snapshot_step", "E_mean_m", "E_std_m", "E_min_m", "E_max_m", "n_seeds",

@@ -2,7 +2,7 @@
 --sweeps ...``): every controller on the paper's protocols, and the parameter sweeps.
 
 Every number is a mean with its 95 % bootstrap interval, ``m [lo, hi]``
-(:mod:`hybridnav.stats`): over seeds for the 50-target test and the sweeps, over scenario
+(:mod:`hybridnav.analysis.intervals`): over seeds for the 50-target test and the sweeps, over scenario
 runs (variants) for the scenarios.
 """
 
@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from hybridnav.errors import DataError
+from hybridnav.core.errors import DataError
 
 
 def _f(v: Any) -> float:
@@ -84,7 +84,7 @@ def baselines_section(aggregate: str | Path, figures: str | Path, out: str | Pat
     L.append("")
     per = m.get("scenarios", {})
     if per:
-        L += ["Per scenario (navigation metrics of every run, `hybridnav/metrics.py`; smoothness: mean "
+        L += ["Per scenario (navigation metrics of every run, `hybridnav/analysis/metrics.py`; smoothness: mean "
               "|Δ wheel command| per 0.128 s sample, speed units):", "",
               "| Controller | Scenario | Runs | Success | Contacts | Path efficiency | Time to goal [s] | "
               "Min clearance [mm] | Smoothness |", "|---|---|---|---|---|---|---|---|---|"]
@@ -102,12 +102,10 @@ def baselines_section(aggregate: str | Path, figures: str | Path, out: str | Pat
     return "\n".join(L)
 
 
-def sweeps_section(sweeps_dir: str | Path, sweeps_file: str | Path, out: str | Path) -> str:
-    """One subsection per sweep of the sweeps file: its figure and its summary table."""
-    from hybridnav.experiments.sweeps import load_sweeps
-
+def sweeps_section(sweeps_dir: str | Path, sw, sweeps_file: str | Path, out: str | Path) -> str:
+    """One subsection per sweep of ``sw`` (the loaded sweeps file ``sweeps_file``, a
+    :class:`hybridnav.experiments.sweeps.SweepsConfig`): its figure and its summary table."""
     sweeps_dir, out = Path(sweeps_dir), Path(out)
-    sw = load_sweeps(sweeps_file)
     L = ["## Sweeps", "",
          f"One parameter at a time (`{sweeps_file}`), seeds {list(sw.seeds)} × {', '.join(sw.methods)}, "
          "the final map of each trial on the test targets. Mean [95 % bootstrap interval] over seeds; "

@@ -12,7 +12,7 @@ Outputs in ``OUT/`` (written atomically):
 
 - ``controllers_PT.csv``: controller, seed, eps_m, P, T, E_m, E_stopped_m, stopped_frac;
 - ``controllers_PT_summary.csv``: controller, eps_m, P_mean, P_ci_low, P_ci_high, T_mean,
-  T_ci_low, T_ci_high (95 % bootstrap intervals over seeds, :mod:`hybridnav.stats`);
+  T_ci_low, T_ci_high (95 % bootstrap intervals over seeds, :mod:`hybridnav.analysis.intervals`);
 - ``scenario_runs.csv``: one row per scenario run (each variant, or the single run when
   there are no variants): controller, scenario, variant, success, contacts,
   contacts_by_body, final_error_m, path_length_m, path_efficiency, min_clearance_m,
@@ -36,10 +36,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from hybridnav import metrics
-from hybridnav.aggregate import _clean, _read_json, eps_key, write_atomic
-from hybridnav.errors import DataError
-from hybridnav.stats import mean_ci
+from hybridnav.analysis import metrics
+from hybridnav.analysis.aggregate import _clean, _read_json, eps_key, write_atomic
+from hybridnav.analysis.intervals import mean_ci
+from hybridnav.core.errors import DataError
 
 HEADLINE_EPS_M = (0.005, 0.01, 0.025)
 RUN_COLUMNS = ["controller", "scenario", "variant", "success", "contacts", "contacts_by_body",
@@ -166,7 +166,7 @@ def aggregate_controllers(cfg, evals: Path, scenarios: Path, baselines: Path, ou
     meta = {"seeds": seeds, "final_step": int(final), "scenarios": list(cfg.scenarios),
             "ekms": ekms, "baselines": bases,
             "interval": "95 % bootstrap (BCa, scipy.stats.bootstrap) over seeds for the test, over "
-                        "scenario runs for the scenarios; mean_ci in hybridnav/stats.py"}
+                        "scenario runs for the scenarios; mean_ci in hybridnav/analysis/intervals.py"}
     per = {c: {r["scenario"]: {k: v for k, v in r.items() if k not in ("controller", "scenario")}
                for r in per_scen if r["controller"] == c} for c in table}
     p = out / "metrics.json"

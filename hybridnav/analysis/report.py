@@ -21,7 +21,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from hybridnav.provenance import git_revision
+from hybridnav.core.provenance import git_revision
 
 PACKAGES = ("hybridnav", "numpy", "pandas", "pyarrow", "pybullet", "matplotlib", "snakemake",
             "foxglove-sdk", "mcap", "scipy")
@@ -179,7 +179,7 @@ def render(metrics: dict, checks: list[dict], scenarios: list[dict], figures: Pa
     L += ["## Scenarios (§3.2)", ""]
     if scenarios:
         L += ["Path efficiency: the checkpoint polyline's length over the driven length; smoothness: "
-              "mean |Δ wheel command| per 0.128 s sample [speed units] (`hybridnav/metrics.py`). The "
+              "mean |Δ wheel command| per 0.128 s sample [speed units] (`hybridnav/analysis/metrics.py`). The "
               "variants' success rate with its 95 % bootstrap interval over variants.", "",
               "| Method | Scenario | Success | Checkpoints | Contacts | Final error [mm] | Time to goal [s] | "
               "Path [m] | Path efficiency | Min clearance [m] | Smoothness | Replans | Variants success rate |",
@@ -204,7 +204,7 @@ def render(metrics: dict, checks: list[dict], scenarios: list[dict], figures: Pa
         L += [f"### Fig. {n}: {FIGURE_TITLES[n]}", "",
               f"![Fig. {n}]({rel})" if png.is_file() else f"(missing: {rel})", ""]
 
-    for section in extra_sections:  # beyond the paper: baselines, sweeps (hybridnav/report_extras.py)
+    for section in extra_sections:  # beyond the paper: baselines, sweeps (hybridnav/analysis/beyond_paper.py)
         L += [section.rstrip(), ""]
 
     L += ["## Provenance", "", f"- git commit: `{provenance['commit']}`",
@@ -239,9 +239,12 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
                  out: str | Path, targets: str | Path | None = None,
                  benchmarks: str | Path | None = None, notes: str | Path | None = None,
                  baselines: str | Path | None = None, baselines_figures: str | Path | None = None,
-                 sweeps: str | Path | None = None, sweeps_file: str | Path | None = None) -> Path:
-    from hybridnav.check import load_json
-    from hybridnav.errors import DataError
+                 sweeps: str | Path | None = None, sweeps_file: str | Path | None = None,
+                 sweeps_spec=None) -> Path:
+    """Write REPORT.md to ``out`` (see the module docstring); ``sweeps_spec`` is the loaded
+    ``sweeps_file`` (:func:`hybridnav.experiments.sweeps.load_sweeps`), needed with ``sweeps``."""
+    from hybridnav.analysis.check import load_json
+    from hybridnav.core.errors import DataError
 
     aggregate, figures, out = Path(aggregate), Path(figures), Path(out)
     metrics = load_json(aggregate / "metrics.json", "metrics")
@@ -258,15 +261,15 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
         notes_text = Path(notes).read_text()
     extras = []
     if baselines is not None:
-        from hybridnav.report_extras import baselines_section
+        from hybridnav.analysis.beyond_paper import baselines_section
 
         extras.append(baselines_section(baselines, baselines_figures or Path(baselines).parent / "figures", out))
     if sweeps is not None:
-        from hybridnav.report_extras import sweeps_section
+        from hybridnav.analysis.beyond_paper import sweeps_section
 
-        if sweeps_file is None:
+        if sweeps_file is None or sweeps_spec is None:
             raise DataError("--sweeps needs --sweeps-file (the sweeps file the run used)")
-        extras.append(sweeps_section(sweeps, sweeps_file, out))
+        extras.append(sweeps_section(sweeps, sweeps_spec, sweeps_file, out))
     text = render(metrics, checks, _read_csv(aggregate / "scenarios.csv"), figures, out,
                   claims_by_name(targets), prov, notes_text, extras)
     out.parent.mkdir(parents=True, exist_ok=True)

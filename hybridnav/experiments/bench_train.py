@@ -6,31 +6,22 @@ steps every 10k). Bar: under 60 s for 100k steps and 11 evaluations. Then the sa
 logged to MCAP, for the log's size (bar <= 10 MB), and the logging overhead (bar <= 8 %)
 as the median over interleaved pairs of 10,000-step runs without and with the log.
 
-    python benchmarks/bench_train.py [--config configs/paper.yaml] [--steps N] [--method M] [--json]
+    hybridnav bench train [--config configs/paper.yaml] [--steps N] [--method M] [--json]
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import json
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
-DEFAULT_CONFIG = ROOT / "configs" / "paper.yaml"
-
-
-def measure(config=DEFAULT_CONFIG, steps: int | None = None, method: str = "indirect",
+def measure(config, steps: int | None = None, method: str = "indirect",
             seed: int = 0, pairs: int = 8, pair_steps: int = 10_000) -> dict:
     from hybridnav.control.ekm import EKM
-    from hybridnav.errors import UserError
+    from hybridnav.core.errors import UserError
     from hybridnav.experiments import protocols
     from hybridnav.experiments.config import load_experiment
 
@@ -120,18 +111,3 @@ def report(r: dict) -> str:
         + f" (training.log_every {r['log_every']})",
     ])
 
-
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--config", default=str(DEFAULT_CONFIG))
-    p.add_argument("--steps", type=int, default=None)
-    p.add_argument("--method", default="indirect", choices=["indirect", "direct"])
-    p.add_argument("--json", action="store_true")
-    a = p.parse_args(argv)
-    r = measure(a.config, a.steps, a.method)
-    print(json.dumps(r) if a.json else report(r))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

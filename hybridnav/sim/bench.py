@@ -9,26 +9,16 @@
 
 Prints simulated seconds per wall second of each and their ratio (a / b).
 
-    python benchmarks/bench_sim.py [--world FILE] [--robot FILE] [--seconds S] [--json]
+    hybridnav bench sim [--world FILE] [--robot FILE] [--seconds S] [--json]
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import sys
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-DEFAULT_WORLD = ROOT / "configs" / "worlds" / "free.yaml"
-DEFAULT_ROBOT = ROOT / "configs" / "robots" / "khepera.yaml"
 COMMAND_EVERY = 64  # physics steps per target-reaching step (1.024 s at 16 ms)
 IR_EVERY = 8  # physics steps per avoidance step (0.128 s at 16 ms)
 
@@ -93,11 +83,12 @@ def bare_loop(world, robot, steps: int) -> dict:
     return {"wall_s": wall, "sim_s": steps * robot.physics_dt_s, "steps": steps}
 
 
-def measure(world_path=DEFAULT_WORLD, robot_path=DEFAULT_ROBOT, seconds: float = 1024.0,
+def measure(world_path, robot_path, seconds: float = 1024.0,
             seed: int = 0) -> dict:
     """Both loops over ``seconds`` of simulated time; the figures as one dict."""
-    from hybridnav.errors import UserError
-    from hybridnav.params import load_robot, load_world
+    from hybridnav.core.errors import UserError
+    from hybridnav.core.robot import load_robot
+    from hybridnav.core.world import load_world
 
     world, robot = load_world(world_path), load_robot(robot_path)
     if not (math.isfinite(seconds) and seconds > 0):
@@ -136,18 +127,3 @@ def report(r: dict) -> str:
         f"{r['bar']['ratio_min']}: {'met' if ok else 'NOT met'})",
     ])
 
-
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--world", default=str(DEFAULT_WORLD))
-    p.add_argument("--robot", default=str(DEFAULT_ROBOT))
-    p.add_argument("--seconds", type=float, default=1024.0)
-    p.add_argument("--json", action="store_true")
-    a = p.parse_args(argv)
-    r = measure(a.world, a.robot, a.seconds)
-    print(json.dumps(r) if a.json else report(r))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

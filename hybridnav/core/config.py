@@ -4,13 +4,17 @@ Configs are frozen dataclasses. :func:`load_yaml` reads a file into one, checkin
 key against the dataclass fields:
 
 - unknown key, missing required key, wrong type, NaN/inf, value out of range, or a
-  value not among the allowed choices raise :class:`~hybridnav.errors.ConfigError` with
+  value not among the allowed choices raise :class:`~hybridnav.core.errors.ConfigError` with
   a message ``<file>: <dotted.key>: <what is wrong> (allowed: ...)``;
 - ranges and choices live in the field metadata (``field(metadata=rng(min=0))``).
 
-The config classes themselves (robot, world, experiment) live in ``hybridnav.sim.robot``,
-``hybridnav.sim.world`` and ``hybridnav.experiments.config`` beside what they configure;
-this module only holds the machinery.
+This module only holds the machinery. Each config class sits where a reader of the thing it
+configures looks first: ``RobotConfig`` (a robot file) in :mod:`hybridnav.core.robot` and
+``WorldConfig`` (a world file) in :mod:`hybridnav.core.world` (the simulator, the
+controllers and the planner all read them, so they sit below all three), ``EKMConfig`` in
+:mod:`hybridnav.control.ekm`, ``ArchitectureConfig`` in :mod:`hybridnav.architecture`, and
+the experiment that composes them (``ExperimentConfig``, with the training and test
+protocols' ``TrainingConfig`` and ``TestConfig``) in :mod:`hybridnav.experiments.config`.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from typing import Any, Literal, TypeVar, get_args, get_origin
 
 import yaml
 
-from hybridnav.errors import ConfigError
+from hybridnav.core.errors import ConfigError
 
 T = TypeVar("T")
 
