@@ -290,8 +290,34 @@ def attributable(start_units, applied, within_units: float) -> bool:
             and abs(applied[1] - start_units[1]) <= within_units)
 
 
+@dataclass
+class Clock:
+    """The physics step at which each module ticks next (``planner``: None without a
+    periodic planner). Kept between ``run`` calls, so that a second call resumes the
+    schedule instead of ticking target reaching again at the step the first returned on."""
+
+    target_reaching: int
+    avoidance: int
+    planner: int | None
+
+
 class Architecture:
-    """Runs the modules on a Simulation until the mission is done or a limit is hit.
+    """Fig. 1: the planner and the reactive modules on a Simulation, each at its own rate.
+
+    ====================  ===============================================  =========================
+    module (Fig. 1)       when it ticks (``config``, simulated time)        its tick
+    ====================  ===============================================  =========================
+    the world             doors open or close at given times               :meth:`world_tick`
+    planning              a world change + ``planner_delay_s``, and every  :meth:`planner_tick`
+                          ``planner_period_s`` (0: never periodically)
+    obstacle avoidance    every ``avoidance_period_s`` (0.128 s)            :meth:`avoidance_tick`
+    target reaching       every ``target_reaching_period_s`` (1.024 s)      :meth:`target_reaching_tick`
+    command fusion        whenever a reactive module emits (Eq. 10)        :meth:`send`
+    homeostatic control   every physics step (the motor model)             ``Simulation.step``
+    ====================  ===============================================  =========================
+
+    Modules due at the same physics step tick in the table's order (:meth:`run`). Runs until
+    the mission is done or a limit is hit.
 
     Args:
         sim: the simulator (hybridnav.sim.Simulation).
@@ -335,9 +361,23 @@ class Architecture:
         avoidance=None,
     ):
         self.sim = sim
-        self.ekm = ekm
         self.config = config
         self.mission = mission
+        self.logger = logger
+        dt = sim.dt
+        # the modules of Fig. 1 and their periods [physics steps]
+        self.planner = planner
+        self.plan_period = (
+            period_steps(config.planner_period_s, dt) if config.planner_period_s > 0 else 0
+        )
+        self.plan_delay = round(config.planner_delay_s / dt)
+        self.avoid = avoidance if avoidance is not None else Avoidance.from_robot(sim.robot)
+        self.av_period = period_steps(config.avoidance_period_s, dt)
+        self.ekm = ekm
+        self.tr_period = period_steps(config.target_reaching_period_s, dt)
+        self.motor = MotorState(config.beta)  # the global motor state (Eq. 10)
+        self._clock: Clock | None = None
+        # online training (Eqs. 6-8) and its switches
         self.rng = rng
         self.train = train
         self.exploration_units = exploration_units
@@ -347,41 +387,36 @@ class Architecture:
         self.moves_skipped = 0  # training moves left out by attributable_within_units
         self._prev_start_units = (0.0, 0.0)  # wheel speeds when the last move began [units]
         self._prev_applied = (0, 0)
-        self.planner = planner
-        self.logger = logger
-        # a logger may say it has no use for the avoidance ticks (8 calls per step saved)
-        self._log_avoidance = (logger.log_avoidance if logger is not None
-                               and getattr(logger, "logs_avoidance", True) else None)
-        dt = sim.dt
-        self.tr_period = period_steps(config.target_reaching_period_s, dt)
-        self.av_period = period_steps(config.avoidance_period_s, dt)
-        self.plan_period = (
-            period_steps(config.planner_period_s, dt) if config.planner_period_s > 0 else 0
-        )
-        self.plan_delay = round(config.planner_delay_s / dt)
-        self.avoid = avoidance if avoidance is not None else Avoidance.from_robot(sim.robot)
-        self.motor = MotorState(config.beta)
+        self._prev_pose = None
+        self._prev_c_p = None
+        # what the modules last emitted (read by the loggers)
         self.c_p = np.zeros(2)
         self.c_o = np.zeros(2)
         self.c = np.zeros(2)
         self.winner = -1
         self.u_p = (0.0, 0.0)
-        self.tr_ticks = 0
-        self.av_ticks = 0
-        self.replans = 0
+        # the world and the planner's model of it
         self.closed_doors: set[str] = {n for n, d in sim.arena.doors.items() if not d.open}
-        self.events: list[dict] = []
-        self._pending_plan: int | None = None
-        self._clock: tuple | None = None  # next target-reaching, avoidance, planner step
         self._door_events = sorted(
             (round(t / dt), name, open_) for t, name, open_ in (door_events or [])
         )
         self._door_triggers = door_triggers or {}
-        self._prev_pose = None
-        self._prev_c_p = None
+        self._pending_plan: int | None = None
+        # counters and records
+        self.tr_ticks = 0
+        self.av_ticks = 0
+        self.replans = 0
+        self.events: list[dict] = []
         self.watch_started = False
         self.tick_log: list[float] = []  # target-reaching tick times (tests)
         self.av_tick_log: list[float] = []
+        # a logger may say it has no use for the avoidance ticks (8 calls per step saved)
+        self._log_avoidance = (logger.log_avoidance if logger is not None
+                               and getattr(logger, "logs_avoidance", True) else None)
+        self._hook_mission(mission, logger)
+
+    def _hook_mission(self, mission, logger) -> None:
+        """Hear of the mission's checkpoints (door triggers, events) and ended targets (logs)."""
         if isinstance(mission, CheckpointMission):
             mission.on_reached = self._on_checkpoint
             self.checkpoints_reached = 0
@@ -396,24 +431,56 @@ class Architecture:
 
             mission.on_end = on_end
 
-    # ------------------------------------------------------------------ events
-    def event(self, kind: str, message: str, level: str = "INFO", **data) -> None:
-        ev = {"t_s": round(self.sim.t, 9), "kind": kind, "message": message, **data}
-        self.events.append(ev)
-        if self.logger is not None:
-            self.logger.log_event(self.sim.t, level, kind, message)
+    # ------------------------------------------------------------------ the loop (Fig. 1)
+    def run(self, max_steps: int | None = None, time_limit_s: float | None = None,
+            stop_when_done: bool = True) -> str:
+        """Run until the mission is done (and the robot stands still), or a limit.
 
-    def _on_checkpoint(self, i: int, rec: CheckpointRecord) -> None:
-        """The robot moves on from checkpoint i (reached, or given up when it stopped short):
-        door triggers "after checkpoint i" fire now, while it heads for the next one."""
-        if rec.reached:
-            self.event("checkpoint_reached", f"checkpoint {i} reached at ({rec.x:.3f}, {rec.y:.3f})",
-                       index=i, x=rec.x, y=rec.y)
-        else:
-            self.event("checkpoint_given_up", f"checkpoint {i} at ({rec.x:.3f}, {rec.y:.3f}) given up: "
-                       f"stopped {rec.closest_m * 1000:.1f} mm short", level="WARNING",
-                       index=i, x=rec.x, y=rec.y)
-        for name, open_ in self._door_triggers.get(i, []):
+        Returns the reason: "done", "max_steps" (target-reaching ticks) or "time_limit".
+        """
+        sim = self.sim
+        start = sim.steps
+        limit = None if time_limit_s is None else round(time_limit_s / sim.dt)
+        if self.planner is not None and self.tr_ticks == 0:
+            self.replan()
+        if self._clock is None:
+            self._clock = Clock(sim.steps, sim.steps,
+                                sim.steps + self.plan_period if self.plan_period else None)
+        clock = self._clock
+        while True:
+            now = sim.steps
+            self.world_tick(now)  # the environment: doors due now
+            self.planner_tick(now)  # deliberative: a replan due now
+            if clock.avoidance <= now:  # reactive, every 0.128 s: Eq. 9
+                self.avoidance_tick()
+                clock.avoidance += self.av_period
+            if clock.target_reaching <= now:  # reactive, every 1.024 s: Eqs. 2-5 (6-8)
+                self.target_reaching_tick()
+                clock.target_reaching += self.tr_period
+            if stop_when_done and self.mission.done and sim.stopped:
+                return "done"
+            if (max_steps is not None and self.tr_ticks >= max_steps
+                    and clock.target_reaching - self.tr_period == now):
+                return "max_steps"
+            if limit is not None and now - start >= limit:
+                return "time_limit"
+            # homeostatic control: the motor model, every physics step until the next tick
+            sim.step(max(1, self._next_tick(clock, None if limit is None else start + limit) - now))
+
+    def _next_tick(self, clock: Clock, end: int | None) -> int:
+        """The physics step at which anything happens next (a module, a door, the limit)."""
+        nxt = min(clock.target_reaching, clock.avoidance)
+        for s in (self._door_events[0][0] if self._door_events else None, self._pending_plan,
+                  clock.planner, end):
+            if s is not None:
+                nxt = min(nxt, s)
+        return nxt
+
+    # ------------------------------------------------------------------ the world
+    def world_tick(self, now: int) -> None:
+        """Doors that open or close at this physics step (``door_events``)."""
+        while self._door_events and self._door_events[0][0] <= now:
+            _, name, open_ = self._door_events.pop(0)
             self._set_door(name, open_)
 
     def _set_door(self, name: str, open_: bool) -> None:
@@ -425,7 +492,20 @@ class Architecture:
         if self.planner is not None:  # the world model tells the planner
             self._pending_plan = self.sim.steps + self.plan_delay
 
+    # ------------------------------------------------------------------ planning (§2.1)
+    def planner_tick(self, now: int) -> None:
+        """Replan if a world change's planning delay has run out, or the period is due."""
+        if self._pending_plan is not None and self._pending_plan <= now:
+            self._pending_plan = None
+            self.replan()
+        clock = self._clock
+        if clock.planner is not None and clock.planner <= now:
+            clock.planner += self.plan_period
+            self.replan()
+
     def replan(self) -> None:
+        """New checkpoints from the robot's position and the closed doors; they reach target
+        reaching at its next tick, while the robot moves."""
         try:
             cps = self.planner((self.sim.x, self.sim.y), frozenset(self.closed_doors))
         except PlanningError as e:
@@ -442,8 +522,22 @@ class Architecture:
         self.event("replan", "new checkpoints " + ", ".join(f"({x:.3f}, {y:.3f})" for x, y in cps),
                    checkpoints=[list(map(float, c)) for c in cps])
 
-    # ------------------------------------------------------------------ modules
+    def _on_checkpoint(self, i: int, rec: CheckpointRecord) -> None:
+        """The robot moves on from checkpoint i (reached, or given up when it stopped short):
+        door triggers "after checkpoint i" fire now, while it heads for the next one."""
+        if rec.reached:
+            self.event("checkpoint_reached", f"checkpoint {i} reached at ({rec.x:.3f}, {rec.y:.3f})",
+                       index=i, x=rec.x, y=rec.y)
+        else:
+            self.event("checkpoint_given_up", f"checkpoint {i} at ({rec.x:.3f}, {rec.y:.3f}) given up: "
+                       f"stopped {rec.closest_m * 1000:.1f} mm short", level="WARNING",
+                       index=i, x=rec.x, y=rec.y)
+        for name, open_ in self._door_triggers.get(i, []):
+            self._set_door(name, open_)
+
+    # ------------------------------------------------------------------ obstacle avoidance (§2.4)
     def avoidance_tick(self) -> None:
+        """IR readings -> c_o = Z u_o (Eq. 9) -> the fused command, when c_o changed."""
         sim = self.sim
         readings = sim.read_ir()
         c_o = self.avoid(readings)
@@ -453,31 +547,63 @@ class Architecture:
         # (builtin any over the two values: a numpy reduction costs 5x more)
         if sim.command_draws_noise or any(c_o) or any(self.c_o):
             self.c_o = c_o
-            self.c = self.motor.update_o(c_o)
-            sim.command(self.c[0], self.c[1])
+            self.send(self.motor.update_o(c_o))
         self.av_ticks += 1
         self.av_tick_log.append(self.sim.t) if self.av_ticks <= 4096 else None
         if self._log_avoidance is not None:
             self._log_avoidance(self.sim.t, self, readings)
 
+    # ------------------------------------------------------------------ command fusion (§2.5)
+    def send(self, c: np.ndarray) -> tuple[int, int]:
+        """The global motor state's new fused command c (Eq. 10) to the motors; returns
+        the integer command applied."""
+        self.c = c
+        return self.sim.command(c[0], c[1])
+
+    # ------------------------------------------------------------------ target reaching (§2.2-2.3)
     def target_reaching_tick(self) -> None:
+        """When training, learn from the move just made (Eqs. 6-8); then the mission's
+        target -> u_p -> c_p (Eqs. 2-5) -> the fused command (Eq. 10) -> the motors."""
         sim = self.sim
         pose = sim.pose
         if self.train and self._prev_pose is not None:
-            if not attributable(self._prev_start_units, self._prev_applied,
-                                self.attributable_within_units):
-                self.moves_skipped += 1
-                self.ekm.skip()
-            else:
-                if self.v_definition == "displacement":
-                    v_alpha, v_d = bearing_distance(*self._prev_pose, pose[0], pose[1])
-                else:  # u_p - u'_p for the checkpoint pursued during the move
-                    a1, d1 = bearing_distance(*pose, *self._prev_target)
-                    v_alpha, v_d = wrap_angle(self._prev_u[0] - a1), self._prev_u[1] - d1
-                self.ekm.train(v_alpha, v_d, self._prev_c_p)  # Eqs. 6-8
+            self._learn_from_last_move(pose)
         if self.train and self.attributable_within_units > 0:  # the wheels as this move starts
             unit = sim.robot.speed_unit_m_s
             self._prev_start_units = (sim.v_wheels[0] / unit, sim.v_wheels[1] / unit)
+        target, c_p, applied = self._pursue(pose)
+        if self.train_target == "executed":
+            c_p = np.array(applied, dtype=float) / self.config.beta
+        self._prev_pose, self._prev_c_p = pose, c_p
+        self._prev_applied = applied
+        self._prev_target, self._prev_u = target, self.u_p
+        self.tr_ticks += 1
+        if len(self.tick_log) < 4096:
+            self.tick_log.append(sim.t)
+        if self.logger is not None:
+            self.logger.log_target_reaching(sim.t, self, target, applied)
+        self._watch_current()
+
+    def _learn_from_last_move(self, pose) -> None:
+        """Eqs. 6-8 on the move since the last tick: v, the displacement it produced, and
+        c_p, the command that produced it (or skip it: ``attributable_within_units``)."""
+        if not attributable(self._prev_start_units, self._prev_applied,
+                            self.attributable_within_units):
+            self.moves_skipped += 1
+            self.ekm.skip()
+            return
+        if self.v_definition == "displacement":
+            v_alpha, v_d = bearing_distance(*self._prev_pose, pose[0], pose[1])
+        else:  # u_p - u'_p for the checkpoint pursued during the move
+            a1, d1 = bearing_distance(*pose, *self._prev_target)
+            v_alpha, v_d = wrap_angle(self._prev_u[0] - a1), self._prev_u[1] - d1
+        self.ekm.train(v_alpha, v_d, self._prev_c_p)  # Eqs. 6-8
+
+    def _pursue(self, pose):
+        """u_p of the mission's target -> c_p (Eqs. 2-5) -> fused c (Eq. 10) -> the motors.
+
+        Returns (target, c_p, applied). When a training target ends on this command (it
+        rounded to zero), the next target's command is sent in the same tick instead."""
         target = self.mission.target(self)
         for _ in range(2):  # a second pass when a training target ends: pursue the next now
             if target is None:
@@ -489,8 +615,7 @@ class Architecture:
                 if self.exploration_units > 0:
                     c_p = c_p + self.rng.normal(0.0, self.exploration_units, 2)
             self.c_p, self.winner = c_p, k
-            self.c = self.motor.update_p(c_p)
-            applied = sim.command(self.c[0], self.c[1])
+            applied = self.send(self.motor.update_p(c_p))
             if target is None:
                 break
             before = self.mission.current
@@ -499,18 +624,7 @@ class Architecture:
             if cur is before or cur is None or not self.train:
                 break
             target = (cur.x, cur.y)
-        c_train = c_p
-        if self.train_target == "executed":
-            c_train = np.array(applied, dtype=float) / self.config.beta
-        self._prev_pose, self._prev_c_p = pose, c_train
-        self._prev_applied = applied
-        self._prev_target, self._prev_u = target, self.u_p
-        self.tr_ticks += 1
-        if len(self.tick_log) < 4096:
-            self.tick_log.append(sim.t)
-        if self.logger is not None:
-            self.logger.log_target_reaching(sim.t, self, target, applied)
-        self._watch_current()
+        return target, c_p, applied
 
     def _watch_current(self) -> None:
         """Track the current target's closest approach from now on (at every physics step)."""
@@ -522,56 +636,9 @@ class Architecture:
             sim.watch_min = math.hypot(sim.x - cur.x, sim.y - cur.y)
             self.watch_started = True
 
-    # ------------------------------------------------------------------ the loop
-    def run(self, max_steps: int | None = None, time_limit_s: float | None = None,
-            stop_when_done: bool = True) -> str:
-        """Run until the mission is done (and the robot stands still), or a limit.
-
-        Returns the reason: "done", "max_steps" or "time_limit".
-        """
-        sim = self.sim
-        start = sim.steps
-        limit = None if time_limit_s is None else round(time_limit_s / sim.dt)
-        if self.planner is not None and self.tr_ticks == 0:
-            self.replan()
-        # resume the module clocks of a previous run() call, so that a second call does not
-        # tick target reaching again at the step the first one returned on
-        if self._clock is None:
-            self._clock = (sim.steps, sim.steps,
-                           sim.steps + self.plan_period if self.plan_period else None)
-        next_tr, next_av, next_plan = self._clock
-        while True:
-            now = sim.steps
-            # world events (doors at given times)
-            while self._door_events and self._door_events[0][0] <= now:
-                _, name, open_ = self._door_events.pop(0)
-                self._set_door(name, open_)
-            if self._pending_plan is not None and self._pending_plan <= now:
-                self._pending_plan = None
-                self.replan()
-            if next_plan is not None and next_plan <= now:
-                next_plan += self.plan_period
-                self.replan()
-            if next_av <= now:
-                self.avoidance_tick()
-                next_av += self.av_period
-            if next_tr <= now:
-                self.target_reaching_tick()
-                next_tr += self.tr_period
-            self._clock = (next_tr, next_av, next_plan)
-            if stop_when_done and self.mission.done and sim.stopped:
-                return "done"
-            if max_steps is not None and self.tr_ticks >= max_steps and next_tr - self.tr_period == now:
-                return "max_steps"
-            if limit is not None and now - start >= limit:
-                return "time_limit"
-            nxt = min(next_tr, next_av)
-            if self._door_events:
-                nxt = min(nxt, self._door_events[0][0])
-            if self._pending_plan is not None:
-                nxt = min(nxt, self._pending_plan)
-            if next_plan is not None:
-                nxt = min(nxt, next_plan)
-            if limit is not None:
-                nxt = min(nxt, start + limit)
-            sim.step(max(1, nxt - now))
+    # ------------------------------------------------------------------ events
+    def event(self, kind: str, message: str, level: str = "INFO", **data) -> None:
+        ev = {"t_s": round(self.sim.t, 9), "kind": kind, "message": message, **data}
+        self.events.append(ev)
+        if self.logger is not None:
+            self.logger.log_event(self.sim.t, level, kind, message)
