@@ -49,11 +49,12 @@ ekm:
   schedule_steps: 100000
   neighbourhood_cutoff: 0.001
   init_output_dist: normal  # every entry of M_i (or c_i) ~ N(0, init_output_std^2) from the seed.
-  init_output_std: 5.0      # [speed units] The selection rule (tune_ekm_results.md) takes the
-                            # lowest validation E of the indirect map among trials that keep every
-                            # strict band of paper_targets.yaml; "uniform" +-25 (= c*/beta, phase I,
-                            # configs/study_uniform_init.yaml) gave the indirect map 4.7 mm but
-                            # the direct one as good (no ordering of E or P left: the study)
+  init_output_std: 10.0     # [speed units] The selection rule (benchmarks/tune_ekm_results.md, "The
+                            # selection rule"): the lowest mean validation E of the indirect map
+                            # over seeds 10-14 (4.66 mm; phase N). Uniform +-25 (= c*/beta, phase I,
+                            # configs/study_uniform_init.yaml) ties within a standard error (4.74);
+                            # N(0, 5^2) with zero steps replaced (configs/study_small_init.yaml) is
+                            # 2.9 mm worse
   init_output_max: 25.0     # [speed units] used by init_output_dist: uniform only
   learn_alpha_min_d_m: 0.0  # [m] moves shorter than this leave alpha_i unchanged
 
@@ -73,11 +74,10 @@ training:
                             # the moves whose wheels started further than this [speed
                             # units] from their command (coasting, reversing). Off; search
                             # phase E in benchmarks/tune_ekm_results.md has it on.
-  zero_step: next_checkpoint  # a command that rounds to zero ends the training checkpoint and
-                            # the next one's command is sent in the same tick: the robot made no
-                            # move, and the paper trains "after the robot had made a move".
-                            # "execute" (carry the zero step out and train it) was worse for the
-                            # indirect map with these outputs (phase H: E 16 vs 6.4 mm)
+  zero_step: execute        # a step whose command rounds to zero is carried out and trained, as
+                            # the paper trains "at each time step after the robot had made a move";
+                            # "next_checkpoint" (the next checkpoint's command replaces it at once,
+                            # so no map ever learns to stop) is a switch the paper does not describe
   checkpoint_reach_m: 0.0   # [m] 0: a training checkpoint ends on a zero command or the step cap
   log_every: 2              # MCAP: log every n-th target-reaching step (0: no log). 2: the
                             # /tf and /controller of every other step (every 2.048 s), all

@@ -1,0 +1,94 @@
+# A study, not the reproduction: configs/paper.yaml as search phase N chose it (output weights
+# N(0, 5^2), a zero command replaced at once by the next checkpoint's). Phase N's rule kept only
+# trials that met the paper's orderings; under the rule written before the search
+# (benchmarks/tune_ekm_results.md, "The selection rule") it loses by 2.9 mm of validation E. It
+# is the condition under which the paper's orderings appear: small initial commands confine the
+# direct map to their hull (docs/findings.md). Its full run's tables are in
+# benchmarks/study_small_init/. Rerun (overwrites results/):
+#   snakemake -j2 --configfile configs/study_small_init.yaml
+robot: robots/khepera.yaml
+train_world: worlds/free.yaml
+scenario_world: worlds/three_rooms.yaml
+methods: [indirect, direct]
+seeds: [0, 1, 2, 3, 4]          # five training trials per method (§3.1)
+scenarios: [static_obstacle, moving_obstacle, changed_environment]
+scenario_methods: [indirect, direct]
+scenario_variants: 20           # seeded variants per scenario for the robustness check
+
+architecture:
+  target_reaching_period_s: 1.024   # [s] §3.1
+  avoidance_period_s: 0.128         # [s] §3.2
+  planner_delay_s: 0.256            # [s] from a world-model change to the new checkpoints
+  planner_period_s: 0.0             # [s] 0: plan only at the start and on changes
+  beta: 0.8                         # Eq. 10 weight of target reaching. c_p is realisable up
+                                    # to c* / beta (Eq. 5), so beta c_p can reach the motor limit.
+  use_planner: true
+  checkpoint_reach_m: 0.005         # [m] §3.2
+
+# EKM hyper-parameters: not in the paper; the same for both methods. Chosen by the
+# recorded search in benchmarks/tune_ekm.py on the validation targets (seed below),
+# never on the test targets; result table in benchmarks/tune_ekm_results.csv.
+ekm:
+  rows: 15                  # 15 x 15 neurons (§3.1)
+  cols: 15
+  d_init_max_m: 0.1         # [m] initial d grid over [0, 0.1]: inside what one 1.024 s step can
+                            # reach at most bearings (0.16 m straight ahead or back, ~0.08 m at
+                            # ±pi/2); a grid to 0.16 m leaves 52 neurons no move ever selects, which
+                            # win far targets at side bearings and spin the robot (phase H); this
+                            # grid leaves 12 (tests/test_ekm.py; docs/findings.md item 3a)
+  alpha_scale_rad: 3.141592653589793   # [rad] input scaling of the linear model M
+  d_scale_m: 0.16           # [m] (phase K: 0.08 and 0.05 stop less often: worse)
+  gamma_alpha: 1.0          # [1/rad^2] Eq. 3
+  gamma_d: 100.0            # [1/m^2] Eq. 3 (search: 100 beat 400 on validation E and T)
+  a_set: count              # Eq. 4: A(alpha) = the a_set_k neurons nearest in angle (DESIGN.md
+  a_set_k: 8                # §10; phase H: better than "within 0.05 rad", which holds 1-2
+  alpha_tolerance_rad: 0.05 # neurons where the map is sparse); tolerance used only by "tolerance"
+  eta_start: 0.1            # learning rate, exponential decay to eta_end over schedule_steps;
+  eta_end: 0.01             # (search phases C-D, benchmarks/tune_ekm_results.md)
+  sigma_start: 0.7          # Gaussian neighbourhood width [lattice units], same decay;
+                            # wider starts collapse every d_i to small moves (DESIGN.md §9;
+  sigma_end: 0.3            # phase J: sigma_start 2 leaves the direct map at d_max 4 mm)
+  schedule_steps: 100000
+  neighbourhood_cutoff: 0.001
+  init_output_dist: normal  # every entry of M_i (or c_i) ~ N(0, init_output_std^2) from the seed.
+  init_output_std: 5.0      # [speed units] phase N's choice (small initial outputs)
+  init_output_max: 25.0     # [speed units] used by init_output_dist: uniform only
+  learn_alpha_min_d_m: 0.0  # [m] moves shorter than this leave alpha_i unchanged
+
+training:
+  steps: 100000             # target-reaching steps of 1.024 s (§3.1)
+  snapshot_every: 10000     # a frozen map is tested every 10,000 steps (§3.1)
+  region: [-0.5, -0.5, 0.5, 0.5]  # [m] used when checkpoints: region
+  # Training checkpoints drawn around the robot (bearing uniform, distance uniform in
+  # around_distance_m from where the robot is): a map that drives off cannot run away
+  # from its training data (search phase D: no seed diverged, "region" let some run off).
+  checkpoints: around_robot
+  around_distance_m: [0.0, 0.5]   # [m]
+  step_cap: 30              # steps before an unreached training checkpoint is replaced
+  exploration_noise_units: 0.0    # not in the paper: N(0, s^2) added to c_p while training
+                            # (off; 2.0 was tried in the search, see tune_ekm_results.csv)
+  attributable_within_units: 0.0  # not in the paper, which trains at every step: > 0 skips
+                            # the moves whose wheels started further than this [speed
+                            # units] from their command (coasting, reversing). Off; search
+                            # phase E in benchmarks/tune_ekm_results.md has it on.
+  zero_step: next_checkpoint  # a command that rounds to zero ends the training checkpoint and
+                            # the next one's command is sent in the same tick
+  checkpoint_reach_m: 0.0   # [m] 0: a training checkpoint ends on a zero command or the step cap
+  log_every: 2              # MCAP: log every n-th target-reaching step (0: no log). 2: the
+                            # /tf and /controller of every other step (every 2.048 s), all
+                            # /log events; ~9 MB per 100,000 steps (1: 18 MB; no result
+                            # changes either way). docs/foxglove.md, Cost
+
+test:                       # the fixed test (§3.1): the same 50 targets for every run
+  seed: 20020715
+  n_targets: 50
+  region: [-0.5, -0.5, 0.5, 0.5]  # [m] test targets uniform in this square (a 1 m arena)
+  step_cap: 60              # steps before a target counts as "not stopped"
+
+validation:                 # for hyper-parameter search only; never the test targets
+  seed: 777
+  n_targets: 50
+  region: [-0.5, -0.5, 0.5, 0.5]
+  step_cap: 60
+
+epsilons_m: [0.002, 0.003, 0.005, 0.0075, 0.01, 0.015, 0.02, 0.025, 0.03, 0.04, 0.05]
