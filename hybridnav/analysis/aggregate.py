@@ -22,11 +22,15 @@ Outputs in ``OUT/`` (written atomically; columns exactly in this order):
   variants_success_rate, n_variants (empty when no variants.json), path_efficiency,
   smoothness_units (the single run's), variants_success_ci_low, variants_success_ci_high
   (the interval over variants).
-- ``metrics.json``: ``{"meta": {...}, "methods": {method: {key: float}}, "orderings": {...}}``;
-  the keys per method are listed in :data:`METRIC_KEYS` (see :func:`headline`), each with
-  its 95 % bootstrap interval over seeds (``<key>_ci_low``/``_ci_high``, before the unit
-  suffix: ``E_final_ci_low_m``); ``orderings`` holds the paper's orderings with the
-  interval of the difference (:func:`orderings`).
+- ``metrics.json``: ``{"meta": {...}, "methods": {method: {key: float}}, "orderings": {...},
+  "seed_values": {...}}``; the keys per method are listed in :data:`METRIC_KEYS` (see
+  :func:`headline`), each with its 95 % bootstrap interval over seeds (``<key>_ci_low``/
+  ``_ci_high``, before the unit suffix: ``E_final_ci_low_m``); ``orderings`` holds the
+  paper's orderings with the interval of the difference (:func:`orderings`);
+  ``seed_values[method][key]`` lists the per-seed values (in ``meta.seeds`` order, null
+  where not finite) whose mean is ``methods[method][key]``, for the keys of
+  :data:`SEED_VALUE_KEYS`, so that ``hybridnav check`` can bootstrap any band's measure
+  (a ratio, a difference) over the seeds.
 
 Spread across seeds: ``*_std`` is the sample standard deviation (ddof = 1) over the
 per-seed values, and 0.0 when there is one seed. Means are over the per-seed values (for
@@ -67,11 +71,18 @@ HEADLINE_EPS_M = (0.005, 0.01, 0.025)
 # Per method in metrics.json (each with a "<key>_std" twin where a spread exists, except
 # the scenario keys): see headline().
 METRIC_KEYS = [
-    "E_final_m", "E_50k_m", "E_50k_step",
+    "E_final_m", "E_50k_m", "E_50k_step", "stopped_frac_final",
     "P_5mm", "P_10mm", "P_25mm", "T_5mm", "T_10mm", "T_25mm",
     "d_max_m", "d_max_mean_m",
     "scenario_success_<scenario>", "scenario_success_rate_<scenario>",
 ]
+# stopped_frac_final: the fraction of test targets (final snapshot) at which the robot came
+# to a stop before the step cap; E is the error "after it has come to a stop" (§3.1), so it
+# is reported beside E.
+# metrics.json seed_values: the keys of METRIC_KEYS that are means over seeds (d_max_m is
+# the first seed's map, Fig. 6; the per-seed maxima are under d_max_mean_m).
+SEED_VALUE_KEYS = ["E_final_m", "E_50k_m", "stopped_frac_final", "P_5mm", "P_10mm", "P_25mm",
+                   "T_5mm", "T_10mm", "T_25mm", "d_max_mean_m"]
 
 
 def _std(x: pd.Series | np.ndarray) -> float:
@@ -227,6 +238,9 @@ def headline(e: pd.DataFrame, pt: pd.DataFrame, ns: pd.DataFrame, sc: pd.DataFra
             d[key], d[key.replace("_m", "_std_m")] = _mean(v), _std(v)
             _ci(d, key.replace("_m", "_ci_{}_m"), v)
         d["E_50k_step"] = float(mid)
+        sf = e[(e["method"] == m) & (e["snapshot_step"] == final)]["stopped_frac"]
+        d["stopped_frac_final"], d["stopped_frac_final_std"] = _mean(sf), _std(sf)
+        _ci(d, "stopped_frac_final_ci_{}", sf)
         pm = pt[pt["method"] == m]
         for eps in HEADLINE_EPS_M:
             g = pm[np.isclose(pm["eps_m"], eps)]
@@ -251,6 +265,31 @@ def headline(e: pd.DataFrame, pt: pd.DataFrame, ns: pd.DataFrame, sc: pd.DataFra
                 d[f"scenario_rate_ci_high_{r['scenario']}"] = float(r["variants_success_ci_high"])
         out["methods"][m] = d
     out["orderings"] = orderings(e, pt, final)
+    out["seed_values"] = seed_values(e, pt, ns, methods, seeds, final, mid)
+    return out
+
+
+def seed_values(e: pd.DataFrame, pt: pd.DataFrame, ns: pd.DataFrame, methods: list[str],
+                seeds: list[int], final: int, mid: int) -> dict[str, dict[str, list[float]]]:
+    """metrics.json ``seed_values``: {method: {key: [value of each seed, in seeds order]}}
+    for :data:`SEED_VALUE_KEYS` (NaN where a seed has no value; written as null)."""
+    def per_seed(df: pd.DataFrame, col: str) -> list[float]:
+        by = {int(s): float(v) for s, v in zip(df["seed"], df[col], strict=True)}
+        return [by.get(int(s), math.nan) for s in seeds]
+
+    out: dict[str, dict[str, list[float]]] = {}
+    for m in methods:
+        em = e[e["method"] == m]
+        d = {"E_final_m": per_seed(em[em["snapshot_step"] == final], "E_m"),
+             "E_50k_m": per_seed(em[em["snapshot_step"] == mid], "E_m"),
+             "stopped_frac_final": per_seed(em[em["snapshot_step"] == final], "stopped_frac")}
+        pm = pt[pt["method"] == m]
+        for eps in HEADLINE_EPS_M:
+            g = pm[np.isclose(pm["eps_m"], eps)]
+            if len(g):
+                d[f"P_{eps_key(eps)}"], d[f"T_{eps_key(eps)}"] = per_seed(g, "P"), per_seed(g, "T")
+        d["d_max_mean_m"] = per_seed(ns[ns["method"] == m], "d_max_m")
+        out[m] = {k: d[k] for k in SEED_VALUE_KEYS if k in d}
     return out
 
 

@@ -69,15 +69,18 @@ def baselines_section(aggregate: str | Path, figures: str | Path, out: str | Pat
          f"(noise seeds {meta.get('seeds')}), fusion, integer commands and robot, and the same scenarios. "
          "Mean [95 % bootstrap interval] over seeds for the test and over scenario runs "
          "(all variants of the three scenarios) for the rest; path efficiency and time to goal over "
-         "the runs that stopped at the goal.", "",
-         "| Controller | E [mm] | P(5 mm) | P(10 mm) | P(25 mm) | T(5 mm) | T(10 mm) | T(25 mm) | "
+         "the runs that stopped at the goal. E is the error after the robot has come to a stop (a "
+         "target at the step cap counts with its distance there); Stopped is the fraction of targets "
+         "at which it stopped.", "",
+         "| Controller | E [mm] | Stopped | P(5 mm) | P(10 mm) | P(25 mm) | T(5 mm) | T(10 mm) | T(25 mm) | "
          "Scenario success | Contacts per run | Path efficiency | Time to goal [s] |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     order = [c for c in list(meta.get("ekms", [])) + list(meta.get("baselines", [])) if c in table]
     order += [c for c in table if c not in order]
     for c in order:
         d = table[c]
-        L.append(f"| {c} | {ci(d, 'E', 1000, unit_suffix='_m')} | {ci(d, 'P_5mm')} | {ci(d, 'P_10mm')} | "
+        L.append(f"| {c} | {ci(d, 'E', 1000, unit_suffix='_m')} | {pct(d, 'stopped_frac')} | {ci(d, 'P_5mm')} | "
+                 f"{ci(d, 'P_10mm')} | "
                  f"{ci(d, 'P_25mm')} | {ci(d, 'T_5mm')} | {ci(d, 'T_10mm')} | {ci(d, 'T_25mm')} | "
                  f"{pct(d, 'success_rate')} | {ci(d, 'contacts')} | {ci(d, 'path_efficiency')} | "
                  f"{ci(d, 'time_to_goal_s')} |")

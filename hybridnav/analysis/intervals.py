@@ -80,3 +80,41 @@ def diff_ci(a, b, confidence: float = CONFIDENCE) -> dict[str, float | str | boo
             return {"diff": d, "ci_low": lo, "ci_high": hi, "excludes_zero": bool(lo > 0 or hi < 0),
                     "method": method}
     return {"diff": d, "ci_low": math.nan, "ci_high": math.nan, "excludes_zero": False, "method": "failed"}
+
+
+def statistic_ci(samples, statistic, paired: bool = False,
+                 confidence: float = CONFIDENCE) -> dict[str, float | str]:
+    """The 95 % bootstrap interval of ``statistic(*samples)`` for any statistic of one or
+    more samples (``statistic`` takes one array per sample and ``axis``, as
+    :func:`scipy.stats.bootstrap` passes them). With ``paired``, the samples are the same
+    units measured several ways (one value per seed each) and are resampled together;
+    otherwise each is resampled on its own (two methods' independent seeds, as
+    :func:`diff_ci`). Non-finite values are dropped (with ``paired``, the whole unit).
+    Returns ``{"value", "ci_low", "ci_high", "method"}``; no interval (NaN) with fewer
+    than two values in a sample or where the statistic is not finite."""
+    from scipy import stats
+
+    arrays = [np.asarray(list(s), dtype=float) for s in samples]
+    if paired:
+        keep = np.logical_and.reduce([np.isfinite(a) for a in arrays])
+        arrays = [a[keep] for a in arrays]
+    else:
+        arrays = [a[np.isfinite(a)] for a in arrays]
+    none = {"ci_low": math.nan, "ci_high": math.nan, "method": "none"}
+    if any(a.size == 0 for a in arrays):
+        return {"value": math.nan, **none}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        value = float(statistic(*arrays, axis=-1))
+    if not math.isfinite(value) or any(a.size < 2 for a in arrays):
+        return {"value": value, **none}
+    if all(np.all(a == a[0]) for a in arrays):
+        return {"value": value, "ci_low": value, "ci_high": value, "method": "constant"}
+    for method in ("BCa", "percentile"):
+        with warnings.catch_warnings(), np.errstate(divide="ignore", invalid="ignore"):
+            warnings.simplefilter("ignore")
+            res = stats.bootstrap(tuple(arrays), statistic, paired=paired, confidence_level=confidence,
+                                  n_resamples=N_RESAMPLES, method=method, rng=np.random.default_rng(SEED))
+        lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
+        if math.isfinite(lo) and math.isfinite(hi):
+            return {"value": value, "ci_low": lo, "ci_high": hi, "method": method}
+    return {"value": value, **none, "method": "failed"}

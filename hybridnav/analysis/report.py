@@ -2,12 +2,15 @@
 
 Inputs: the aggregate directory (``metrics.json``, ``scenarios.csv``), the figures
 directory (``figN.png``), ``check.json`` (``hybridnav check --write``), the targets file
-(the claims' wording), the effective config (its sha256 goes into the provenance) and the
-Snakemake benchmark directory (per-job wall times; optional). Output: Markdown with the
-paper's number beside the reproduction's for every band, the claims and regression
-checks, the headline metrics with their spread across seeds, the figures inline (links
-relative to the report), the scenario summaries and the provenance (git commit, config
-hash, package versions, job and DAG wall time).
+(the bands' wording), the effective config (its sha256 goes into the provenance), the
+Snakemake benchmark directory (per-job wall times; optional) and the hand-written findings
+(``--notes docs/findings.md``, their reference numbers filled in from ``--notes-reference``,
+:mod:`hybridnav.analysis.findings`). Output: Markdown that opens with the scorecard (one
+table: every paper band and claim, the paper's value, the reproduction with its 95 %
+interval, reproduced or not), then the findings, the regression and metric checks, the
+headline metrics with their spread across seeds, the scenario summaries, the figures
+inline (links relative to the report), the sections beyond the paper and the provenance
+(git commit, config hash, package versions, job and DAG wall time).
 """
 
 from __future__ import annotations
@@ -41,8 +44,129 @@ def _num(v: Any, scale: float = 1.0, digits: int = 3) -> str:
     return f"{float(v) * scale:.{digits}g}"
 
 
-def _status(c: dict) -> str:
-    return "pass" if c["pass"] else ("**FAIL**" if c["strict"] else "fail (not strict)")
+def _sig(v: float | None, scale: float = 1.0) -> str:
+    """Three significant digits, never an exponent: 22.5, 0.828, 5,593; '–' for None."""
+    if v is None or not math.isfinite(v):
+        return "–"
+    x = float(v) * scale
+    if abs(x) >= 1000:
+        return f"{x:,.0f}"
+    return f"{x:.3g}" if x == 0 or abs(x) >= 1e-3 else f"{x:.2e}"
+
+
+def unit(measure: str, key: str) -> tuple[float, str]:
+    """(scale, unit) that a measure of metric ``key`` is shown in: E in mm, d in m, T in
+    steps/m, P and fractions plain; ratios and relative changes have no unit."""
+    if measure in ("ratio", "rel_change"):
+        return 1.0, ""
+    if key.startswith("E_"):
+        return 1000.0, "mm"
+    if key.startswith("d_"):
+        return 1.0, "m"
+    if key.startswith("T_"):
+        return 1.0, "steps/m"
+    return 1.0, ""
+
+
+def _with_unit(text: str, u: str) -> str:
+    return text if not u or text == "–" else f"{text} {u}"
+
+
+def _band_shown(b: dict, scale: float, u: str) -> str:
+    lo, hi, gt = b.get("min"), b.get("max"), b.get("gt")
+    s = lambda x: _sig(x, scale)  # noqa: E731
+    if gt is not None:
+        text = f"> {s(gt)}" + (f" and ≤ {s(hi)}" if hi is not None else "")
+    elif lo is not None and hi is not None:
+        text = f"[{s(lo)}, {s(hi)}]"
+    else:
+        text = f"≥ {s(lo)}" if lo is not None else f"≤ {s(hi)}"
+    return _with_unit(text, u)
+
+
+def _reproduced(c: dict) -> str:
+    return "not run" if c["pass"] is None else ("yes" if c["pass"] else "**no**")
+
+
+def _ci_text(c: dict, scale: float) -> str:
+    return "" if c["ci_low"] is None else f" [{_sig(c['ci_low'], scale)}, {_sig(c['ci_high'], scale)}]"
+
+
+def _stopped(metrics: dict, method: str) -> str:
+    """', stopped 80 % [68, 91]' of a method's final maps ('' if metrics.json has no such key)."""
+    d = metrics.get("methods", {}).get(method, {})
+    f = d.get("stopped_frac_final")
+    if f is None:
+        return ""
+    lo, hi = d.get("stopped_frac_final_ci_low"), d.get("stopped_frac_final_ci_high")
+    interval = f" [{_sig(lo, 100)}, {_sig(hi, 100)}]" if lo is not None and hi is not None else ""
+    return f"; stopped {_sig(f, 100)} %{interval}"
+
+
+def scorecard(metrics: dict, checks: list[dict], bands: dict[str, dict]) -> list[str]:
+    """REPORT.md's opening table: every paper band and claim, the paper's value, the
+    reproduction with its 95 % interval over seeds, the band and whether it is reproduced."""
+    from hybridnav.analysis.check import (
+        CLAIMS,
+        SCENARIO_CLAIM,
+        failed_gates,
+        reproduced_text,
+        verdict,
+    )
+
+    L = ["## Scorecard: the paper's numbers and claims", "",
+         "Every number and claim of the paper that the check tests (`configs/paper_targets.yaml`, and "
+         "`CLAIMS` in `hybridnav/analysis/check.py`): the paper's value, this run's with its 95 % "
+         "bootstrap interval over seeds (– where there is none), and whether it is reproduced (inside the "
+         "band). E is the error after the robot has come to a stop; the fraction of targets at which it "
+         "stopped (before the step cap) stands beside it. These are outcomes, never gates: the exit code "
+         "of `hybridnav check` follows only the regression against `results/reference/` and the metrics' "
+         "presence (see the checks after the findings).", "",
+         "| The paper's number or claim | Paper | Reproduction [95 % interval] | Reproduced if | Reproduced |",
+         "|---|---|---|---|---|"]
+    for c in checks:
+        kind, _, name = c["name"].partition(":")
+        if kind == "paper":
+            b = bands.get(name)
+            if b is None:
+                L.append(f"| `{name}` | {_sig(c['paper'])} | {_sig(c['measured'])}{_ci_text(c, 1.0)} | "
+                         f"{c['band']} | {_reproduced(c)} |")
+                continue
+            scale, u = unit(b["measure"], b["of"][0].partition(".")[2])
+            cell = _with_unit(_sig(c["measured"], scale), u) + _ci_text(c, scale)
+            method, _, key = b["of"][0].partition(".")
+            if b["measure"] == "value" and key == "E_final_m":
+                cell += _stopped(metrics, method)
+            claim = (b.get("claim") or name).replace("|", "\\|")
+            L.append(f"| {claim} (`{name}`) | {_with_unit(_sig(c['paper'], scale), u)} | {cell} | "
+                     f"{_band_shown(b, scale, u)} | {_reproduced(c)} |")
+        elif kind == "claim" and name in CLAIMS:
+            spec = CLAIMS[name]
+            scale, u = unit("diff", spec["key"])
+            what = "indirect − direct" if spec["key"].startswith("P") else "direct − indirect"
+            cell = f"{what}: " + _with_unit(_sig(c["measured"], scale), u) + _ci_text(c, scale)
+            op = ">" if c["band"].startswith(">") and not c["band"].startswith(">=") else "≥"
+            L.append(f"| {spec['claim']} (`{name}`) | {_with_unit(_sig(c['paper'], scale), u)} | {cell} | "
+                     f"{op} 0 | {_reproduced(c)} |")
+        elif kind == "claim" and name.startswith("scenario_"):
+            sc = name.removeprefix("scenario_").removesuffix("_indirect_succeeds")
+            d = metrics.get("methods", {}).get("indirect", {})
+            nominal = "–" if c["measured"] is None else ("succeeds" if c["measured"] == 1 else "fails")
+            rate = d.get(f"scenario_success_rate_{sc}")
+            variants = ""
+            if rate is not None:
+                lo, hi = d.get(f"scenario_rate_ci_low_{sc}"), d.get(f"scenario_rate_ci_high_{sc}")
+                interval = f" [{_sig(lo, 100)}, {_sig(hi, 100)}]" if lo is not None and hi is not None else ""
+                variants = f"; variants {_sig(rate, 100)} %{interval}"
+            L.append(f"| {SCENARIO_CLAIM.format(scenario=sc)} (`{name}`) | completes | nominal run "
+                     f"{nominal}{variants} | the nominal run succeeds | {_reproduced(c)} |")
+    L += ["", reproduced_text(checks).capitalize() + ".", ""]
+    bad = failed_gates(checks)
+    ci_lines = verdict(checks)[1:]
+    L += ["What sets the exit code: " + "; ".join(ci_lines)
+          + (f". **{len(bad)} failed**: " + ", ".join(f"`{c['name']}`" for c in bad) if bad else
+             ". None failed."), ""]
+    return L
 
 
 def git_commit(cwd: str | Path = ".") -> str:
@@ -110,60 +234,57 @@ def _read_csv(path: Path) -> list[dict]:
         return list(csv.DictReader(fh))
 
 
-def claims_by_name(targets: str | Path | None) -> dict[str, str]:
-    if not targets or not Path(targets).is_file():
+def bands_by_name(targets: str | Path | None) -> dict[str, dict]:
+    """The targets file's bands by name ({} without a targets file)."""
+    if not targets:
         return {}
-    import yaml
+    from hybridnav.analysis.check import load_targets
 
-    data = yaml.safe_load(Path(targets).read_text()) or {}
-    return {f"paper:{b['name']}": b.get("claim", "") for b in data.get("bands", [])}
+    return {b["name"]: b for b in load_targets(targets)}
 
 
 def render(metrics: dict, checks: list[dict], scenarios: list[dict], figures: Path, out: Path,
-           claims: dict[str, str], provenance: dict[str, Any], notes: str = "",
+           bands: dict[str, dict], provenance: dict[str, Any], notes: str = "",
            extra_sections: list[str] = ()) -> str:
+    """REPORT.md: the scorecard, the findings (``notes``, already rendered), the other
+    checks, the headline metrics, the scenarios, the figures, ``extra_sections`` and the
+    provenance. ``bands``: the targets file's bands by name (their wording and units)."""
+    from hybridnav.analysis.check import status
+
     L: list[str] = []
     meta = metrics.get("meta", {})
     L += ["# Reproduction report: Low, Leow & Ang (AAMAS 2002)", "",
           "Generated by `hybridnav report` from the Snakemake DAG (`snakemake -j2`); do not edit.",
           f"Seeds: {meta.get('seeds')} ({meta.get('n_seeds')} per method); training steps: "
           f"{meta.get('final_step')}; 'E at 50%' is the snapshot at step {meta.get('E_50k_step')}.", ""]
-    bad = [c for c in checks if c["strict"] and not c["pass"]]
-    soft = [c for c in checks if not c["pass"] and not c["strict"]]
-    L += ["## Verdict", "",
-          f"{len(checks)} checks: {sum(c['pass'] for c in checks)} pass, {len(bad)} strict failure(s), "
-          f"{len(soft)} paper band(s) missed that are not yet strict.", ""]
-    if bad:
-        L += ["Strict failures (these fail `hybridnav check`):", ""]
-        L += [f"- `{c['name']}`: measured {_num(c['measured'], digits=4)}, band {c['band']}" for c in bad]
-        L.append("")
+    L += scorecard(metrics, checks, bands)
 
     if notes.strip():
         L += [notes.strip(), ""]
 
-    L += ["## The paper's quantitative claims", "",
-          "Values as measured by each band (m, steps/m, or a ratio / difference). A band fails the "
-          "check only once it is `strict` in `configs/paper_targets.yaml`.", "",
-          "| Claim | Paper | Reproduction | Band | Result | Strict |", "|---|---|---|---|---|---|"]
-    for c in checks:
-        if c["name"].startswith("paper:"):
-            claim = claims.get(c["name"], c["name"]).replace("|", "\\|")
-            L.append(f"| {claim} (`{c['name'][6:]}`) | {_num(c['paper'], digits=4)} | "
-                     f"{_num(c['measured'], digits=4)} | {c['band']} | {_status(c)} | {'yes' if c['strict'] else 'no'} |")
-    L.append("")
-    other = [c for c in checks if not c["name"].startswith("paper:")]
+    other = [c for c in checks if c["name"].partition(":")[0] in ("regression", "metric", "ordering_ci")]
     if other:
-        L += ["## Qualitative claims and regression against results/reference", "",
-              "Claims: measured > 0 means indirect is better. Regression: |x − reference| ≤ "
-              "max(3 % of the reference, a small floor): the DAG is deterministic, so any change "
-              "of behaviour trips it; compared only with a reference of the same config.", "",
-              "| Check | Measured | Band | Result |", "|---|---|---|---|"]
-        L += [f"| `{c['name']}` | {_num(c['measured'], digits=4)} | {c['band']} | {_status(c)} |" for c in other]
+        L += ["## The checks: regression against results/reference, the metrics, the orderings' intervals", "",
+              "Regression: |x − reference| ≤ max(3 % of the reference, a small floor), compared only "
+              "with a reference of the same config (`meta.config_fingerprint`): the DAG is deterministic, "
+              "so any change of behaviour trips it. A run of `configs/paper.yaml` needs such a reference "
+              "(a missing or stale one fails); another config has nothing to regress against. Metrics: "
+              "every metric the bands and claims read is present and finite. These two set the exit code "
+              "of `hybridnav check`. Orderings: whether the 95 % interval of each difference (> 0: "
+              "indirect better) excludes zero; reported only.", "",
+              "| Check | Measured | 95 % interval | Band | Result | Sets the exit code |",
+              "|---|---|---|---|---|---|"]
+        for c in other:
+            interval = "–" if c["ci_low"] is None else f"[{_num(c['ci_low'], digits=4)}, {_num(c['ci_high'], digits=4)}]"
+            band = c["band"].replace("|", "\\|")
+            L.append(f"| `{c['name']}` | {_num(c['measured'], digits=4)} | {interval} | {band} | "
+                     f"{status(c)} | {'yes' if c['gate'] else 'no'} |")
         L.append("")
 
     L += ["## Headline metrics (mean ± sample std [95 % bootstrap interval] over seeds)", "",
-          "| Method | E final [mm] | E at 50% [mm] | P(10 mm) | T(10 mm) [steps/m] | max d_i, first seed [m] | max d_i, mean [m] |",
-          "|---|---|---|---|---|---|---|"]
+          "| Method | E final [mm] | stopped, final | E at 50% [mm] | P(10 mm) | T(10 mm) [steps/m] | "
+          "max d_i, first seed [m] | max d_i, mean [m] |",
+          "|---|---|---|---|---|---|---|---|"]
     for m, d in metrics.get("methods", {}).items():
         def pm(key: str, std: str, scale: float = 1.0, d: dict = d) -> str:
             ci_key = (key[:-2] + "_ci_{}_m") if key.endswith("_m") else key + "_ci_{}"
@@ -171,7 +292,9 @@ def render(metrics: dict, checks: list[dict], scenarios: list[dict], figures: Pa
             lo, hi = d.get(ci_key.format("low")), d.get(ci_key.format("high"))
             interval = f" [{_num(lo, scale)}, {_num(hi, scale)}]" if lo is not None and hi is not None else ""
             return f"{_num(d.get(key), scale)} ± {_num(d.get(std), scale, 2)}{interval}"
-        L.append(f"| {m} | {pm('E_final_m', 'E_final_std_m', 1000)} | {pm('E_50k_m', 'E_50k_std_m', 1000)} | "
+        L.append(f"| {m} | {pm('E_final_m', 'E_final_std_m', 1000)} | "
+                 f"{pm('stopped_frac_final', 'stopped_frac_final_std') if 'stopped_frac_final' in d else '–'} | "
+                 f"{pm('E_50k_m', 'E_50k_std_m', 1000)} | "
                  f"{pm('P_10mm', 'P_10mm_std')} | {pm('T_10mm', 'T_10mm_std')} | {_num(d.get('d_max_m'))} | "
                  f"{pm('d_max_mean_m', 'd_max_std_m')} |")
     L.append("")
@@ -240,10 +363,13 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
                  benchmarks: str | Path | None = None, notes: str | Path | None = None,
                  baselines: str | Path | None = None, baselines_figures: str | Path | None = None,
                  sweeps: str | Path | None = None, sweeps_file: str | Path | None = None,
-                 sweeps_spec=None) -> Path:
+                 sweeps_spec=None, notes_reference: str | Path = "results/reference") -> Path:
     """Write REPORT.md to ``out`` (see the module docstring); ``sweeps_spec`` is the loaded
-    ``sweeps_file`` (:func:`hybridnav.experiments.sweeps.load_sweeps`), needed with ``sweeps``."""
-    from hybridnav.analysis.check import load_json
+    ``sweeps_file`` (:func:`hybridnav.experiments.sweeps.load_sweeps`), needed with ``sweeps``.
+    The numbers ``notes`` marks as quoted from the reference run are filled in from
+    ``notes_reference`` (:mod:`hybridnav.analysis.findings`)."""
+    from hybridnav.analysis import findings
+    from hybridnav.analysis.check import CHECK_KEYS, load_json
     from hybridnav.core.errors import DataError
 
     aggregate, figures, out = Path(aggregate), Path(figures), Path(out)
@@ -252,13 +378,16 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
         checks = json.loads(Path(check).read_text())
     except (OSError, ValueError) as e:
         raise DataError(f"{check}: cannot read the check JSON ({e})") from e
+    if not isinstance(checks, list) or not all(isinstance(c, dict) and tuple(c) == CHECK_KEYS for c in checks):
+        raise DataError(f"{check}: not a check list of this version (keys {', '.join(CHECK_KEYS)}); "
+                        "rerun hybridnav check --write")
     prov = {"commit": git_commit(), "config": str(config), "config_sha256": sha256(config),
             "versions": versions(), "wall": wall_times(benchmarks) if benchmarks else None}
     notes_text = ""
     if notes is not None:
         if not Path(notes).is_file():
             raise DataError(f"{notes}: notes file not found")
-        notes_text = Path(notes).read_text()
+        notes_text = findings.render(Path(notes).read_text(), notes_reference, str(notes))
     extras = []
     if baselines is not None:
         from hybridnav.analysis.beyond_paper import baselines_section
@@ -271,7 +400,7 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
             raise DataError("--sweeps needs --sweeps-file (the sweeps file the run used)")
         extras.append(sweeps_section(sweeps, sweeps_spec, sweeps_file, out))
     text = render(metrics, checks, _read_csv(aggregate / "scenarios.csv"), figures, out,
-                  claims_by_name(targets), prov, notes_text, extras)
+                  bands_by_name(targets), prov, notes_text, extras)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     tmp.write_text(text)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from hybridnav.commands.common import add_config
 
-HELP = "write REPORT.md: the paper beside the reproduction, figures, scenarios, provenance"
+HELP = "write REPORT.md: the scorecard, the findings, the checks, figures, scenarios, provenance"
 
 
 def configure(p) -> None:
@@ -16,10 +16,14 @@ def configure(p) -> None:
     p.add_argument("--aggregate", default="results/aggregate", help="hybridnav aggregate output")
     p.add_argument("--figures", default="results/figures", help="directory of figN.png")
     p.add_argument("--check", default="results/check.json", help="hybridnav check --write output")
-    p.add_argument("--targets", default="configs/paper_targets.yaml", help="the claims' wording")
+    p.add_argument("--targets", default="configs/paper_targets.yaml", help="the bands' wording")
     p.add_argument("--benchmarks", default="results/benchmarks", help="Snakemake benchmark TSVs")
     p.add_argument("--notes", default=None,
-                   help="a Markdown file of findings included verbatim (docs/findings.md in the DAG)")
+                   help="a Markdown file of findings (docs/findings.md in the DAG), included after the "
+                        "scorecard with its marked reference numbers filled in")
+    p.add_argument("--notes-reference", default="results/reference", metavar="DIR",
+                   help="the reference run the findings' marked numbers are read from "
+                        "(hybridnav/analysis/findings.py)")
     p.add_argument("--baselines", default=None,
                    help="hybridnav compare's tables: add the section of every controller")
     p.add_argument("--baselines-figures", default=None, help="hybridnav compare's figure directory")
@@ -41,7 +45,8 @@ def run(args) -> int:
     out = write_report(args.config, args.aggregate, args.figures, args.check, args.out,
                        targets=args.targets, benchmarks=args.benchmarks, notes=args.notes,
                        baselines=args.baselines, baselines_figures=args.baselines_figures,
-                       sweeps=args.sweeps, sweeps_file=args.sweeps_file, sweeps_spec=spec)
+                       sweeps=args.sweeps, sweeps_file=args.sweeps_file, sweeps_spec=spec,
+                       notes_reference=args.notes_reference)
     print(f"wrote {out}")
     return 0
 

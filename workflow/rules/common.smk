@@ -14,6 +14,7 @@
 import copy
 
 import yaml
+from snakemake.exceptions import WorkflowError
 
 RESULTS = "results"
 DAG_KEYS = ("seeds", "methods", "scenarios", "scenario_methods", "scenario_variants", "baselines", "sweeps")
@@ -144,6 +145,26 @@ AGGREGATE = AGGREGATE_CSVS + [f"{RESULTS}/aggregate/metrics.json"]
 FIGURE_NUMBERS = list(range(1, 10))
 REFERENCE_METRICS = f"{RESULTS}/reference/metrics.json"
 TARGETS = "configs/paper_targets.yaml"
+# The shipped paper config: `hybridnav check` takes a run with its fingerprint for the paper
+# run, which needs a reference of the same fingerprint (hybridnav/analysis/check.py).
+PAPER_CONFIG = "configs/paper.yaml"
+# The hand-written findings and the reference files whose numbers they quote: REPORT.md
+# fills those numbers in from the reference (hybridnav/analysis/findings.py).
+NOTES = "docs/findings.md"
+NOTES_REFERENCE = os.path.dirname(REFERENCE_METRICS)
+
+
+def _notes_files():
+    from hybridnav.analysis.findings import referenced_files
+    from hybridnav.core.errors import UserError
+
+    try:
+        return [f"{NOTES_REFERENCE}/{f}" for f in referenced_files(NOTES)]
+    except (OSError, UserError) as e:
+        raise WorkflowError(f"{NOTES}: {e}")
+
+
+NOTES_FILES = _notes_files()
 
 REPORT_CMD = "hybridnav report"
 

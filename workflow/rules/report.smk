@@ -50,10 +50,11 @@ rule figures:
 
 
 rule check_table:
-    """Every check (paper bands, regression, qualitative claims) as JSON; never fails."""
+    """Every check (paper bands and claims, regression, metrics) as JSON; never fails."""
     input:
         metrics=f"{RESULTS}/aggregate/metrics.json",
         targets=TARGETS,
+        paper_config=PAPER_CONFIG,
         reference=[REFERENCE_METRICS] if os.path.exists(REFERENCE_METRICS) else [],
     output:
         f"{RESULTS}/check.json",
@@ -71,23 +72,27 @@ rule check_table:
         runtime=5,
     shell:
         "hybridnav check --metrics {input.metrics} --targets {input.targets} "
-        "--reference {params.reference} --write {output} --exit-zero > {log} 2>&1"
+        "--paper-config {input.paper_config} --reference {params.reference} "
+        "--write {output} --exit-zero > {log} 2>&1"
 
 
 rule report_md:
-    """results/REPORT.md: the paper beside the reproduction, figures, provenance."""
+    """results/REPORT.md: the scorecard, the findings (their reference numbers filled in
+    from results/reference/), the checks, figures, provenance."""
     input:
         config=CONFIG,
         aggregate=AGGREGATE,
         figures=expand(f"{RESULTS}/figures/fig{{n}}.{{ext}}", n=FIGURE_NUMBERS, ext=("png", "json")),
         check=f"{RESULTS}/check.json",
         targets=TARGETS,
-        notes="docs/findings.md",
+        notes=NOTES,
+        notes_reference=NOTES_FILES,
         extras=report_extras,
     output:
         report(f"{RESULTS}/REPORT.md", caption="../report/report_md.rst", category="Report"),
     params:
         cmd=REPORT_CMD,
+        notes_reference=NOTES_REFERENCE,
         extras=report_extra_args,
         aggregate=up("aggregate", 1),
         figures=up("figures", 1),
@@ -105,14 +110,18 @@ rule report_md:
     shell:
         "{params.cmd} --config {input.config} --aggregate {params.aggregate} "
         "--figures {params.figures} --check {input.check} --targets {input.targets} --benchmarks {params.benchmarks} "
-        "--notes {input.notes} {params.extras} --out {output} > {log} 2>&1"
+        "--notes {input.notes} --notes-reference {params.notes_reference} {params.extras} "
+        "--out {output} > {log} 2>&1"
 
 
 rule check:
-    """The final target: exits non-zero on a failed regression, claim or strict band."""
+    """The final target: the check table; exits non-zero only on a failed regression against
+    results/reference/ (for a run of configs/paper.yaml also a missing or stale reference)
+    or a missing or non-finite metric. The paper's bands and claims are reported, never fail it."""
     input:
         metrics=f"{RESULTS}/aggregate/metrics.json",
         targets=TARGETS,
+        paper_config=PAPER_CONFIG,
         reference=[REFERENCE_METRICS] if os.path.exists(REFERENCE_METRICS) else [],
         report=f"{RESULTS}/REPORT.md",
     output:
@@ -131,7 +140,8 @@ rule check:
         runtime=5,
     shell:
         "hybridnav check --metrics {input.metrics} --targets {input.targets} "
-        "--reference {params.reference} > {output} 2> {log} || (cat {output} >> {log}; exit 1)"
+        "--paper-config {input.paper_config} --reference {params.reference} "
+        "> {output} 2> {log} || (cat {output} >> {log}; exit 1)"
 
 
 rule reference:
@@ -139,7 +149,9 @@ rule reference:
 
     It needs the check table (check.json), not a passing check: a refresh is for a run whose
     numbers changed on purpose, and until it is done that run fails the regression checks
-    against the old reference. REPORT.md, copied with it, shows every check's status."""
+    against the old reference (a run of a changed configs/paper.yaml: the stale reference).
+    REPORT.md, copied with it, shows every check's status. The copied files are the inputs
+    the findings' numbers are read from, so the next run renders REPORT.md again."""
     input:
         aggregate=AGGREGATE,
         figures=expand(f"{RESULTS}/figures/fig{{n}}.png", n=FIGURE_NUMBERS),
