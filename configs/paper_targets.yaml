@@ -1,8 +1,8 @@
 # The paper's quantitative claims (Low, Leow & Ang, AAMAS 2002, §3.1) as bands that
 # `hybridnav check` and REPORT.md's scorecard test the reproduction against. The bands
 # are outcomes, never gates: none of them sets the exit code (hybridnav/analysis/check.py;
-# only the regression against results/reference/ and missing metrics do). NEVER widen a
-# band: a band may be tightened toward the paper's number, never widened to let a run pass.
+# only the regression against results/reference/ and missing metrics do).
+# NEVER widen a band: it may be tightened toward the paper's number, never widened.
 #
 # Each band measures one number from results/aggregate/metrics.json, named by dotted key
 # (method.key) and combined by `measure`:

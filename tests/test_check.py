@@ -1,4 +1,5 @@
-"""hybridnav check: exit code, pass/fail and the exact JSON shape."""
+"""hybridnav check: the paper's bands and claims are reported and never set the exit code;
+the regression against the reference and the metrics' presence do. The exact JSON shape."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ def good_metrics() -> dict:
     """Metrics meeting every band of configs/paper_targets.yaml and every claim."""
     ind = {"E_final_m": 0.003, "E_final_std_m": 0.0003, "E_50k_m": 0.0032, "E_50k_std_m": 0.0003,
            "P_10mm": 0.96, "P_10mm_std": 0.02, "T_10mm": 9.0, "T_10mm_std": 0.5,
-           "d_max_m": 0.16, "d_max_mean_m": 0.155, "d_max_std_m": 0.005}
+           "d_max_m": 0.16, "d_max_mean_m": 0.155, "d_max_std_m": 0.005, "stopped_frac_final": 0.92}
     ind.update({f"scenario_success_{s}": 1.0 for s in SCENARIOS})
     ind.update({f"scenario_success_rate_{s}": 1.0 for s in SCENARIOS})
     direct = {"E_final_m": 0.008, "E_final_std_m": 0.001, "E_50k_m": 0.0085, "E_50k_std_m": 0.001,
@@ -28,30 +29,29 @@ def good_metrics() -> dict:
             "methods": {"indirect": ind, "direct": direct}}
 
 
-def strict_targets(tmp_path) -> str:
-    data = yaml.safe_load(open("configs/paper_targets.yaml"))
-    for b in data["bands"]:
-        b["strict"] = True
-    data.pop("claims", None)  # every claim strict (the default)
-    p = tmp_path / "targets.yaml"
-    p.write_text(yaml.safe_dump(data))
-    return str(p)
-
-
-def run(tmp_path, metrics, capsys, *extra, targets=None, reference=None):
+def run(tmp_path, metrics, capsys, *extra, targets="configs/paper_targets.yaml", reference=None,
+        paper_config="configs/paper.yaml", as_json=True):
     m = tmp_path / "metrics.json"
     m.write_text(json.dumps(metrics))
     ref = tmp_path / "ref"
     ref.mkdir(exist_ok=True)
+    (ref / "metrics.json").unlink(missing_ok=True)
     if reference is not None:
         (ref / "metrics.json").write_text(json.dumps(reference))
-    rc = main(["check", "--metrics", str(m), "--targets", targets or strict_targets(tmp_path),
-               "--reference", str(ref), "--json", *extra])
-    return rc, json.loads(capsys.readouterr().out)
+    rc = main(["check", "--metrics", str(m), "--targets", targets, "--reference", str(ref),
+               "--paper-config", paper_config, *(["--json"] if as_json else []), *extra])
+    out = capsys.readouterr()
+    return rc, (json.loads(out.out) if as_json else out.out + out.err)
 
 
 def by_name(checks):
     return {c["name"]: c for c in checks}
+
+
+def paper_fingerprint() -> str:
+    from hybridnav.experiments.config import load_experiment
+
+    return load_experiment("configs/paper.yaml").fingerprint()
 
 
 def test_good_metrics_pass_with_exact_json_shape(tmp_path, capsys):
@@ -59,80 +59,93 @@ def test_good_metrics_pass_with_exact_json_shape(tmp_path, capsys):
     assert rc == 0
     assert isinstance(checks, list) and checks
     for c in checks:
-        assert list(c) == ["name", "paper", "measured", "band", "pass", "strict"]
+        assert tuple(c) == check.CHECK_KEYS
+        assert list(c) == ["name", "paper", "measured", "ci_low", "ci_high", "band", "pass", "gate"]
         assert isinstance(c["name"], str) and isinstance(c["band"], str)
-        assert c["paper"] is None or isinstance(c["paper"], float)
-        assert c["measured"] is None or isinstance(c["measured"], float)
-        assert isinstance(c["pass"], bool) and isinstance(c["strict"], bool)
-    assert all(c["pass"] for c in checks), [c for c in checks if not c["pass"]]
+        for k in ("paper", "measured", "ci_low", "ci_high"):
+            assert c[k] is None or isinstance(c[k], float), (c["name"], k)
+        assert c["pass"] is None or isinstance(c["pass"], bool)
+        assert isinstance(c["gate"], bool)
     names = by_name(checks)
+    evaluated = [c for c in checks if c["pass"] is not None]
+    assert all(c["pass"] for c in evaluated), [c for c in evaluated if not c["pass"]]
     assert names["paper:E_final_indirect"]["paper"] == 0.003
     assert names["paper:E_final_indirect"]["measured"] == pytest.approx(0.003)
     assert "claim:scenario_moving_obstacle_indirect_succeeds" in names
+    # what gates: the regression and the metrics, never a band, claim or ordering
+    for c in checks:
+        assert c["gate"] == (check.kind(c) in ("regression", "metric") and c["pass"] is not None), c["name"]
+    assert names["metric:all"]["pass"] is True
 
 
-def test_strict_band_failure_fails_exit(tmp_path, capsys):
+def test_failing_band_alone_exits_zero(tmp_path, capsys):
     m = good_metrics()
     m["methods"]["indirect"]["E_final_m"] = 0.0046  # band <= 4.5 mm, never widened
     rc, checks = run(tmp_path, m, capsys)
-    assert rc != 0
-    assert not by_name(checks)["paper:E_final_indirect"]["pass"]
-
-
-def test_non_strict_band_failure_is_reported_but_passes_exit(tmp_path, capsys):
-    m = good_metrics()
-    m["methods"]["direct"]["T_10mm"] = 25.0  # outside [13, 22], but strict: false in the file
-    rc, checks = run(tmp_path, m, capsys, targets="configs/paper_targets.yaml")
-    c = by_name(checks)["paper:T_10mm_direct"]
-    assert not c["pass"] and not c["strict"]
-    assert rc == 0
+    c = by_name(checks)["paper:E_final_indirect"]
+    assert rc == 0 and c["pass"] is False and c["gate"] is False
+    assert check.status(c) == "miss"
+    m["methods"]["direct"]["T_10mm"] = 25.0  # outside [13, 22] as well
+    rc, text = run(tmp_path, m, capsys, as_json=False)
+    assert rc == 0 and "miss    paper:T_10mm_direct" in text and "exit 0" in text
 
 
 @pytest.mark.parametrize("mutate, name", [
     (lambda m: m["methods"]["direct"].update(E_final_m=0.002), "claim:E_indirect_lt_direct"),
     (lambda m: m["methods"]["direct"].update(T_10mm=8.0), "claim:T_10mm_indirect_lt_direct"),
+    (lambda m: m["methods"]["direct"].update(P_10mm=0.99), "claim:P_10mm_indirect_ge_direct"),
     (lambda m: m["methods"]["indirect"].update(scenario_success_moving_obstacle=0.0),
      "claim:scenario_moving_obstacle_indirect_succeeds"),
-    (lambda m: m["methods"]["indirect"].pop("scenario_success_static_obstacle"),
-     "claim:scenario_static_obstacle_indirect_succeeds"),
 ])
-def test_qualitative_claim_failure_fails_exit(tmp_path, capsys, mutate, name):
+def test_failing_claim_alone_exits_zero(tmp_path, capsys, mutate, name):
     m = good_metrics()
     mutate(m)
-    rc, checks = run(tmp_path, m, capsys)  # claims strict by default
-    assert rc != 0
+    rc, checks = run(tmp_path, m, capsys)
     c = by_name(checks)[name]
-    assert not c["pass"] and c["strict"]
+    assert rc == 0 and c["pass"] is False and c["gate"] is False
 
 
-def test_claim_marked_non_strict_is_reported_but_passes_exit(tmp_path, capsys):
+@pytest.mark.parametrize("mutate, name, what", [
+    (lambda m: m["methods"]["direct"].pop("T_10mm"), "metric:direct.T_10mm", "missing"),
+    (lambda m: m["methods"]["indirect"].update(E_final_m=None), "metric:indirect.E_final_m", "not finite"),
+    (lambda m: m["methods"]["indirect"].update(E_50k_m=float("nan")), "metric:indirect.E_50k_m", "not finite"),
+    (lambda m: m["methods"]["indirect"].pop("scenario_success_static_obstacle"),
+     "metric:indirect.scenario_success_static_obstacle", "missing"),
+])
+def test_missing_or_non_finite_metric_exits_non_zero(tmp_path, capsys, mutate, name, what):
     m = good_metrics()
-    m["methods"]["indirect"]["scenario_success_static_obstacle"] = 0.0
-    data = yaml.safe_load(open(strict_targets(tmp_path)))
-    data["claims"] = {"scenario_static_obstacle_indirect_succeeds": {"strict": False}}
-    t = tmp_path / "t2.yaml"
-    t.write_text(yaml.safe_dump(data))
-    rc, checks = run(tmp_path, m, capsys, targets=str(t))
-    c = by_name(checks)["claim:scenario_static_obstacle_indirect_succeeds"]
-    assert rc == 0 and not c["pass"] and not c["strict"]
+    mutate(m)
+    rc, checks = run(tmp_path, m, capsys)
+    c = by_name(checks)[name]
+    assert rc != 0 and c["pass"] is False and c["gate"] is True and what in c["band"]
+    assert "metric:all" not in by_name(checks)
 
 
-def test_repo_targets_keep_ordering_claims_strict():
-    claims = check.load_claims("configs/paper_targets.yaml")
-    for name in ("E_indirect_lt_direct", "P_10mm_indirect_ge_direct", "T_10mm_indirect_lt_direct"):
-        assert claims[name] is True
+def test_a_band_of_a_method_not_run_is_not_evaluated(tmp_path, capsys):
+    """A user's config with one method: the other method's bands and the orderings are not
+    run, which is neither a failure nor a missing metric."""
+    m = good_metrics()
+    del m["methods"]["direct"]
+    rc, checks = run(tmp_path, m, capsys)
+    names = by_name(checks)
+    assert rc == 0
+    assert names["paper:E_final_direct"]["pass"] is None and "not run" in names["paper:E_final_direct"]["band"]
+    assert names["paper:E_final_indirect"]["pass"] is True
+    assert not any(n.startswith("claim:E_") for n in names)
 
 
 def test_regression_trips_on_a_few_per_cent(tmp_path, capsys):
     """The DAG is deterministic: the reference is met exactly by a rerun, and a change of
-    a few per cent fails (issue 12: the old 3-sigma tolerances could not fail)."""
+    a few per cent fails the exit (issue 12: the old 3-sigma tolerances could not fail)."""
     ref = good_metrics()
+    ref["meta"]["config_fingerprint"] = "aaaa"  # a user's own reference of their config
     rc, checks = run(tmp_path, copy.deepcopy(ref), capsys, reference=ref)
     reg = [c for c in checks if c["name"].startswith("regression:")]
-    assert rc == 0 and len(reg) >= 10 and all(c["pass"] and c["strict"] for c in reg)
+    assert rc == 0 and len(reg) >= 10 and all(c["pass"] and c["gate"] for c in reg)
     for key, small, big in (("E_final_m", 0.00305, 0.0032),   # 0.05 mm ok, 0.2 mm (7 %) not
                             ("T_10mm", 9.1, 9.5),             # 0.1 ok, 0.5 steps/m (5.6 %) not
                             ("P_10mm", 0.965, 0.93),          # 0.005 ok, 0.03 not
+                            ("stopped_frac_final", 0.905, 0.85),
                             ("scenario_success_rate_static_obstacle", 1.0, 0.9)):
         m = copy.deepcopy(ref)
         m["methods"]["indirect"][key] = small
@@ -141,12 +154,12 @@ def test_regression_trips_on_a_few_per_cent(tmp_path, capsys):
         m["methods"]["indirect"][key] = big
         rc, checks = run(tmp_path, m, capsys, reference=ref)
         c = by_name(checks)[f"regression:indirect.{key}"]
-        assert rc != 0 and not c["pass"] and c["strict"], key
+        assert rc != 0 and c["pass"] is False and c["gate"], key
 
 
-def test_regression_skipped_against_a_reference_of_another_config(tmp_path, capsys):
-    """A reduced or changed config is not compared with the paper run's reference: one
-    non-strict check says so."""
+def test_other_config_against_a_reference_of_another_config_exits_zero_and_says_so(tmp_path, capsys):
+    """A reduced or user's config is not compared with the paper run's reference: one
+    regression:config item, not evaluated (pass None), says so; nothing fails."""
     ref = good_metrics()
     ref["meta"]["config_fingerprint"] = "aaaa"
     m = copy.deepcopy(ref)
@@ -155,10 +168,119 @@ def test_regression_skipped_against_a_reference_of_another_config(tmp_path, caps
     rc, checks = run(tmp_path, m, capsys, reference=ref)
     reg = [c for c in checks if c["name"].startswith("regression:")]
     assert rc == 0 and [c["name"] for c in reg] == ["regression:config"]
-    assert not reg[0]["pass"] and not reg[0]["strict"] and "aaaa" in reg[0]["band"]
-    m["meta"]["config_fingerprint"] = "aaaa"
+    assert reg[0]["pass"] is None and not reg[0]["gate"] and "aaaa" in reg[0]["band"]
+    assert "nothing to regress against" in reg[0]["band"]
+    rc, text = run(tmp_path, m, capsys, reference=ref, as_json=False)
+    assert rc == 0 and "skip    regression:config" in text and "nothing to regress against" in text
+    m["meta"]["config_fingerprint"] = "aaaa"  # the same config: compared, and it trips
     rc, checks = run(tmp_path, m, capsys, reference=ref)
     assert rc != 0 and not by_name(checks)["regression:indirect.T_10mm"]["pass"]
+
+
+def test_other_config_without_any_reference_exits_zero_and_says_so(tmp_path, capsys):
+    m = good_metrics()
+    m["meta"]["config_fingerprint"] = "bbbb"
+    rc, text = run(tmp_path, m, capsys, as_json=False)
+    assert rc == 0 and "skip    regression:reference" in text and "nothing to regress against" in text
+
+
+def test_paper_run_with_a_stale_or_missing_reference_exits_non_zero(tmp_path, capsys):
+    """A run of the shipped configs/paper.yaml (its fingerprint, computed from the
+    checkout's file) must regress against a reference of the same config."""
+    fp = paper_fingerprint()
+    ref = good_metrics()
+    ref["meta"]["config_fingerprint"] = "0123456789abcdef"  # made with an older paper.yaml
+    m = copy.deepcopy(ref)
+    m["meta"]["config_fingerprint"] = fp
+    rc, checks = run(tmp_path, m, capsys, reference=ref)
+    c = by_name(checks)["regression:config"]
+    assert rc != 0 and c["pass"] is False and c["gate"] and "stale" in c["band"]
+    rc, checks = run(tmp_path, m, capsys)  # no reference at all
+    c = by_name(checks)["regression:reference"]
+    assert rc != 0 and c["pass"] is False and c["gate"]
+    ref["meta"]["config_fingerprint"] = fp  # a fresh reference: compared, passes
+    rc, checks = run(tmp_path, m, capsys, reference=ref)
+    assert rc == 0 and by_name(checks)["regression:indirect.E_final_m"]["pass"]
+    # recognised by the fingerprint of the file given as the paper config, not by a name:
+    # with another file as the paper config this run is not the paper run
+    rc, checks = run(tmp_path, m, capsys, paper_config="configs/ci_small.yaml")
+    assert rc == 0 and by_name(checks)["regression:reference"]["pass"] is None
+
+
+def test_paper_config_that_does_not_exist_is_a_user_error(tmp_path, capsys):
+    m = tmp_path / "m.json"
+    m.write_text(json.dumps(good_metrics()))
+    assert main(["check", "--metrics", str(m), "--paper-config", str(tmp_path / "nope.yaml")]) == 2
+    assert "nope.yaml" in capsys.readouterr().err
+
+
+def test_check_of_the_committed_reference(capsys):
+    """hybridnav check on results/reference/metrics.json against itself: every regression
+    metric is met exactly; the exit is 0 unless configs/paper.yaml has changed since the
+    reference was made (then the reference is stale, and says so)."""
+    ref = json.loads(open("results/reference/metrics.json").read())
+    rc = main(["check", "--metrics", "results/reference/metrics.json", "--json"])
+    checks = json.loads(capsys.readouterr().out)
+    stale = ref["meta"]["config_fingerprint"] != paper_fingerprint()
+    reg = [c for c in checks if c["name"].startswith("regression:")]
+    assert rc == (1 if stale else 0)
+    if stale:
+        assert [c["name"] for c in reg] == ["regression:config"] and "stale" in reg[0]["band"]
+    else:
+        assert len(reg) >= 20 and all(c["pass"] for c in reg)
+    assert by_name(checks)["metric:all"]["pass"]
+
+
+def test_intervals_of_the_bands_and_claims(tmp_path, capsys):
+    """Every band and claim has its 95 % interval where the numbers give one: a value's own
+    (metrics.json), a ratio's or a relative change's bootstrapped over seed_values (seeds
+    of one method paired), a claim's from the orderings; none for one seed's map."""
+    m = good_metrics()
+    ind, dirc = m["methods"]["indirect"], m["methods"]["direct"]
+    ind.update(E_final_ci_low_m=0.0025, E_final_ci_high_m=0.0035)
+    m["seed_values"] = {
+        "indirect": {"E_final_m": [0.0028, 0.0031, 0.0030, 0.0029, 0.0032],
+                     "E_50k_m": [0.0030, 0.0033, 0.0031, 0.0032, 0.0034]},
+        "direct": {"E_final_m": [0.007, 0.009, 0.008, 0.0075, 0.0085]},
+    }
+    m["orderings"] = {"E_indirect_lt_direct": {"metric": "E_final_m", "diff": 0.005, "ci_low": 0.004,
+                                               "ci_high": 0.006, "meaning": "mean(direct) - mean(indirect)"}}
+    dirc["E_final_m"], ind["E_final_m"] = 0.008, 0.003
+    ind["E_50k_m"] = 0.0032
+    rc, checks = run(tmp_path, m, capsys)
+    names = by_name(checks)
+    assert (names["paper:E_final_indirect"]["ci_low"], names["paper:E_final_indirect"]["ci_high"]) == (0.0025, 0.0035)
+    r = names["paper:E_final_ratio"]
+    assert r["ci_low"] < r["measured"] < r["ci_high"] and r["measured"] == pytest.approx(0.008 / 0.003)
+    s = names["paper:E_stabilised_indirect"]
+    assert s["ci_low"] is not None and s["ci_low"] <= s["measured"] <= s["ci_high"]
+    assert names["paper:d_max_indirect_gt_direct"]["ci_low"] is None  # the first seed's map
+    assert names["paper:T_10mm_ratio"]["ci_low"] is None  # no per-seed T here
+    c = names["claim:E_indirect_lt_direct"]
+    assert (c["ci_low"], c["ci_high"]) == (0.004, 0.006)
+
+
+def test_repo_targets_have_no_strict_and_no_ratchet():
+    text = open("configs/paper_targets.yaml").read()
+    assert "NEVER widen a band" in text
+    assert "strict" not in text and "ratchet" not in text
+    data = yaml.safe_load(text)
+    assert set(data) == {"bands"}
+
+
+@pytest.mark.parametrize("body, word", [
+    ("bands:\n  - {name: x, measure: value, of: [a.b], max: 1, strict: true}\n", "strict"),
+    ("bands: []\nclaims:\n  E_indirect_lt_direct: {strict: true}\n", "claims"),
+    ("bands:\n  - {name: x, measure: nope, of: [a.b], max: 1}\n", "measure"),
+])
+def test_bad_targets_file_is_a_user_error(tmp_path, capsys, body, word):
+    p = tmp_path / "t.yaml"
+    p.write_text(body)
+    m = tmp_path / "m.json"
+    m.write_text(json.dumps(good_metrics()))
+    assert main(["check", "--metrics", str(m), "--targets", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert word in err and len(err.strip().splitlines()) == 1
 
 
 def test_config_fingerprint_follows_the_robot_file_not_the_paths(tmp_path):
@@ -178,11 +300,13 @@ def test_config_fingerprint_follows_the_robot_file_not_the_paths(tmp_path):
 
 def test_write_even_when_failing(tmp_path, capsys):
     m = good_metrics()
-    m["methods"]["direct"]["E_final_m"] = 0.001
+    m["methods"]["direct"].pop("E_final_m")
     out = tmp_path / "check.json"
     rc, checks = run(tmp_path, m, capsys, "--write", str(out))
     assert rc != 0
     assert json.loads(out.read_text()) == checks
+    rc, _ = run(tmp_path, m, capsys, "--exit-zero")
+    assert rc == 0
 
 
 def test_paper_targets_file_bands():
@@ -195,15 +319,6 @@ def test_paper_targets_file_bands():
     assert (bands["T_10mm_indirect"]["min"], bands["T_10mm_indirect"]["max"]) == (6.5, 11.5)
     assert (bands["T_10mm_direct"]["min"], bands["T_10mm_direct"]["max"]) == (13.0, 22.0)
     assert bands["T_10mm_ratio"]["min"] == 1.4
-
-
-def test_bad_targets_file_is_a_user_error(tmp_path, capsys):
-    p = tmp_path / "t.yaml"
-    p.write_text("bands:\n  - {name: x, measure: nope, of: [a.b], max: 1, strict: false}\n")
-    m = tmp_path / "m.json"
-    m.write_text(json.dumps(good_metrics()))
-    assert main(["check", "--metrics", str(m), "--targets", str(p)]) == 2
-    assert "measure" in capsys.readouterr().err
 
 
 def test_report_wall_time_counts_only_the_latest_dag_run(tmp_path):

@@ -29,13 +29,13 @@ def run_dir(tmp_path_factory):
         pytest.skip(f"'hybridnav {' / '.join(missing)}' not implemented yet: the DAG cannot finish")
     tmp = tmp_path_factory.mktemp("dag")
     shutil.copy(ROOT / "Snakefile", tmp / "Snakefile")
-    for d in ("workflow", "configs", "docs"):
+    for d in ("workflow", "configs", "docs", "results/reference"):
         shutil.copytree(ROOT / d, tmp / d)
     r = subprocess.run(["snakemake", "-j2", "all", "baselines", "sweeps", "--configfile", "configs/ci_small.yaml"],
                        cwd=tmp, capture_output=True, text=True)
-    # The final `check` job may fail on the tiny config's metrics (it is a real check);
-    # everything upstream of it must be there.
-    if r.returncode != 0 and not (tmp / "results" / "REPORT.md").is_file():
+    # The whole DAG completes: the paper's bands and claims never fail the check, and the
+    # reduced config has nothing to regress against (results/reference/ is configs/paper.yaml's).
+    if r.returncode != 0:
         pytest.fail(f"snakemake failed:\n{r.stdout[-3000:]}\n{r.stderr[-6000:]}")
     return tmp
 
@@ -112,6 +112,21 @@ def test_aggregate_tables(run_dir):
 def test_check_json_shape(run_dir):
     checks = json.loads((run_dir / "results" / "check.json").read_text())
     assert checks and all(tuple(c) == check.CHECK_KEYS for c in checks)
+    # ci_small is not configs/paper.yaml: no regression against the paper's reference
+    reg = [c for c in checks if c["name"].startswith("regression:")]
+    assert [c["name"] for c in reg] == ["regression:config"] and reg[0]["pass"] is None
+    assert "nothing to regress against" in (run_dir / "results" / "check.txt").read_text()
+
+
+def test_report_opens_with_the_scorecard_and_fills_in_the_findings(run_dir):
+    from hybridnav.analysis import findings
+
+    text = (run_dir / "results" / "REPORT.md").read_text()
+    sections = [ln for ln in text.splitlines() if ln.startswith("## ")]
+    assert sections[0].startswith("## Scorecard") and sections[1].startswith("## Findings")
+    assert "<!--ref" not in text
+    rendered = findings.render((ROOT / "docs" / "findings.md").read_text(), ROOT / "results" / "reference")
+    assert rendered.strip() in text
 
 
 def test_dry_run_after_completion_has_nothing_but_the_check(run_dir):
@@ -187,10 +202,17 @@ def test_the_metrics_carry_bootstrap_intervals_and_the_orderings(run_dir):
     m = json.loads((agg / "metrics.json").read_text())
     ind = m["methods"]["indirect"]
     assert "E_final_ci_low_m" in ind and "P_10mm_ci_high" in ind and "d_max_ci_low_m" in ind
+    assert {"stopped_frac_final", "stopped_frac_final_ci_low", "stopped_frac_final_std"} <= set(ind)
+    # seed_values: the per-seed values whose means are the headline metrics
+    sv = m["seed_values"]["indirect"]
+    assert set(sv) == set(aggregate.SEED_VALUE_KEYS)
+    for key, vals in sv.items():
+        assert len(vals) == m["meta"]["n_seeds"]
+        assert sum(vals) / len(vals) == pytest.approx(ind[key]), key
     assert set(m["orderings"]) == {"E_indirect_lt_direct", "P_10mm_indirect_gt_direct", "T_10mm_indirect_lt_direct"}
     checks = json.loads((run_dir / "results" / "check.json").read_text())
     names = {c["name"] for c in checks}
     assert {"ordering_ci:E_indirect_lt_direct", "ordering_ci:T_10mm_indirect_lt_direct"} <= names
-    assert not any(c["strict"] for c in checks if c["name"].startswith("ordering_ci:"))
+    assert not any(c["gate"] for c in checks if c["name"].startswith("ordering_ci:"))
     summ = pd.read_csv(agg / "PT_summary.csv")
     assert {"P_ci_low", "T_ci_high"} <= set(summ.columns)
