@@ -9,7 +9,7 @@ Markdown still reads as plain text on GitHub::
     ratio 4.4<!--ref metrics.json methods.direct.T_10mm / methods.indirect.T_10mm-->
     8<!--ref aggregate/E.csv [method=indirect, snapshot_step=100000, seed!=0] min(E_m) *1000-->–10 mm
 
-The comment is ``<!--ref FILE EXPR [*SCALE]-->``, on one line:
+The comment is ``<!--ref FILE EXPR [*SCALE] [floor|ceil]-->``, on one line:
 
 - ``FILE``: a ``.json`` or ``.csv`` file, relative to the reference directory.
 - ``EXPR``: ``TERM``, ``TERM / TERM`` or ``TERM - TERM``, both terms read from ``FILE``.
@@ -22,6 +22,13 @@ The comment is ``<!--ref FILE EXPR [*SCALE]-->``, on one line:
   A value compares as a number when both it and the cell are numbers (``0.95`` equals
   ``0.950``), else as text. Without ``AGG`` the selection must hold exactly one row.
 - ``*SCALE`` multiplies the value (units: ``*1000`` m to mm, ``*100`` a fraction to %).
+- ``floor`` / ``ceil`` round down / up instead of to the nearest, for a bound the text
+  states ("the intervals lie within 6–16 mm": the lowest ``floor``, the highest ``ceil``).
+
+``<!--src FILE ...-->`` is the same for a number from a committed study, ``FILE`` relative
+to the repository (``benchmarks/study_uniform_init/metrics.json``): it is checked by the
+same test but left as written when the report is rendered (a study does not change with
+the reference run).
 
 **The number's format** is the one the text gives it: as many decimals (22.5: one, 0.83:
 two, 5: none), a thousands separator if it has one (5,590), and its minus sign (``−``,
@@ -38,8 +45,9 @@ comment. ``tests/test_findings.py`` holds the file as written to the committed r
 ``file:line``, the reference and both values. The Snakefile declares
 :func:`referenced_files` as inputs of the report rule.
 
-Numbers from studies, searches and log analyses are not marked; their sentence or table
-names its source file (``benchmarks/tune_ekm_results.csv``, ...).
+Numbers from searches and log analyses that no file of the repository holds in a
+selectable form are not marked; their sentence or table names its source
+(``benchmarks/tune_ekm_results.csv``, a ``benchmarks/failure_modes.py`` run, ...).
 """
 
 from __future__ import annotations
@@ -62,7 +70,7 @@ AGGREGATES = {
     "count": len,
 }
 MINUS = "\u2212"  # the findings' minus sign
-_COMMENT = re.compile(r"<!--ref\b(.*?)-->")
+_COMMENT = re.compile(r"<!--(ref|src)\b(.*?)-->")
 _NUMBER = re.compile(r"(?<![\w.,\u2212-])([\u2212-]?(?:\d{1,3}(?:,\d{3})+|\d+)(?:\.\d+)?)$")
 
 
@@ -72,6 +80,7 @@ class Ref:
 
     source: str  # the findings file, as named to the user
     line: int  # 1-based
+    kind: str  # "ref": the reference run (filled in when rendered); "src": a committed study
     written: str  # the number as written, e.g. "22.5", "5,590", "−0.004"
     spec: str  # what follows "ref" in the comment
     start: int  # span of number + comment in the text
@@ -84,8 +93,11 @@ class Ref:
     def where(self) -> str:
         return f"{self.source}:{self.line}"
 
+    def comment(self) -> str:
+        return f"<!--{self.kind} {self.spec}-->"
+
     def error(self, what: str) -> DataError:
-        return DataError(f"{self.where()}: <!--ref {self.spec}-->: {what}")
+        return DataError(f"{self.where()}: {self.comment()}: {what}")
 
 
 def parse(text: str, source: str = "docs/findings.md") -> list[Ref]:
@@ -93,15 +105,16 @@ def parse(text: str, source: str = "docs/findings.md") -> list[Ref]:
     refs = []
     for m in _COMMENT.finditer(text):
         line = text.count("\n", 0, m.start()) + 1
-        spec = m.group(1).strip()
+        spec = m.group(2).strip()
         before = text[text.rfind("\n", 0, m.start()) + 1:m.start()]
         n = _NUMBER.search(before)
         if n is None:
-            raise DataError(f"{source}:{line}: <!--ref {spec}-->: no number right before the comment")
-        refs.append(Ref(source, line, n.group(1), spec, m.start() - len(n.group(1)), m.end()))
+            raise DataError(f"{source}:{line}: <!--{m.group(1)} {spec}-->: no number right before the comment")
+        refs.append(Ref(source, line, m.group(1), n.group(1), spec, m.start() - len(n.group(1)), m.end()))
     for i, ln in enumerate(text.splitlines(), start=1):
-        if "<!--ref" in ln and ln.count("<!--ref") != len(_COMMENT.findall(ln)):
-            raise DataError(f"{source}:{i}: a '<!--ref' comment without its '-->' on the same line")
+        opened = ln.count("<!--ref") + ln.count("<!--src")
+        if opened and opened != len(_COMMENT.findall(ln)):
+            raise DataError(f"{source}:{i}: a '<!--ref' or '<!--src' comment without its '-->' on the same line")
     return refs
 
 
@@ -109,13 +122,18 @@ def referenced_files(path: str | Path) -> list[str]:
     """The files (relative to the reference directory) that a findings file marks numbers
     from, sorted: the report rule's inputs."""
     p = Path(path)
-    return sorted({r.file for r in parse(p.read_text(), str(p))})
+    return sorted({r.file for r in parse(p.read_text(), str(p)) if r.kind == "ref"})
 
 
-def fmt(x: float, like: str) -> str:
-    """``x`` written the way ``like`` is: its decimals, thousands separator, minus sign."""
+def fmt(x: float, like: str, rounding: str = "nearest") -> str:
+    """``x`` written the way ``like`` is: its decimals, thousands separator, minus sign;
+    rounded to the nearest (or ``floor`` / ``ceil``) at that precision."""
     body = like.lstrip(MINUS + "-")
     decimals = len(body.partition(".")[2])
+    if rounding != "nearest":
+        step = 10.0 ** decimals
+        # round(·, 9) first: 6.000000000001 from a product of floats is 6, not 7, by ceil
+        x = (math.floor if rounding == "floor" else math.ceil)(round(x * step, 9)) / step
     s = f"{abs(x):{',' if ',' in body else ''}.{decimals}f}"
     if x < 0 and float(s.replace(",", "")) != 0:
         s = ("-" if like.startswith("-") else MINUS) + s
@@ -131,7 +149,7 @@ class _Spec:
         self.ref, s = ref, ref.spec
         parts = s.split(None, 1)
         if len(parts) < 2:
-            raise ref.error("expected 'FILE EXPR [*SCALE]'")
+            raise ref.error("expected 'FILE EXPR [*SCALE] [floor|ceil]'")
         self.file, rest = parts[0], parts[1]
         self.kind = Path(self.file).suffix.lower()
         if self.kind not in (".json", ".csv"):
@@ -146,7 +164,7 @@ class _Spec:
             self._ws()
             self.terms.append(self._term())
             self._ws()
-        self.scale = 1.0
+        self.scale, self.rounding = 1.0, "nearest"
         if self._peek() == "*":
             m = re.compile(r"\*\s*([0-9.eE+-]+)").match(self.text, self.pos)
             if m is None:
@@ -155,6 +173,11 @@ class _Spec:
                 self.scale = float(m.group(1))
             except ValueError:
                 raise ref.error(f"scale {m.group(1)!r} is not a number") from None
+            self.pos = m.end()
+            self._ws()
+        m = re.compile(r"(floor|ceil)\b").match(self.text, self.pos)
+        if m is not None:
+            self.rounding = m.group(1)
             self.pos = m.end()
             self._ws()
         if self.pos != len(self.text):
@@ -245,6 +268,14 @@ class Reference:
 
     def value(self, ref: Ref) -> float:
         """The number the comment names, scaled; DataError (one line) when it cannot."""
+        return self.evaluate(ref)[0]
+
+    def text(self, ref: Ref) -> str:
+        """The number the comment names, written the way the text writes it."""
+        x, spec = self.evaluate(ref)
+        return fmt(x, ref.written, spec.rounding)
+
+    def evaluate(self, ref: Ref) -> tuple[float, _Spec]:
         spec = _Spec(ref)
         data = self._load(ref, spec.file)
         vals = [self._json(ref, spec.file, data, t) if spec.kind == ".json" else self._csv(ref, spec.file, data, t)
@@ -256,7 +287,7 @@ class Reference:
             x = vals[0] / vals[1]
         elif spec.op == "-":
             x = vals[0] - vals[1]
-        return x * spec.scale
+        return x * spec.scale, spec
 
     def _json(self, ref: Ref, name: str, data: Any, path: list[str]) -> float:
         x = data
@@ -301,24 +332,33 @@ class Reference:
 
 
 def render(text: str, reference_dir: str | Path, source: str = "docs/findings.md") -> str:
-    """``text`` with every marked number replaced by the reference's value, formatted as
-    written, and its comment dropped."""
+    """``text`` with every ``ref`` number replaced by the reference's value, formatted as
+    written, and every ``ref`` / ``src`` comment dropped (a ``src`` number stays as written)."""
     ref_dir = Reference(reference_dir)
     out, last = [], 0
     for r in parse(text, source):
-        out += [text[last:r.start], fmt(ref_dir.value(r), r.written)]
+        out += [_drop_comments(text[last:r.start]), ref_dir.text(r) if r.kind == "ref" else r.written]
         last = r.end
-    return "".join(out) + text[last:]
+    return "".join(out) + _drop_comments(text[last:])
 
 
-def mismatches(text: str, reference_dir: str | Path, source: str = "docs/findings.md") -> list[str]:
-    """One message per marked number that differs from the reference as formatted."""
-    ref_dir = Reference(reference_dir)
+def _drop_comments(text: str) -> str:
+    """Without its other HTML comments (the markup's own documentation, notes to the
+    writer): a comment that fills its lines goes with them."""
+    text = re.sub(r"(?m)^[ \t]*<!--(?!ref\b|src\b).*?-->[ \t]*\n", "", text, flags=re.S)
+    return re.sub(r"<!--(?!ref\b|src\b).*?-->", "", text, flags=re.S)
+
+
+def mismatches(text: str, reference_dir: str | Path, source: str = "docs/findings.md",
+               repository: str | Path = ".") -> list[str]:
+    """One message per marked number that differs from its file's value as formatted:
+    ``ref`` numbers against ``reference_dir``, ``src`` numbers against ``repository``."""
+    roots = {"ref": Reference(reference_dir), "src": Reference(repository)}
     out = []
     for r in parse(text, source):
-        x = ref_dir.value(r)
-        got = fmt(x, r.written)
+        got = roots[r.kind].text(r)
         if got != r.written:
-            out.append(f"{r.where()}: {r.written} is written, the reference gives {got} "
-                       f"(<!--ref {r.spec}--> in {reference_dir}: {x:.6g})")
+            x = roots[r.kind].value(r)
+            out.append(f"{r.where()}: {r.written} is written, the {'reference' if r.kind == 'ref' else 'file'} "
+                       f"gives {got} ({r.comment()} in {roots[r.kind].root}: {x:.6g})")
     return out

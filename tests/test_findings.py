@@ -1,0 +1,154 @@
+"""docs/findings.md cannot go stale (issue 18, deliverable 5; hybridnav/analysis/findings.py):
+every number it quotes from the reference run carries its reference, is filled in from
+results/reference/ when the report is rendered, and must agree with it as written."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from hybridnav.analysis import findings
+from hybridnav.core.errors import DataError
+
+ROOT = Path(__file__).resolve().parents[1]
+FINDINGS = ROOT / "docs" / "findings.md"
+REFERENCE = ROOT / "results" / "reference"
+
+
+def test_every_marked_number_agrees_with_its_file():
+    """The number as written equals the reference's value written the same way; a study's
+    number (src) equals its committed file's. On a mismatch: the number, file:line, the
+    reference and both values."""
+    text = FINDINGS.read_text()
+    refs = findings.parse(text, "docs/findings.md")
+    assert len([r for r in refs if r.kind == "ref"]) >= 100  # the findings quote the reference run
+    assert {"metrics.json", "aggregate/E.csv", "baselines/metrics.json", "sensitivity_motor.csv",
+            "sweeps/beta_summary.csv"} <= {r.file for r in refs}
+    bad = findings.mismatches(text, REFERENCE, "docs/findings.md", ROOT)
+    assert not bad, "hand-written numbers disagree with results/reference/:\n" + "\n".join(bad)
+
+
+def test_the_check_catches_a_planted_wrong_number():
+    text = FINDINGS.read_text()
+    ref = next(r for r in findings.parse(text) if r.kind == "ref" and r.written == "22.5")
+    planted = text[:ref.start] + "23.5" + text[ref.start + len(ref.written):]
+    bad = findings.mismatches(planted, REFERENCE, "docs/findings.md", ROOT)
+    assert len(bad) == 1, bad
+    msg = bad[0]
+    assert msg.startswith(f"docs/findings.md:{ref.line}: 23.5 is written, the reference gives 22.5")
+    assert ref.comment() in msg and "0.0224905" not in msg and "22.4905" in msg  # the value, scaled
+    src = next(r for r in findings.parse(text) if r.kind == "src")
+    planted = text[:src.start] + "9.9" + text[src.start + len(src.written):]
+    bad = findings.mismatches(planted, REFERENCE, "docs/findings.md", ROOT)
+    assert len(bad) == 1 and f":{src.line}: 9.9 is written, the file gives {src.written}" in bad[0]
+
+
+def test_rendering_fills_the_numbers_in_from_the_reference(tmp_path):
+    """Against the committed reference the rendered numbers are the written ones; against
+    another reference they are that reference's, in the same format; no comment is left."""
+    text = FINDINGS.read_text()
+    same = findings.render(text, REFERENCE)
+    assert "<!--" not in same and "22.5 mm against 5.6 m" in same
+    ref = tmp_path / "ref"
+    shutil.copytree(REFERENCE, ref, ignore=shutil.ignore_patterns("*.png", "REPORT.md"))
+    m = json.loads((ref / "metrics.json").read_text())
+    m["methods"]["indirect"]["E_final_m"] = 0.00514  # a new run: 5.1 mm
+    m["methods"]["direct"]["T_10mm"] = 1234.5678  # written "62.7": one decimal
+    (ref / "metrics.json").write_text(json.dumps(m))
+    new = findings.render(text, ref)
+    assert "(E 5.1 mm against 5.6 m" in new and "14.1 against 1234.6 steps/m" in new
+    assert "ratio 87.3" in new  # 1234.5678 / 14.1417, to the written 4.4's one decimal
+    assert "22.5 mm" in new  # the sweeps' own points are read from sweeps/, unchanged here
+    assert "<!--" not in new
+
+
+@pytest.mark.parametrize("x, like, rounding, want", [
+    (22.4905, "22.5", "nearest", "22.5"),
+    (5593.4, "5,590", "nearest", "5,593"),
+    (0.828, "0.83", "nearest", "0.83"),
+    (0.1, "0.100", "nearest", "0.100"),
+    (8.302, "8", "nearest", "8"),
+    (-0.004, "−0.004", "nearest", "−0.004"),
+    (-0.004, "-0.004", "nearest", "-0.004"),
+    (-0.004, "0.00", "nearest", "0.00"),  # no minus on a zero
+    (-0.25, "0.3", "nearest", "−0.2"),  # the findings' minus sign by default
+    (15.48, "16", "ceil", "16"),
+    (6.13, "6", "floor", "6"),
+    (6.000000000001, "6", "ceil", "6"),  # a float product just above 6 is 6
+])
+def test_format_follows_the_written_number(x, like, rounding, want):
+    assert findings.fmt(x, like, rounding) == want
+
+
+def _one(text: str, tmp_path: Path) -> str:
+    with pytest.raises(DataError) as e:
+        findings.render(text, REFERENCE, "notes.md")
+    msg = str(e.value)
+    assert "\n" not in msg
+    return msg
+
+
+@pytest.mark.parametrize("text, where, what", [
+    ("E 1.0<!--ref nope.json methods.x-->", "notes.md:1:", "file not found"),
+    ("x\nE 1.0<!--ref metrics.json methods.indirect.E_fnal_m-->", "notes.md:2:", "no key 'methods.indirect.E_fnal_m'"),
+    ("E 1.0<!--ref aggregate/E.csv [method=indirect] E_m-->", "notes.md:1:", "holds 55 rows, not 1"),
+    ("E 1.0<!--ref aggregate/E.csv [method=nobody] mean(E_m)-->", "notes.md:1:", "holds no row"),
+    ("E 1.0<!--ref aggregate/E.csv [method=indirect] mean(E_mx)-->", "notes.md:1:", "no column 'E_mx'"),
+    ("E 1.0<!--ref sensitivity_motor.csv [method=direct, seed=1, "
+     """overrides='{"robot_overrides.motor_time_constant_s": 0.0}'] E_stopped_mm-->""", "notes.md:1:",
+     "not a finite number"),
+    ("E x<!--ref metrics.json methods.indirect.E_final_m-->", "notes.md:1:", "no number right before"),
+    ("E 1.0<!--ref metrics.json methods.indirect.E_final_m *k-->", "notes.md:1:", "after '*'"),
+    ("E 1.0<!--ref metrics.json-->", "notes.md:1:", "expected 'FILE EXPR"),
+    ("E 1.0<!--ref E.txt a-->", "notes.md:1:", "a .json or .csv file"),
+    ("E 1.0<!--ref metrics.json methods.indirect.E_final_m\n-->", "notes.md:1:", "without its '-->'"),
+])
+def test_a_bad_reference_is_a_one_line_data_error(tmp_path, text, where, what):
+    msg = _one(text, tmp_path)
+    assert msg.startswith(where) and what in msg, msg
+
+
+def test_report_command_fills_in_the_findings_and_names_a_bad_reference(tmp_path, capsys):
+    from hybridnav.cli import main
+
+    agg = tmp_path / "aggregate"
+    shutil.copytree(REFERENCE / "aggregate", agg)
+    shutil.copy(REFERENCE / "metrics.json", agg / "metrics.json")
+    assert main(["check", "--metrics", str(agg / "metrics.json"), "--write", str(tmp_path / "check.json")]) in (0, 1)
+    capsys.readouterr()
+    notes = tmp_path / "notes.md"
+    notes.write_text("## Notes\n\nE 22.5<!--ref metrics.json methods.indirect.E_final_m *1000--> mm\n")
+    args = ["report", "--aggregate", str(agg), "--figures", str(REFERENCE / "figures"), "--check",
+            str(tmp_path / "check.json"), "--benchmarks", str(tmp_path / "none"), "--notes", str(notes),
+            "--out", str(tmp_path / "REPORT.md")]
+    assert main(args) == 0
+    text = (tmp_path / "REPORT.md").read_text()
+    assert "E 22.5 mm" in text and "<!--ref" not in text
+    assert text.index("## Scorecard") < text.index("## Notes") < text.index("## The checks")
+    notes.write_text("## Notes\n\nE 22.5<!--ref metrics.json methods.indirect.E_final_m *1000--> mm\n")
+    other = tmp_path / "other_ref"
+    other.mkdir()
+    assert main(args + ["--notes-reference", str(other)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{notes}:3:" in err and "metrics.json: file not found" in err
+
+
+def test_the_report_rule_reads_the_files_the_findings_quote(tmp_path):
+    """The Snakefile declares every file the findings quote as an input of report_md (so
+    a refreshed reference renders REPORT.md again), and passes --notes-reference."""
+    for d in ("workflow", "configs", "docs", "results/reference"):
+        shutil.copytree(ROOT / d, tmp_path / d)
+    shutil.copy(ROOT / "Snakefile", tmp_path / "Snakefile")
+    r = subprocess.run(["snakemake", "-n", "-p", "results/REPORT.md", "--configfile", "configs/ci_small.yaml"],
+                       cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = r.stdout + r.stderr
+    block = out[out.index("rule report_md:"):]
+    block = block[:block.index("output:")]
+    for f in findings.referenced_files(FINDINGS):
+        assert f"results/reference/{f}" in block, f
+    assert "--notes-reference results/reference" in out
