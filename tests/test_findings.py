@@ -106,6 +106,7 @@ def _one(text: str, tmp_path: Path) -> str:
     ("E 1.0<!--ref metrics.json-->", "notes.md:1:", "expected 'FILE EXPR"),
     ("E 1.0<!--ref E.txt a-->", "notes.md:1:", "a .json or .csv file"),
     ("E 1.0<!--ref metrics.json methods.indirect.E_final_m\n-->", "notes.md:1:", "without its '-->'"),
+    ("| a | 1.0<!--ref aggregate/E.csv [method=indirect|direct] max(E_m)--> |", "notes.md:1:", "splits the cell"),
 ])
 def test_a_bad_reference_is_a_one_line_data_error(tmp_path, text, where, what):
     msg = _one(text, tmp_path)

@@ -18,7 +18,8 @@ The comment is ``<!--ref FILE EXPR [*SCALE] [floor|ceil]-->``, on one line:
 - ``TERM`` of a CSV file: ``[SELECTION] COLUMN`` or ``[SELECTION] AGG(COLUMN)``, ``AGG``
   one of ``mean``, ``min``, ``max``, ``sum``, ``count``. ``SELECTION`` is a
   comma-separated list of ``column=value`` / ``column!=value`` conditions; ``column=a|b``
-  takes either value; a value holding ``,``, ``]``, ``|`` or spaces goes in single quotes.
+  takes either value (not in a table row, whose cells ``|`` splits); a value holding
+  ``,``, ``]``, ``|`` or spaces goes in single quotes.
   A value compares as a number when both it and the cell are numbers (``0.95`` equals
   ``0.950``), else as text. Without ``AGG`` the selection must hold exactly one row.
 - ``*SCALE`` multiplies the value (units: ``*1000`` m to mm, ``*100`` a fraction to %).
@@ -107,6 +108,9 @@ def parse(text: str, source: str = "docs/findings.md") -> list[Ref]:
         line = text.count("\n", 0, m.start()) + 1
         spec = m.group(2).strip()
         before = text[text.rfind("\n", 0, m.start()) + 1:m.start()]
+        if before.lstrip().startswith("|") and "|" in m.group(0):
+            raise DataError(f"{source}:{line}: <!--{m.group(1)} {spec}-->: a '|' in a table row splits "
+                            "the cell (GitHub's tables): select without alternatives there")
         n = _NUMBER.search(before)
         if n is None:
             raise DataError(f"{source}:{line}: <!--{m.group(1)} {spec}-->: no number right before the comment")
