@@ -149,7 +149,10 @@ TARGETS = "configs/paper_targets.yaml"
 # run, which needs a reference of the same fingerprint (hybridnav/analysis/check.py).
 PAPER_CONFIG = "configs/paper.yaml"
 # The hand-written findings and the reference files whose numbers they quote: REPORT.md
-# fills those numbers in from the reference (hybridnav/analysis/findings.py).
+# fills those numbers in from the reference (hybridnav/analysis/findings.py). Like the
+# reference metrics above, a file that is not there is no input: report_md then fails
+# with a one-line error naming the findings' line and the missing file (a copy of the
+# workflow without results/reference/ still plans).
 NOTES = "docs/findings.md"
 NOTES_REFERENCE = os.path.dirname(REFERENCE_METRICS)
 
@@ -159,9 +162,10 @@ def _notes_files():
     from hybridnav.core.errors import UserError
 
     try:
-        return [f"{NOTES_REFERENCE}/{f}" for f in referenced_files(NOTES)]
+        files = [f"{NOTES_REFERENCE}/{f}" for f in referenced_files(NOTES)]
     except (OSError, UserError) as e:
         raise WorkflowError(f"{NOTES}: {e}")
+    return [f for f in files if os.path.exists(f)]
 
 
 NOTES_FILES = _notes_files()
