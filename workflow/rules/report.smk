@@ -92,7 +92,7 @@ rule report_md:
         report(f"{RESULTS}/REPORT.md", caption="../report/report_md.rst", category="Report"),
     params:
         cmd=REPORT_CMD,
-        notes_reference=NOTES_REFERENCE,
+        notes_reference=lambda wc: NOTES_REFERENCE,
         extras=report_extra_args,
         aggregate=up("aggregate", 1),
         figures=up("figures", 1),
