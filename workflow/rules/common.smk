@@ -14,6 +14,7 @@
 import copy
 
 import yaml
+from snakemake.exceptions import WorkflowError
 
 RESULTS = "results"
 DAG_KEYS = ("seeds", "methods", "scenarios", "scenario_methods", "scenario_variants", "baselines", "sweeps")
@@ -144,6 +145,30 @@ AGGREGATE = AGGREGATE_CSVS + [f"{RESULTS}/aggregate/metrics.json"]
 FIGURE_NUMBERS = list(range(1, 10))
 REFERENCE_METRICS = f"{RESULTS}/reference/metrics.json"
 TARGETS = "configs/paper_targets.yaml"
+# The shipped paper config: `hybridnav check` takes a run with its fingerprint for the paper
+# run, which needs a reference of the same fingerprint (hybridnav/analysis/check.py).
+PAPER_CONFIG = "configs/paper.yaml"
+# The hand-written findings and the reference files whose numbers they quote: REPORT.md
+# fills those numbers in from the reference (hybridnav/analysis/findings.py). Like the
+# reference metrics above, a file that is not there is no input: report_md then fails
+# with a one-line error naming the findings' line and the missing file (a copy of the
+# workflow without results/reference/ still plans).
+NOTES = "docs/findings.md"
+NOTES_REFERENCE = os.path.dirname(REFERENCE_METRICS)
+
+
+def _notes_files():
+    from hybridnav.analysis.findings import referenced_files
+    from hybridnav.core.errors import UserError
+
+    try:
+        files = [f"{NOTES_REFERENCE}/{f}" for f in referenced_files(NOTES)]
+    except (OSError, UserError) as e:
+        raise WorkflowError(f"{NOTES}: {e}")
+    return [f for f in files if os.path.exists(f)]
+
+
+NOTES_FILES = _notes_files()
 
 REPORT_CMD = "hybridnav report"
 
