@@ -14,7 +14,7 @@ What it checks:
   by SLURM's own records (`scontrol show job`, kept MinJobAge = 600 s, and slurmctld's job
   completion log); the local rule (report_md) ran in the main process;
 - its results/ equal a local `snakemake -j2` run of the same config byte for byte, except
-  the timing fields listed in TIMING below;
+  the timing fields listed below (TIMING_JSON_KEY, TIMING_REPORT_LINE, benchmark values);
 - a rule that fails under SLURM is reported, and snakemake exits non-zero, within 60 s of
   the job's end by SLURM's clock (before issue 22 the plugin polled sacct, which fails
   without slurmdbd, and waited for ever).
@@ -195,6 +195,7 @@ def test_every_cluster_rule_ran_as_a_slurm_job(runs):
             assert b["jobid"] not in submitted, b
             continue
         sid = submitted[b["jobid"]]
+        assert sid in jobs, f"slurmctld has no record of job {sid} ({b['rule']}): MinJobAge passed?"
         rec = jobs[sid]  # SLURM's record of it
         assert rec["JobName"] == run_id and rec["WorkDir"] == str(runs["slurm"]), rec
         assert rec["JobState"] == "COMPLETED" and rec["ExitCode"] == "0:0", rec
@@ -268,7 +269,9 @@ def test_a_rule_that_fails_under_slurm_is_reported_within_a_minute(cluster):
     out = "".join(ln for _, ln in lines)
     assert p.returncode != 0, out[-3000:]
     sid = re.search(r"^Job \d+ has been submitted with SLURM jobid (\d+) ", out, re.M).group(1)
-    rec = _jobs()[sid]
+    jobs = _jobs()
+    assert sid in jobs, f"slurmctld has no record of job {sid}"
+    rec = jobs[sid]
     assert rec["JobState"] == "FAILED" and rec["Comment"] == "rule_train_wildcards_indirect_0", rec
     assert "architecture.beta" in (wd / "results/logs/train/indirect/seed0.log").read_text()
     t_end = _slurm_time(rec["EndTime"])
