@@ -7,9 +7,9 @@ when HYBRIDNAV_SLURM_TEST=1 (.ci/run sets it, in a step of its own); without it 
 here but the first is skipped. With it set, a missing prerequisite fails the test instead.
 
 What it checks:
-- the DAG of configs/ci_small.yaml (target `all`, without its final `check` job: that job
-  checks the tiny config's numbers against the paper and fails on them, see
-  tests/test_workflow.py) runs through workflow/profiles/slurm; every job of a rule meant for
+- the DAG of configs/ci_small.yaml (target `all`, its final `check` job included: the paper's
+  bands are reported, never gate, and a reduced config has no reference to regress against)
+  runs through workflow/profiles/slurm; every job of a rule meant for
   the cluster ran as a SLURM job, COMPLETED, with its rule's CPUs, memory and time limit,
   by SLURM's own records (`scontrol show job`, kept MinJobAge = 600 s, and slurmctld's job
   completion log); the local rule (report_md) ran in the main process;
@@ -42,7 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "workflow" / "slurm_local.sh"
 ENABLE = "HYBRIDNAV_SLURM_TEST"
 CONFIG = "configs/ci_small.yaml"
-TARGETS = ["all", "--omit-from", "check"]
+TARGETS = ["all"]
 SLURM_ARGS = ["--workflow-profile", "workflow/profiles/slurm", "--slurm-init-seconds-before-status-checks", "2"]
 LOCAL_RULES = {"report_md"}  # the DAG's rules that workflow/rules/report.smk marks localrules
 RUN_TIMEOUT_S = 420  # a hang fails the test instead of stalling CI
@@ -189,7 +189,7 @@ def test_every_cluster_rule_ran_as_a_slurm_job(runs):
     assert {b["rule"] for b in blocks if b["local"]} == LOCAL_RULES
     cluster_blocks = [b for b in blocks if not b["local"]]
     assert {b["rule"] for b in cluster_blocks} == {"train", "evaluate", "scenario", "scenario_variants",
-                                                   "aggregate", "figures", "check_table"}
+                                                   "aggregate", "figures", "check_table", "check"}
     for b in blocks:
         if b["local"]:
             assert b["jobid"] not in submitted, b
