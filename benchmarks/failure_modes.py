@@ -24,25 +24,14 @@ Chooses nothing; a tool for reading logs (docs/findings.md, failure modes).
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-MODES = ("stopped", "stopped_10_25mm", "false_stop", "circling", "far_cap")
-
-
-def classify(df: pd.DataFrame) -> pd.Series:
-    """The mode of every target of an evaluation table (protocols.records_frame)."""
-    dmin = df["dist_min_m"].apply(lambda x: min(x) if len(x) else math.inf)
-    err = df["final_error_m"]
-    mode = np.where(df["stopped"] & (err <= 0.01), "stopped",
-           np.where(df["stopped"] & (err <= 0.025), "stopped_10_25mm",
-           np.where(df["stopped"], "false_stop",
-           np.where(dmin <= 0.01, "circling", "far_cap"))))
-    return pd.Series(mode, index=df.index, name="mode")
+from hybridnav.analysis.metrics import FAILURE_MODES as MODES
+from hybridnav.analysis.metrics import failure_mode as classify  # the mode of every target
 
 
 def segments(df: pd.DataFrame) -> list[tuple[int, int]]:

@@ -54,3 +54,14 @@ def test_summary_keys(records):
 def test_first_within():
     assert metrics.first_within([0.3, 0.2, 0.01], 0.01) == 3
     assert metrics.first_within([0.3], 0.01) is None
+
+
+def test_failure_modes_sort_every_way_a_target_ends():
+    recs = pd.DataFrame({
+        "final_error_m": [0.004, 0.015, 0.060, 0.030, 0.200],
+        "stopped": [True, True, True, False, False],
+        "dist_min_m": [[0.1, 0.004], [0.1, 0.015], [0.3, 0.06], [0.1, 0.008, 0.03], [0.3, 0.2]],
+    })
+    assert metrics.failure_mode(recs).tolist() == [
+        "stopped", "stopped_10_25mm", "false_stop", "circling", "far_cap"]
+    assert set(metrics.failure_mode(recs)) == set(metrics.FAILURE_MODES)

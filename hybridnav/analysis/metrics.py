@@ -69,6 +69,25 @@ def T(records: pd.DataFrame, eps: float, capped: bool = False) -> float:
     return float(np.mean(vals)) if vals else math.nan
 
 
+FAILURE_MODES = ("stopped", "stopped_10_25mm", "false_stop", "circling", "far_cap")
+
+
+def failure_mode(records: pd.DataFrame) -> pd.Series:
+    """How each target ended (issue 12's failure modes), one of ``FAILURE_MODES``:
+    ``stopped`` within 10 mm (the paper's case), ``stopped_10_25mm``, ``false_stop``
+    (stopped more than 25 mm away), ``circling`` (never stopped, but came within 10 mm:
+    the step cap ended it near the target) and ``far_cap`` (never stopped, never within
+    10 mm)."""
+    dmin = records["dist_min_m"].apply(lambda x: min(x) if len(x) else math.inf)
+    err = records["final_error_m"]
+    stopped = records["stopped"].to_numpy(dtype=bool)
+    mode = np.where(stopped & (err <= 0.01), "stopped",
+           np.where(stopped & (err <= 0.025), "stopped_10_25mm",
+           np.where(stopped, "false_stop",
+           np.where(dmin <= 0.01, "circling", "far_cap"))))
+    return pd.Series(mode, index=records.index, name="mode")
+
+
 def summary(records: pd.DataFrame, epsilons: Iterable[float]) -> dict[str, float]:
     out = {"E_m": E(records), "E_stopped_m": E_stopped(records),
            "stopped_frac": float(np.mean(records["stopped"])) if len(records) else math.nan}
