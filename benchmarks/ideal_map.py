@@ -196,7 +196,10 @@ def measure(df: pd.DataFrame, ticks: pd.DataFrame | None, start_xy) -> dict[str,
 
 # ---------------------------------------------------------------------- printing
 def fmt(v, spec: str) -> str:
-    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+    """``format(v, spec)``, or "-" in the same width for a missing or non-finite v."""
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-".rjust(int(spec.split(".")[0] or 0))
+    return format(v, spec)
 
 
 def show(rows: list[dict]) -> None:

@@ -14,25 +14,34 @@ values and the updates reach little beyond the winner), with u_j = v_j scaled (E
 - ``M_L`` the learned M_i (the snapshot), ``M_E`` the exact fit at the final w_i
   (:func:`hybridnav.control.ideal.fit_M`, benchmarks/ideal_map.py's map), ``M_W`` the
   least-squares fit of c_p = M u_j to the won samples (no offset; needs two independent
-  samples);
+  samples), and ``M_X`` the same fit to the won inputs u_j with their exact commands
+  (:func:`hybridnav.control.ideal.exact_command` of each v_j) in place of the recorded
+  c_p: M_W and M_X see the same inputs, so they differ only by what the samples' c_p
+  get wrong;
 - d(A, B) = the RMS over the won u_j of |(A - B) u_j| [c_p units]: how differently two
   M command on the inputs the neuron handled (at u(w_i) when it won nothing late);
 - the won samples' count, spread (standard deviation of alpha [rad] and d [mm]) and bias:
   the median distance [mm] between where the move ended and where its integer command
   (beta c_p, rounded as the motor does) takes the robot from rest without noise. A move
   that began at the previous command's speed, or was pushed by the noise, ends elsewhere;
-- ``c_rms``: the RMS of the won samples' |c_p| [c_p units], the size the d's compare with;
+- ``c_err``: the RMS over the won samples of |c_p - exact command for v| [c_p units],
+  the samples' own error; ``c_rms``: the RMS of their |c_p|, the size the d's compare with,
+  and ``rounding``: the RMS of |c_p - executed / beta|, how far the motor's rounding and
+  clipping of beta c_p put the command carried out from the one recorded (a sample
+  pairs v with c_p, not with what made v);
 - pivot gain (``ideal.pivot_gain``): the turn per radian of bearing as d -> 0
   [c_p units / rad] of M_L and M_E (exact kinematics give 8.27 in front); for the won
   samples (``gain_W``) the least-squares slope of their turn command (c_right - c_left) / 2
   on their bearing v_alpha (through 0), which is what they teach about turning (M_W's own
   first column is ill-determined when the samples hardly spread in alpha).
 
-Reading it: d(M_W, M_E) large means the samples themselves are biased (their own best fit
-is far from the kinematics: non-stationary moves that carry the previous speed); d(M_L,
-M_W) large while d(M_W, M_E) is small means LMS has not converged to what it was shown
-(learning rate, neighbourhood, too few samples). Each neuron is counted under the larger
-of the two; neurons with fewer than ``--few`` late samples are counted apart.
+Reading it: d(M_W, M_X) large means the samples themselves are biased (their own best fit
+is far from the kinematics: moves that carry the previous speed, the motor's rounding);
+d(M_L, M_W) large while d(M_W, M_X) is small means LMS has not converged to what it was
+shown (learning rate, neighbourhood, too few or too little varied samples). Each neuron
+is counted under the larger of the two; neurons with fewer than ``--few`` late samples
+are counted apart. d(M_X, M_E) is what remains: the exact kinematics on the neuron's own
+inputs against the ideal map's window at w_i (Eq. 1's linear misfit, w_i off its inputs).
 
 Regions: small d (d_i < 4 mm), the first row (the ``cols`` neurons of smallest d_i, as
 ``--zero-row`` takes them), and the rest by bearing: front |alpha_i| < pi/4, side,
@@ -86,16 +95,17 @@ def record_training(cfg, seed: int, out_dir: Path) -> tuple[pd.DataFrame, list[P
     return rec, paths
 
 
-def from_rest_miss(rec: pd.DataFrame, cfg) -> np.ndarray:
+def from_rest_miss(rec: pd.DataFrame, cfg) -> tuple[np.ndarray, np.ndarray]:
     """Per record, the distance [m] between where the move ended (v) and where its integer
-    command takes the robot from rest without noise."""
+    command takes the robot from rest without noise, and that command over beta (the
+    c_p the motor carried out) [c_p units]."""
     model, n, beta = motion(cfg)
     lim = model.limit_units
     cmd = np.array([[quantize_command(beta * a, lim), quantize_command(beta * b, lim)]
                     for a, b in zip(rec["c_p0"], rec["c_p1"], strict=True)], dtype=float)
     r = model.rollout(np.zeros(2), cmd * model.unit_m_s, n)
     a, d = rec["v_alpha"].to_numpy(), rec["v_d"].to_numpy()
-    return np.hypot(r.x - d * np.cos(a), r.y - d * np.sin(a))
+    return np.hypot(r.x - d * np.cos(a), r.y - d * np.sin(a)), cmd / beta
 
 
 def rms_diff(A: np.ndarray, B: np.ndarray, u: np.ndarray) -> float:
@@ -105,7 +115,8 @@ def rms_diff(A: np.ndarray, B: np.ndarray, u: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum((u @ (A - B).T) ** 2, axis=1))))
 
 
-def per_neuron(ekm: EKM, exact: ideal.Fit, rec: pd.DataFrame, late_from: int, miss: np.ndarray) -> pd.DataFrame:
+def per_neuron(ekm: EKM, exact: ideal.Fit, rec: pd.DataFrame, late_from: int, miss: np.ndarray,
+               executed: np.ndarray, c_exact: np.ndarray) -> pd.DataFrame:
     scale = ideal.input_scale(ekm)
     u_all = rec[["v_alpha", "v_d"]].to_numpy() * scale
     c_all = rec[["c_p0", "c_p1"]].to_numpy()
@@ -118,6 +129,7 @@ def per_neuron(ekm: EKM, exact: ideal.Fit, rec: pd.DataFrame, late_from: int, mi
         u, c = u_all[sel], c_all[sel]
         M_L, M_E = ekm.M[i], exact.M[i]
         M_W = ideal.lstsq_M(u, c) if len(u) >= 2 else np.full((2, 2), np.nan)
+        M_X = ideal.lstsq_M(u, c_exact[sel]) if len(u) >= 2 else np.full((2, 2), np.nan)
         at = u if len(u) else (ekm.w[i] * scale)[None, :]
         v = rec.loc[sel, ["v_alpha", "v_d"]].to_numpy()
         turn = 0.5 * (c[:, 1] - c[:, 0])  # [c_p units]
@@ -127,8 +139,11 @@ def per_neuron(ekm: EKM, exact: ideal.Fit, rec: pd.DataFrame, late_from: int, mi
             "spread_alpha": float(v[:, 0].std()) if len(v) > 1 else math.nan,
             "spread_d_mm": float(v[:, 1].std() * 1e3) if len(v) > 1 else math.nan,
             "bias_mm": float(np.median(miss[sel]) * 1e3) if sel.any() else math.nan,
-            "d_LE": rms_diff(M_L, M_E, at), "d_LW": rms_diff(M_L, M_W, at), "d_WE": rms_diff(M_W, M_E, at),
+            "d_LE": rms_diff(M_L, M_E, at), "d_LW": rms_diff(M_L, M_W, at), "d_WX": rms_diff(M_W, M_X, at),
+            "d_XE": rms_diff(M_X, M_E, at),
+            "c_err": float(np.sqrt(np.mean(np.sum((c - c_exact[sel]) ** 2, axis=1)))) if len(c) else math.nan,
             "c_rms": float(np.sqrt(np.mean(np.sum(c * c, axis=1)))) if len(c) else math.nan,
+            "rounding": float(np.sqrt(np.mean(np.sum((c - executed[sel]) ** 2, axis=1)))) if len(c) else math.nan,
             "gain_L": float(ideal.pivot_gain(M_L, gain_s)),
             "gain_W": float(np.dot(v[:, 0], turn) / np.dot(v[:, 0], v[:, 0])) if len(v) > 1 else math.nan,
             "gain_E": float(ideal.pivot_gain(M_E, gain_s)),
@@ -158,13 +173,14 @@ def summarise(ekm: EKM, df: pd.DataFrame, few: int) -> list[dict]:
     for name, m in regions(ekm, df).items():
         r = df[m]
         enough = r["won_late"] >= few
-        biased = enough & (r["d_WE"] >= r["d_LW"])
+        biased = enough & (r["d_WX"] >= r["d_LW"])
         out.append({
             "region": name, "neurons": int(m.sum()),
             "won_all": int(r["won_all"].sum()), "won_late": int(r["won_late"].sum()),
             "won_late_med": float(r["won_late"].median()) if len(r) else math.nan,
             **{f"{c}_med": float(r.loc[enough, c].median()) if enough.any() else math.nan
-               for c in ("spread_alpha", "spread_d_mm", "bias_mm", "c_rms", "d_LE", "d_LW", "d_WE")},
+               for c in ("spread_alpha", "spread_d_mm", "bias_mm", "c_err", "rounding", "c_rms", "d_LE", "d_LW",
+                         "d_WX", "d_XE")},
             "d_LE_med_all": float(r["d_LE"].median()) if len(r) else math.nan,
             "gain_L": float(r["gain_L"].mean()) if len(r) else math.nan,
             "gain_W": float(r.loc[enough, "gain_W"].mean()) if enough.any() else math.nan,
@@ -176,20 +192,24 @@ def summarise(ekm: EKM, df: pd.DataFrame, few: int) -> list[dict]:
 
 
 def fmt(v, spec: str) -> str:
-    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+    """``format(v, spec)``, or "-" in the same width for a missing or non-finite v."""
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-".rjust(int(spec.split(".")[0] or 0))
+    return format(v, spec)
 
 
 def show(rows: list[dict]) -> None:
     print(f"{'region':<17} {'n':>3} {'won':>6} {'late':>6} {'med':>5} {'sd_a':>5} {'sd_d':>5} {'bias':>5} "
-          f"{'c_rms':>5} {'L-E':>5} {'L-W':>5} {'W-E':>5}  {'biased':>6} {'unconv':>6} {'few':>4}  "
-          f"{'gain L':>6} {'W':>6} {'E':>6}")
+          f"{'c_err':>5} {'rnd':>5} {'c_rms':>5} {'L-E':>5} {'L-W':>5} {'W-X':>5} {'X-E':>5}  {'biased':>6} "
+          f"{'unconv':>6} {'few':>4}  {'gain L':>6} {'W':>6} {'E':>6}")
     for r in rows:
         print(f"{r['region']:<17} {r['neurons']:>3} {r['won_all']:>6} {r['won_late']:>6} "
               f"{fmt(r['won_late_med'], '5.0f')} {fmt(r['spread_alpha_med'], '5.2f')} "
-              f"{fmt(r['spread_d_mm_med'], '5.1f')} {fmt(r['bias_mm_med'], '5.1f')} {fmt(r['c_rms_med'], '5.2f')} {fmt(r['d_LE_med'], '5.2f')} "
-              f"{fmt(r['d_LW_med'], '5.2f')} {fmt(r['d_WE_med'], '5.2f')}  {r['biased']:>6} "
-              f"{r['unconverged']:>6} {r['few']:>4}  {fmt(r['gain_L'], '6.2f')} {fmt(r['gain_W'], '6.2f')} "
-              f"{fmt(r['gain_E'], '6.2f')}")
+              f"{fmt(r['spread_d_mm_med'], '5.1f')} {fmt(r['bias_mm_med'], '5.1f')} {fmt(r['c_err_med'], '5.2f')} "
+              f"{fmt(r['rounding_med'], '5.2f')} {fmt(r['c_rms_med'], '5.2f')} {fmt(r['d_LE_med'], '5.2f')} "
+              f"{fmt(r['d_LW_med'], '5.2f')} {fmt(r['d_WX_med'], '5.2f')} {fmt(r['d_XE_med'], '5.2f')}  "
+              f"{r['biased']:>6} {r['unconverged']:>6} {r['few']:>4}  {fmt(r['gain_L'], '6.2f')} "
+              f"{fmt(r['gain_W'], '6.2f')} {fmt(r['gain_E'], '6.2f')}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -227,8 +247,9 @@ def main(argv: list[str] | None = None) -> int:
     model, n, beta = motion(cfg)
     exact = ideal.fit_M(ekm.w, ideal.input_scale(ekm), ideal.exact_samples(model, n, beta, a.command_step),
                         a.bandwidth)
-    miss = from_rest_miss(rec, cfg)
-    df = per_neuron(ekm, exact, rec, late_from, miss)
+    miss, executed = from_rest_miss(rec, cfg)
+    c_exact = ideal.exact_command(model, n, beta, rec[["v_alpha", "v_d"]].to_numpy())
+    df = per_neuron(ekm, exact, rec, late_from, miss, executed, c_exact)
     last = rec["step"] >= int(0.9 * ekm.step)
     full = (np.maximum(np.abs(rec["c_p0"]), np.abs(rec["c_p1"])) * beta >= model.limit_units - 0.5)
     late = rec["step"] >= late_from
@@ -237,10 +258,12 @@ def main(argv: list[str] | None = None) -> int:
           f"at full speed in the last 10 % of training: {full[last].mean() * 100:.2f} %; "
           f"{int((df['won_all'] == 0).sum())} neurons never won")
     rows = summarise(ekm, df, a.few)
-    print("(n neurons; won: samples won, all and late, median per neuron; sd_a [rad], sd_d [mm]: spread; "
-          "bias [mm]; c_rms: RMS |c_p| of the won samples; L-E, L-W, W-E: d(M_L, M_E), d(M_L, M_W), d(M_W, M_E) [c_p units], medians over "
-          f"neurons with >= {a.few} late samples; biased / unconv: neurons where W-E / L-W is the larger; "
-          "gain: mean pivot gain [c_p units/rad] of M_L, the won samples, M_E)")
+    print("(n: neurons; won, late: samples won, all and late; med: late samples per neuron (median); "
+          "sd_a [rad], sd_d [mm]: their spread; bias [mm]: from-rest miss; c_err: RMS |c_p - exact|; "
+          "rnd: RMS |c_p - executed / beta|; c_rms: RMS |c_p|; L-E, L-W, W-X, X-E: d(M_L, M_E), "
+          "d(M_L, M_W), d(M_W, M_X), d(M_X, M_E); all in c_p units, medians over the neurons with >= "
+          f"{a.few} late samples; biased / unconv: neurons where W-X / L-W is the larger; gain: mean "
+          "pivot gain [c_p units/rad] of M_L, of the won samples, of M_E)")
     show(rows)
     if a.neurons:
         df.to_csv(a.neurons, index=False)

@@ -51,6 +51,16 @@ def test_samples_are_the_shorter_arc_to_each_displacement(setup):
     assert np.allclose(np.angle(np.exp(1j * (s.v[~fwd, 0] - back))), 0.0, atol=2e-3)
 
 
+def test_exact_command_inverts_the_samples(setup):
+    model, n, beta = setup
+    s = ideal.exact_samples(model, n, beta, command_step=1.0)
+    assert np.allclose(ideal.exact_command(model, n, beta, s.v), s.c_p, atol=1e-9)
+    # as d -> 0 the command is a pivot by 2 alpha in front, by 2 (alpha - pi) behind
+    c = ideal.exact_command(model, n, beta, np.array([[0.3, 1e-9], [math.pi - 0.3, 1e-9]]))
+    assert c[0, 1] == pytest.approx(-c[0, 0]) and c[0, 1] > 0
+    assert c[1, 1] == pytest.approx(-c[1, 0]) and c[1, 1] == pytest.approx(-c[0, 1])
+
+
 def test_the_fit_reproduces_the_exact_kinematics_at_w(cfg, setup, grid_map):
     model, n, beta = setup
     ekm, fit = grid_map

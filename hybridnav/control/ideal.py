@@ -111,6 +111,46 @@ def exact_samples(model: MotionModel, period_steps: int, beta: float,
     return ExactSamples(np.stack([alpha, d], axis=1)[keep], cmds[keep] / beta, r.theta[keep])
 
 
+def exact_command(model: MotionModel, period_steps: int, beta: float, v: np.ndarray,
+                  newton_steps: int = 3) -> np.ndarray:
+    """The c_p (N, 2) [speed units] whose command, from rest and without noise, ends one
+    period at each displacement ``v`` (N, 2) [alpha rad, d m], on the shorter arc (the
+    module docstring's samples, inverted; no limit applied: beyond the reach it
+    extrapolates).
+
+    The start is the constant-curvature arc (both wheels follow the same lag from rest):
+    heading change 2 alpha forward, 2 (alpha - pi) backward, each wheel's travel over
+    the travel of one speed unit in one period; then ``newton_steps`` Newton steps on the
+    end position through :meth:`MotionModel.rollout` (finite differences), which absorb
+    what the arc misses (the wheels' speed snap, an acceleration limit)."""
+    v = np.asarray(v, dtype=float).reshape(-1, 2)
+    alpha, d = v[:, 0], v[:, 1]
+    zero = np.zeros(2)
+    per_unit = float(model.rollout(zero, np.array([[model.unit_m_s] * 2]), period_steps).x[0])  # [m]
+    fwd = np.abs(alpha) <= math.pi / 2
+    sgn = np.where(fwd, 1.0, -1.0)
+    turn = 2.0 * np.where(fwd, alpha, np.angle(np.exp(1j * (alpha - math.pi))))  # heading change
+    half = 0.5 * turn
+    s_arc = d * np.where(np.abs(half) > 1e-9, half / np.where(half == 0, 1.0, np.sin(half)), 1.0)
+    cmd = np.stack([sgn * s_arc - 0.5 * model.axle_m * turn, sgn * s_arc + 0.5 * model.axle_m * turn], axis=1)
+    cmd /= per_unit  # [speed units]
+    tx, ty = d * np.cos(alpha), d * np.sin(alpha)
+    h = 1e-4  # [units] finite-difference step
+    for _ in range(newton_steps):
+        trial = np.concatenate([cmd, cmd + [h, 0.0], cmd + [0.0, h]]) * model.unit_m_s
+        r = model.rollout(zero, trial, period_steps)
+        n = len(cmd)
+        x0, y0 = r.x[:n], r.y[:n]
+        J = np.stack([np.stack([(r.x[n:2 * n] - x0) / h, (r.x[2 * n:] - x0) / h], axis=1),
+                      np.stack([(r.y[n:2 * n] - y0) / h, (r.y[2 * n:] - y0) / h], axis=1)], axis=1)
+        res = np.stack([tx - x0, ty - y0], axis=1)
+        ok = np.abs(np.linalg.det(J)) > 1e-12
+        step = np.zeros_like(cmd)
+        step[ok] = np.linalg.solve(J[ok], res[ok][:, :, None])[:, :, 0]
+        cmd = cmd + step
+    return cmd / beta
+
+
 def lstsq_M(u: np.ndarray, c_p: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
     """The M (2, 2) that minimises sum_j weights_j |c_p_j - M u_j|² (Eq. 1, no offset).
 
