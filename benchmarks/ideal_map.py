@@ -262,6 +262,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=None, help="keep the maps, tables and logs here (default: a temp dir)")
     ap.add_argument("--json", default=None, help="write the numbers to this file")
     a = ap.parse_args(argv)
+    for opt, v in (("--bandwidth", a.bandwidth), ("--command-step", a.command_step)):
+        if not v > 0:
+            ap.error(f"{opt}: {v} must be > 0")
     if a.compare_learned and a.snapshot is None:
         ap.error("--compare-learned needs --snapshot")
     if a.zero_below_m is not None and not a.zero_row:
@@ -317,5 +320,16 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def cli(argv: list[str] | None = None) -> int:
+    """main, with a bad config, snapshot or log as one line and exit code 2."""
+    from hybridnav.core.errors import UserError
+
+    try:
+        return main(argv)
+    except UserError as e:
+        print(f"ideal_map: error: {e}", file=sys.stderr)
+        return e.exit_code
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli())

@@ -224,6 +224,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--neurons", default=None, help="write the per-neuron table to this .csv")
     ap.add_argument("--json", default=None, help="write the region table to this file")
     a = ap.parse_args(argv)
+    for opt, v in (("--bandwidth", a.bandwidth), ("--command-step", a.command_step)):
+        if not v > 0:
+            ap.error(f"{opt}: {v} must be > 0")
     from hybridnav.experiments.config import load_experiment
 
     snap = Path(a.snapshot)
@@ -273,5 +276,16 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def cli(argv: list[str] | None = None) -> int:
+    """main, with a bad config, snapshot or log as one line and exit code 2."""
+    from hybridnav.core.errors import UserError
+
+    try:
+        return main(argv)
+    except UserError as e:
+        print(f"neuron_diagnostic: error: {e}", file=sys.stderr)
+        return e.exit_code
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli())
