@@ -1,4 +1,8 @@
-"""The Extended Kohonen Map for target reaching (paper §2.2-2.3, Eqs. 1-8). Pure numpy.
+"""The Extended Kohonen Map for target reaching (paper §2.2-2.3, Eqs. 1-8).
+
+The winner search, Eq. 5 and the update run as compiled kernels on the map's arrays
+(hybridnav/control/_ekm_kernels.py, numba); the numpy methods ``_winner_numpy``,
+``_control_numpy`` and ``_train_numpy`` are the reference they are held to, byte for byte.
 
 One lattice of ``rows × cols`` neurons. Neuron i has a sensory weight
 ``w_i = (alpha_i [rad], d_i [m])`` and an output weight:
@@ -30,10 +34,12 @@ from typing import Literal
 
 import numpy as np
 
+from hybridnav.control import _ekm_kernels as _K
 from hybridnav.core.config import from_dict, rng, to_dict
 from hybridnav.core.errors import DataError
 
 Method = Literal["indirect", "direct"]
+_NO_M, _NO_C = np.zeros((0, 2, 2)), np.zeros((0, 2))  # for the kernels: the method's other output
 
 
 @dataclass(frozen=True)
@@ -119,6 +125,17 @@ class EKM:
             idx = idx[np.argsort(self._lat_d2[k, idx], kind="stable")]
             self._nbr.append(idx)
             self._nbr_d2.append(self._lat_d2[k, idx])
+        # the same lists as padded rows, for the compiled kernels (hybridnav/control/_ekm_kernels.py)
+        self._nbr_len = np.array([len(i) for i in self._nbr], dtype=np.int64)
+        width = int(self._nbr_len.max())
+        self._nbr_idx = np.zeros((n, width), dtype=np.int64)
+        self._nbr_d2_pad = np.zeros((n, width))
+        for k in range(n):
+            self._nbr_idx[k, :self._nbr_len[k]] = self._nbr[k]
+            self._nbr_d2_pad[k, :self._nbr_len[k]] = self._nbr_d2[k]
+        self._win_of = None  # the config self._win was made of
+        # the kernels round Eqs. 1, 5, 8 as numpy's matmul does here; None: numpy's own code
+        self._mode = _K.MATMUL_MODE
 
     @property
     def w(self) -> np.ndarray:
@@ -131,6 +148,18 @@ class EKM:
     def w(self, value) -> None:
         self._wT = np.ascontiguousarray(np.asarray(value, dtype=float).T)
         self._wa, self._wd = self._wT  # views: alpha_i and d_i
+
+    @property
+    def _win(self) -> tuple:
+        """The winner rule's settings as the kernels take them (by_count, K, tolerance,
+        gamma_alpha, gamma_d), from the current config (which a caller may replace)."""
+        cfg = self.config
+        if self._win_of is not cfg:
+            self._win_args = (cfg.a_set == "count", int(cfg.a_set_k),
+                              float(cfg.alpha_tolerance_rad), float(cfg.gamma_alpha),
+                              float(cfg.gamma_d))
+            self._win_of = cfg
+        return self._win_args
 
     # ------------------------------------------------------------------ Eqs. 2-4
     def winner(self, alpha: float, d: float) -> int:
@@ -145,6 +174,15 @@ class EKM:
         writes them, |alpha - alpha_i| without wrapping: a target at 3.1 rad is far from a
         neuron at -3.1 rad, as the separate clusters at ±3 rad of Fig. 6 are.
         """
+        if self._mode is None:
+            return self._winner_numpy(alpha, d)
+        k = _K.winner(self._wa, self._wd, float(alpha), float(d), *self._win)
+        if k < 0:
+            raise ValueError(f"EKM winner: no neuron comparable with input ({alpha}, {d})")
+        return k
+
+    def _winner_numpy(self, alpha: float, d: float) -> int:
+        """``winner`` in numpy: the reference the compiled kernel is held to."""
         da = np.abs(self._wa - alpha)
         cfg = self.config
         if cfg.a_set == "count":
@@ -164,7 +202,21 @@ class EKM:
     # ------------------------------------------------------------------ Eq. 5
     def control(self, alpha: float, d: float) -> tuple[np.ndarray, int]:
         """Motor command c_p [speed units] for input u_p = (alpha, d), and the winner k."""
-        k = self.winner(alpha, d)
+        if self._mode is None:
+            return self._control_numpy(alpha, d)
+        if self.method == "direct":
+            k = self.winner(alpha, d)
+            return self.c[k].copy(), k
+        c0, c1, k = _K.control_indirect(self._wa, self._wd, self.M, float(alpha), float(d),
+                                        *self._win, self._scale[0], self._scale[1],
+                                        self.c_star, self._mode)
+        if k < 0:
+            raise ValueError(f"EKM winner: no neuron comparable with input ({alpha}, {d})")
+        return np.array([c0, c1]), k
+
+    def _control_numpy(self, alpha: float, d: float) -> tuple[np.ndarray, int]:
+        """``control`` in numpy (the reference)."""
+        k = self._winner_numpy(alpha, d)
         if self.method == "direct":
             return self.c[k].copy(), k
         Mk = self.M[k]
@@ -189,8 +241,26 @@ class EKM:
         Eq. 6: Δw_i = η G(k,i) (v − w_i); Eq. 8 (indirect): ΔM_i = η G(k,i) (c_p − M_i v) vᵀ;
         direct: Δc_i = η G(k,i) (c_p − c_i). Returns the winner k for v.
         """
+        if self._mode is None:
+            return self._train_numpy(v_alpha, v_d, c_p)
         eta, sigma = self.schedule()
-        k = self.winner(v_alpha, v_d)
+        cp0, cp1 = c_p  # (left, right) [speed units]
+        v_alpha, v_d = float(v_alpha), float(v_d)
+        k = _K.train(self._wa, self._wd, self.M if self.method == "indirect" else _NO_M,
+                     self.c if self.method == "direct" else _NO_C, self._nbr_idx,
+                     self._nbr_d2_pad, self._nbr_len, v_alpha, v_d, float(cp0), float(cp1),
+                     eta, -0.5 / (sigma * sigma), self.config.neighbourhood_cutoff,
+                     v_d >= self.config.learn_alpha_min_d_m, *self._win, self._scale[0],
+                     self._scale[1], self._mode)
+        if k < 0:
+            raise ValueError(f"EKM winner: no neuron comparable with input ({v_alpha}, {v_d})")
+        self.step += 1
+        return k
+
+    def _train_numpy(self, v_alpha: float, v_d: float, c_p: np.ndarray) -> int:
+        """``train`` in numpy (the reference)."""
+        eta, sigma = self.schedule()
+        k = self._winner_numpy(v_alpha, v_d)
         g = np.exp(self._nbr_d2[k] * (-0.5 / (sigma * sigma)))  # non-increasing
         m = int(np.count_nonzero(g >= self.config.neighbourhood_cutoff))  # g is sorted
         idx = self._nbr[k][:m]  # the neurons with G(k, i) >= neighbourhood_cutoff

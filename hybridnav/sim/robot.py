@@ -32,12 +32,14 @@ import pybullet as pb
 from hybridnav.core.kinematics import SPEED_SNAP_M_S, arc_step, quantize_command
 from hybridnav.core.robot import RobotConfig
 from hybridnav.core.world import WorldConfig
+from hybridnav.sim import _kernels as _K
 from hybridnav.sim.world import Arena, mover_state, yaw_quat
 
 CLEARANCE_HORIZON_M = 0.25  # how far one clearance query looks [m]
 CONTACT_MARGIN_M = 0.002  # keep this far from obstacles before trusting the shortcut [m]
 TOUCH_M = 1e-4  # a contact point closer than this is a touch [m]
 PHYSICS_BATCH = 8  # physics steps near obstacles between two clearance queries
+_NO_DRAWS = np.empty(0)  # for the kernel: no per-step noise draws
 
 
 class UniformBuffer:
@@ -47,6 +49,8 @@ class UniformBuffer:
     (``view`` None) or through a named elementwise transform given at construction, e.g.
     the noise factors 1 + a (2u - 1). A view is computed a block at a time; it holds the
     same doubles as transforming each draw in Python (the same operations, in order).
+    ``reserve(k)`` gives a compiled kernel the raw draws to transform itself (the same
+    operations again), and ``advance(k)`` hands them out.
     """
 
     def __init__(self, rng: np.random.Generator, block: int = 4096, views=None):
@@ -54,12 +58,14 @@ class UniformBuffer:
         self.block = block
         self._f = dict(views or {})
         self._buf: list[float] = []
+        self._raw = np.empty(0)  # the same draws as an array, for the kernels
         self._views: dict[str, list[float]] = dict.fromkeys(self._f, [])
         self._i = 0
 
     def _refill(self, k: int) -> None:
         new, i = self.rng.random(max(self.block, k)), self._i
         self._buf = self._buf[i:] + new.tolist()
+        self._raw = np.concatenate([self._raw[i:], new])
         self._views = {n: self._views[n][i:] + f(new).tolist() for n, f in self._f.items()}
         self._i = 0
 
@@ -79,6 +85,21 @@ class UniformBuffer:
         u = (self._buf if view is None else self._views[view])[self._i]
         self._i += 1
         return u
+
+    def reserve(self, k: int) -> tuple[np.ndarray, int]:
+        """(array, j): the next k raw draws are ``array[j:j + k]``, not yet handed out
+        (fetched as ``take(k)`` would, so the stream does not depend on who reads it)."""
+        if self._i + k > len(self._buf):
+            self._refill(k)
+        return self._raw, self._i
+
+    def advance(self, k: int) -> None:
+        """Hand out the k draws ``reserve(k)`` showed."""
+        self._i += k
+
+    def view(self, name: str) -> list[float]:
+        """The current block through transform ``name`` (index as ``reserve``'s j)."""
+        return self._views[name]
 
 
 class Simulation:
@@ -255,14 +276,18 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
-        """Advance n physics steps."""
+        """Advance n physics steps.
+
+        A stretch of free steps (``_free_steps``: no obstacle can be reached) runs as one
+        compiled kernel (:func:`hybridnav.sim._kernels.free_steps`); a step near obstacles
+        runs here, with PyBullet. Both do the same arithmetic, so where a step runs does
+        not change its result."""
         if self.robot.dynamics == "wheels":
             from hybridnav.sim.wheels import step_wheels
 
             step_wheels(self, n)
             return
         dt, gain, dv = self.dt, self._gain, self._dv
-        snap = SPEED_SNAP_M_S
         axle = self.robot.axle_length_m
         tl, tr = self._target
         nl, nr = self._noise
@@ -271,60 +296,67 @@ class Simulation:
         watch = self.watch
         wx, wy = watch if watch is not None else (0.0, 0.0)
         wmin = self.watch_min
-        noise = self.noise_factors(n)
+        # the 2n per-step noise factors (left, right, left, ...) are drawn now, as one take
+        if self._noise_per_step:
+            draws, j0 = self._u.reserve(2 * n)
+            noise = self._u.view("wheel_noise")
+            self._u.advance(2 * n)
+        else:
+            draws, j0, noise = _NO_DRAWS, -1, None
         free, phys, synced = self._free_steps, self._phys_steps, self._synced
-        sin, cos, hypot = math.sin, math.cos, math.hypot
-        s0 = c0 = None  # sin and cos of th, carried from the last arc (this loop's hot spot)
-        for i in range(n):
-            # motor model (the homeostatic level): the wheel-speed response, then noise
-            # (kinematics.speed_response, inlined: this loop runs 6.4 million times a trial)
+        i = 0
+        while i < n:
+            if free > 0:  # no obstacle within reach: the stretch in one kernel call
+                k = min(n - i, free)
+                x, y, th, vl, vr, nl, nr, wmin, moved = _K.free_steps(
+                    k, x, y, th, vl, vr, tl, tr, nl, nr, gain, dv, SPEED_SNAP_M_S, axle, dt,
+                    draws, j0 + 2 * i if j0 >= 0 else -1, self.robot.motion_noise,
+                    watch is not None, wx, wy, wmin)
+                if moved and synced:
+                    self._synced = synced = False
+                free -= k
+                self.steps += k
+                i += k
+                continue
+            # near obstacles: one step, PyBullet's. The motor model (the homeostatic level,
+            # kinematics.speed_response inlined), then the noise, as _kernels.free_steps
             if vl != tl:
                 st = gain * (tl - vl)
                 vl += dv if st > dv else (-dv if st < -dv else st)
-                if -snap < tl - vl < snap:
+                if -SPEED_SNAP_M_S < tl - vl < SPEED_SNAP_M_S:
                     vl = tl
             if vr != tr:
                 st = gain * (tr - vr)
                 vr += dv if st > dv else (-dv if st < -dv else st)
-                if -snap < tr - vr < snap:
+                if -SPEED_SNAP_M_S < tr - vr < SPEED_SNAP_M_S:
                     vr = tr
             if noise is not None:
-                nl, nr = noise[2 * i], noise[2 * i + 1]
+                nl, nr = noise[j0 + 2 * i], noise[j0 + 2 * i + 1]
             al, ar = vl * nl, vr * nr
             v = 0.5 * (al + ar)
             w = (ar - al) / axle
-            if free <= 0 and phys <= 0:
+            if phys <= 0:
                 self.x, self.y, self.theta = x, y, th
                 self._free_steps, self._phys_steps = free, phys
                 self._refresh_clearance()
                 free, phys, synced = self._free_steps, self._phys_steps, self._synced
-            if free > 0:
+            if free > 0:  # the clearance allows free steps from this one on
                 free -= 1
                 if v != 0.0 or w != 0.0:
                     if synced:
                         self._synced = synced = False
-                    if s0 is None:
-                        s0, c0 = sin(th), cos(th)
-                    if -1e-12 < w < 1e-12:  # as arc_step: round-off turns, no arc
-                        x += v * c0 * dt
-                        y += v * s0 * dt
-                    else:
-                        th2 = th + w * dt
-                        s2, c2 = sin(th2), cos(th2)
-                        rr = v / w
-                        x += rr * (s2 - s0)
-                        y -= rr * (c2 - c0)
-                        th, s0, c0 = th2, s2, c2
+                    x, y, th = arc_step(x, y, th, v, w, dt)
             else:
                 phys -= 1
                 self.t = self.steps * dt
                 x, y, th = self._physics_step(x, y, th, v, w)
-                synced, s0 = self._synced, None
+                synced = self._synced
             if watch is not None:
-                dw = hypot(x - wx, y - wy)
+                dw = math.hypot(x - wx, y - wy)
                 if dw < wmin:
                     wmin = dw
             self.steps += 1
+            i += 1
         self._free_steps, self._phys_steps = free, phys
         self.t = self.steps * dt
         self.watch_min = wmin

@@ -1,0 +1,199 @@
+"""Compiled kernels of the EKM (hybridnav/control/ekm.py): winner (Eqs. 2-4), control
+(Eq. 5) and the online update (Eqs. 6-8) on the map's arrays.
+
+Each kernel performs the floating-point operations of the numpy code in ``EKM`` (the
+``_*_numpy`` methods, kept as the reference) in the same order, so a map trained either way
+has the same bytes (tests/test_kernels.py). Two things make that hold:
+
+- ``exp`` and ``abs`` are libm's and exact, as numpy's are for float64 (checked there);
+- numpy's matmul of a 2 x 2 matrix and a 2-vector (Eqs. 1, 5 and 8) rounds as
+  ``fma(m0, u0, m1 * u1)`` on a CPU with FMA and ``m0 * u0 + m1 * u1`` on one without.
+  :func:`matmul_mode` finds out which, once, from numpy itself, and the kernels compute
+  the same; if numpy rounds in neither way, ``EKM`` keeps to its numpy code.
+
+Arrays: ``wa``, ``wd`` (n,): alpha_i [rad] and d_i [m]; ``M`` (n, 2, 2) or ``c`` (n, 2);
+the neighbour lists as padded rows ``nbr_idx`` (n, L) int64, ``nbr_d2`` (n, L) squared
+lattice distances, ``nbr_len`` (n,) int64.
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+import numpy as np
+
+from hybridnav.core._jit import fma, njit
+
+PLAIN, FMA_FIRST, FMA_SECOND = 0, 1, 2  # the roundings of a 2-term dot product (_dot2)
+
+
+def _fma_exact(a: float, b: float, c: float) -> float:
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+def matmul_mode(n_probes: int = 64) -> int | None:
+    """How numpy's matmul rounds ``M @ u`` for a 2 x 2 ``M`` and a 2-vector ``u``, and for
+    a stack (m, 2, 2) @ (2,): PLAIN, FMA_FIRST (``fma(m0, u0, m1 * u1)``) or FMA_SECOND
+    (``fma(m1, u1, m0 * u0)``); None if the two shapes differ or neither matches."""
+    rng = np.random.default_rng(20020715)
+    M = rng.normal(0.0, 5.0, size=(n_probes, 2, 2))
+    u = rng.normal(0.0, 1.0, size=(n_probes, 2))
+    single = np.array([M[i] @ u[i] for i in range(n_probes)])
+    stacked = np.stack([M @ u[i] for i in range(n_probes)], axis=1)  # (n, n_probes, 2)
+    candidates = {
+        PLAIN: lambda a, b, u0, u1: a * u0 + b * u1,
+        FMA_FIRST: lambda a, b, u0, u1: _fma_exact(a, u0, b * u1),
+        FMA_SECOND: lambda a, b, u0, u1: _fma_exact(b, u1, a * u0),
+    }
+    for mode, f in candidates.items():
+        ok = True
+        for i in range(n_probes):
+            u0, u1 = float(u[i, 0]), float(u[i, 1])
+            for r in range(2):
+                a, b = float(M[i, r, 0]), float(M[i, r, 1])
+                want = f(a, b, u0, u1)
+                if single[i, r] != want or stacked[i, i, r] != want:
+                    ok = False
+                    break
+            if not ok:
+                break
+        if ok:
+            return mode
+    return None
+
+
+@njit
+def _dot2(a, b, u0, u1, mode):
+    """a u0 + b u1, rounded as numpy's matmul rounds it (``mode``, see matmul_mode)."""
+    if mode == FMA_FIRST:
+        return fma(a, u0, b * u1)
+    if mode == FMA_SECOND:
+        return fma(b, u1, a * u0)
+    return a * u0 + b * u1
+
+
+@njit
+def winner(wa, wd, alpha, d, by_count, k, tol, gamma_alpha, gamma_d):
+    """The winning neuron for input (alpha, d) (Eqs. 2-4), as ``EKM._winner_numpy``: -1
+    when that raises (no neuron comparable, i.e. non-finite weights or input).
+
+    by_count: A(alpha) holds the k neurons nearest in angle and every neuron tied with the
+    k-th; else those within ``tol`` of the nearest angle."""
+    n = wa.shape[0]
+    if by_count:
+        if k > n:
+            k = n
+        # the k-th smallest |alpha - alpha_i| (np.partition's value): the k smallest kept
+        # sorted in `best`; a NaN compares false and is never kept, as partition sorts it last
+        best = np.empty(k)
+        m = 0
+        for i in range(n):
+            x = abs(wa[i] - alpha)
+            if x != x:
+                continue
+            if m < k:
+                j = m
+                m += 1
+            elif x < best[k - 1]:
+                j = k - 1
+            else:
+                continue
+            while j > 0 and best[j - 1] > x:
+                best[j] = best[j - 1]
+                j -= 1
+            best[j] = x
+        if m < k:
+            return -1
+        lim = best[k - 1]
+    else:
+        k0 = -1
+        lo = math.inf
+        for i in range(n):  # np.argmin: the first minimum, or the first NaN
+            x = abs(wa[i] - alpha)
+            if x != x:
+                k0 = i
+                lo = x
+                break
+            if x < lo or k0 < 0:
+                k0 = i
+                lo = x
+        lim = lo + tol
+        size = 0
+        for i in range(n):
+            if abs(wa[i] - alpha) <= lim:
+                size += 1
+        if size == 1:
+            return k0
+    kbest = -1
+    sbest = 0.0
+    for i in range(n):  # A(alpha) in index order, then np.argmin over it
+        da = abs(wa[i] - alpha)
+        if da <= lim:  # Eq. 4
+            dd = wd[i] - d
+            s = gamma_alpha * (da * da) + gamma_d * (dd * dd)  # Eq. 3
+            if s != s:
+                return i
+            if kbest < 0 or s < sbest:
+                kbest = i
+                sbest = s
+    return kbest
+
+
+@njit
+def control_indirect(wa, wd, M, alpha, d, by_count, k, tol, gamma_alpha, gamma_d,
+                     s_alpha, s_d, c_star, mode):
+    """(c_p left, c_p right, winner) of the indirect map (Eq. 5): M_k u, or M_k w_k when
+    M_k u is not realisable (|c| > c_star); winner -1 as in ``winner``."""
+    kw = winner(wa, wd, alpha, d, by_count, k, tol, gamma_alpha, gamma_d)
+    if kw < 0:
+        return 0.0, 0.0, kw
+    u0, u1 = alpha * s_alpha, d * s_d
+    c0 = _dot2(M[kw, 0, 0], M[kw, 0, 1], u0, u1, mode)
+    c1 = _dot2(M[kw, 1, 0], M[kw, 1, 1], u0, u1, mode)
+    if abs(c0) <= c_star and abs(c1) <= c_star:
+        return c0, c1, kw
+    u0, u1 = wa[kw] * s_alpha, wd[kw] * s_d  # Eq. 5 fallback: M_k w_k
+    return (_dot2(M[kw, 0, 0], M[kw, 0, 1], u0, u1, mode),
+            _dot2(M[kw, 1, 0], M[kw, 1, 1], u0, u1, mode), kw)
+
+
+@njit
+def train(wa, wd, M, c, nbr_idx, nbr_d2, nbr_len, v_alpha, v_d, cp0, cp1, eta, coef,
+          cutoff, learn_alpha, by_count, k, tol, gamma_alpha, gamma_d, s_alpha, s_d, mode):
+    """One online update (Eqs. 6-8) in place, as ``EKM._train_numpy``; returns the winner
+    for v (or -1 as in ``winner``, with nothing changed).
+
+    ``coef`` is -1 / (2 sigma²), so G(k, i) = exp(coef · |r_k - r_i|²); the neurons with
+    G >= cutoff (a prefix of k's neighbour list, which is sorted by distance) move by
+    eta G. ``M`` is used when it has rows (indirect), else ``c`` (direct)."""
+    kw = winner(wa, wd, v_alpha, v_d, by_count, k, tol, gamma_alpha, gamma_d)
+    if kw < 0:
+        return kw
+    L = nbr_len[kw]
+    m = 0
+    for j in range(L):  # np.count_nonzero(g >= cutoff) over the whole list
+        if math.exp(nbr_d2[kw, j] * coef) >= cutoff:
+            m += 1
+    vs0, vs1 = v_alpha * s_alpha, v_d * s_d
+    indirect = M.shape[0] > 0
+    for j in range(m):
+        i = nbr_idx[kw, j]
+        eg = eta * math.exp(nbr_d2[kw, j] * coef)
+        if learn_alpha:
+            wa[i] = wa[i] + eg * (v_alpha - wa[i])  # Eq. 6
+        wd[i] = wd[i] + eg * (v_d - wd[i])
+        if indirect:  # Eq. 8: M_i += eta G (c_p - M_i v) v^T
+            e0 = (cp0 - _dot2(M[i, 0, 0], M[i, 0, 1], vs0, vs1, mode)) * eg
+            e1 = (cp1 - _dot2(M[i, 1, 0], M[i, 1, 1], vs0, vs1, mode)) * eg
+            M[i, 0, 0] = M[i, 0, 0] + e0 * vs0
+            M[i, 0, 1] = M[i, 0, 1] + e0 * vs1
+            M[i, 1, 0] = M[i, 1, 0] + e1 * vs0
+            M[i, 1, 1] = M[i, 1, 1] + e1 * vs1
+        else:  # direct: c_i += eta G (c_p - c_i)
+            c[i, 0] = c[i, 0] + eg * (cp0 - c[i, 0])
+            c[i, 1] = c[i, 1] + eg * (cp1 - c[i, 1])
+    return kw
+
+
+MATMUL_MODE = matmul_mode()
