@@ -167,3 +167,45 @@ def test_ekm_kernel_non_finite_input_fails_as_numpy_does(a_set):
         ref._winner_numpy(math.nan, 0.05)
     with pytest.raises(ValueError):
         fast.winner(math.nan, 0.05)
+
+
+# ------------------------------------------------------------------ Simulation.advance_free
+
+
+@pytest.mark.parametrize("robot_file", ["khepera.yaml", "khepera_position_mode.yaml"])
+@pytest.mark.parametrize("noise", [0.1, 0.0])
+def test_advance_free_is_the_step_and_read_loop(robot_file, noise):
+    """advance_free(k, 8, tail) against k x (step(8), read_ir()), step(tail): the same
+    readings, poses, state and the same draws after (the next reading and step agree)."""
+    from hybridnav.core.robot import load_robot
+    from hybridnav.core.world import load_world
+    from hybridnav.sim import Simulation
+
+    robot = dataclasses.replace(load_robot(CONFIGS / "robots" / robot_file), motion_noise=noise)
+    world = load_world(CONFIGS / "worlds" / "free.yaml")
+    cmds = np.random.default_rng(4).integers(-20, 21, size=(40, 2)).tolist()
+    with Simulation(world, robot, np.random.default_rng(8)) as a, \
+            Simulation(world, robot, np.random.default_rng(8)) as b:
+        assert a.can_advance_free
+        for i, (left, right) in enumerate(cmds):
+            a.command(left, right)
+            b.command(left, right)
+            a.watch = b.watch = (0.1 * i, -0.05) if i % 3 else None
+            a.watch_min = b.watch_min = math.inf
+            a.read_ir()
+            b.read_ir()
+            k = 7 if i % 5 else 300  # a long stretch crosses the draw buffer's refill
+            tail = 8 * (i % 2)
+            readings, poses = a.advance_free(k, 8, tail)
+            for t in range(k):
+                b.step(8)
+                assert b.read_ir() == readings[t].tolist()
+                assert b.pose == tuple(poses[t].tolist())
+            b.step(tail)
+            if not tail:
+                a.step(8)
+                b.step(8)
+            for name in ("x", "y", "theta", "v_wheels", "wheel_speeds", "watch_min", "steps",
+                         "t", "ir_readings", "_synced", "_free_steps"):
+                assert getattr(a, name) == getattr(b, name), name
+        assert a.read_ir() == b.read_ir()

@@ -14,6 +14,8 @@ from __future__ import annotations
 import math
 import sys
 
+import numpy as np
+
 from hybridnav.core._jit import fma, njit
 
 _PY311 = sys.version_info < (3, 12)  # math.hypot's subnormal path changed in 3.12
@@ -124,3 +126,35 @@ def free_steps(n, x, y, th, vl, vr, tl, tr, nl, nr, gain, dv, snap, axle, dt,
             if dw < wmin:
                 wmin = dw
     return x, y, th, vl, vr, nl, nr, wmin, moved
+
+
+@njit
+def free_ticks(k, tail, per, x, y, th, vl, vr, tl, tr, nl, nr, par, draws, j, per_step,
+               watching, wx, wy, wmin, readings, poses):
+    """k times: ``per`` physics steps (``free_steps``), then the background IR readings
+    of a world without obstacles; then ``tail`` more steps. A reading is
+    floor(u · levels) (UniformBuffer's ``ir_background`` view), one draw per sensor. The
+    draws come from ``draws[j]`` on in the order Simulation.step and read_ir take them:
+    per tick the 2 per noise draws (``per_step``), then the readings.
+
+    ``par``: (gain, dv, snap, axle [m], dt [s], noise, levels), as for free_steps. Tick
+    i's readings go to ``readings[i]`` (one per column) and its pose to ``poses[i]``.
+    Returns free_steps' tuple after the last step, and the index of the next draw."""
+    gain, dv, snap, axle, dt, noise, levels = par[0], par[1], par[2], par[3], par[4], par[5], par[6]
+    n_ir = readings.shape[1]
+    moved = False
+    for i in range(k + 1):
+        n = per if i < k else tail
+        if n > 0:
+            x, y, th, vl, vr, nl, nr, wmin, m = free_steps(
+                n, x, y, th, vl, vr, tl, tr, nl, nr, gain, dv, snap, axle, dt, draws,
+                j if per_step else -1, noise, watching, wx, wy, wmin)
+            moved = moved or m
+            if per_step:
+                j += 2 * n
+        if i < k:
+            for s in range(n_ir):
+                readings[i, s] = np.floor(draws[j + s] * levels)
+            j += n_ir
+            poses[i, 0], poses[i, 1], poses[i, 2] = x, y, th
+    return x, y, th, vl, vr, nl, nr, wmin, moved, j

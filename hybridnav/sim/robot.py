@@ -47,49 +47,53 @@ class UniformBuffer:
 
     ``take(k, view)`` hands out the next k draws u (one stream, one position) as they are
     (``view`` None) or through a named elementwise transform given at construction, e.g.
-    the noise factors 1 + a (2u - 1). A view is computed a block at a time; it holds the
-    same doubles as transforming each draw in Python (the same operations, in order).
-    ``reserve(k)`` gives a compiled kernel the raw draws to transform itself (the same
-    operations again), and ``advance(k)`` hands them out.
+    the noise factors 1 + a (2u - 1). A view is computed a block at a time, when it is
+    first asked for; it holds the same doubles as transforming each draw in Python (the
+    same operations, in order). ``reserve(k)`` shows a compiled kernel the raw draws, which
+    it transforms itself (the same operations again), and ``advance(k)`` hands them out.
     """
 
     def __init__(self, rng: np.random.Generator, block: int = 4096, views=None):
         self.rng = rng
         self.block = block
         self._f = dict(views or {})
-        self._buf: list[float] = []
-        self._raw = np.empty(0)  # the same draws as an array, for the kernels
-        self._views: dict[str, list[float]] = dict.fromkeys(self._f, [])
+        self._raw = np.empty(0)  # the draws not yet handed out start at self._i
+        self._lists: dict[str | None, list[float]] = {}  # the block as floats, by view
         self._i = 0
 
     def _refill(self, k: int) -> None:
-        new, i = self.rng.random(max(self.block, k)), self._i
-        self._buf = self._buf[i:] + new.tolist()
-        self._raw = np.concatenate([self._raw[i:], new])
-        self._views = {n: self._views[n][i:] + f(new).tolist() for n, f in self._f.items()}
+        new = self.rng.random(max(self.block, k))
+        self._raw = np.concatenate([self._raw[self._i:], new])
+        self._lists = {}
         self._i = 0
+
+    def _list(self, view: str | None) -> list[float]:
+        out = self._lists.get(view)
+        if out is None:
+            out = self._lists[view] = (self._raw if view is None
+                                       else self._f[view](self._raw)).tolist()
+        return out
 
     def take(self, k: int, view: str | None = None) -> list[float]:
         """The next k draws as a list (through transform ``view``)."""
-        if self._i + k > len(self._buf):
+        if self._i + k > len(self._raw):
             self._refill(k)
-        src = self._buf if view is None else self._views[view]
-        out = src[self._i:self._i + k]
+        out = self._list(view)[self._i:self._i + k]
         self._i += k
         return out
 
     def next(self, view: str | None = None) -> float:
         """The next draw (through transform ``view``)."""
-        if self._i >= len(self._buf):
+        if self._i >= len(self._raw):
             self._refill(1)
-        u = (self._buf if view is None else self._views[view])[self._i]
+        u = self._list(view)[self._i]
         self._i += 1
         return u
 
     def reserve(self, k: int) -> tuple[np.ndarray, int]:
         """(array, j): the next k raw draws are ``array[j:j + k]``, not yet handed out
         (fetched as ``take(k)`` would, so the stream does not depend on who reads it)."""
-        if self._i + k > len(self._buf):
+        if self._i + k > len(self._raw):
             self._refill(k)
         return self._raw, self._i
 
@@ -98,8 +102,8 @@ class UniformBuffer:
         self._i += k
 
     def view(self, name: str) -> list[float]:
-        """The current block through transform ``name`` (index as ``reserve``'s j)."""
-        return self._views[name]
+        """The current block through transform ``name`` (indexed as ``reserve``'s j)."""
+        return self._list(name)
 
 
 class Simulation:
@@ -125,6 +129,7 @@ class Simulation:
         self.robot = robot
         self.rng = rng
         a, bg = robot.motion_noise, robot.ir.background_max + 1.0
+        self._ir_levels = bg  # a background reading is floor(u · this)
         self._u = UniformBuffer(rng, views={
             "wheel_noise": lambda u: 1.0 + a * (2.0 * u - 1.0),  # noise_factors
             "ir_background": lambda u: np.floor(u * bg),  # read_ir: float(int(u * bg)), u >= 0
@@ -167,6 +172,8 @@ class Simulation:
         self.v_wheels = [0.0, 0.0]  # wheel speeds before noise (the motor response) [m/s]
         self.wheel_speeds = (0.0, 0.0)  # actual wheel speeds [m/s]
         self._gain, self._dv = r.motor_gains()  # per physics step (speed_response)
+        self._kpar = np.array([self._gain, self._dv, SPEED_SNAP_M_S, r.axle_length_m, self.dt,
+                               r.motion_noise, self._ir_levels])  # for _kernels.free_ticks
         self._step_max = (
             (r.v_max_m_s * (1.0 + r.motion_noise) + self.arena.mover_speed_max) * self.dt
         )
@@ -365,6 +372,44 @@ class Simulation:
         self.x, self.y, self.theta = x, y, th
         if self.arena.has_obstacles:
             self._clear_lb = max(0.0, self._clear_lb - n * self._step_max)
+
+    @property
+    def can_advance_free(self) -> bool:
+        """Whether :meth:`advance_free` applies: the planar body in a world without
+        obstacles, where every physics step is free and every IR reading background."""
+        return self.robot.dynamics != "wheels" and not self.arena.has_obstacles
+
+    def advance_free(self, ticks: int, per: int, tail: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """``ticks`` times ``step(per)`` then ``read_ir()``, then ``step(tail)``, as one
+        kernel call (:func:`hybridnav.sim._kernels.free_ticks`), where ``can_advance_free``.
+
+        The same draws in the same order, the same state and readings as that loop.
+        Returns each tick's readings, shape (ticks, n_sensors), and the pose (x [m],
+        y [m], theta [rad]) at its reading, shape (ticks, 3)."""
+        if not self.can_advance_free:
+            raise RuntimeError("advance_free needs the planar body in a world without obstacles")
+        n_ir, per_step = len(self._ir), self._noise_per_step
+        need = ticks * n_ir + (2 * (ticks * per + tail) if per_step else 0)
+        draws, j0 = self._u.reserve(need)
+        readings, poses = np.empty((ticks, n_ir)), np.empty((ticks, 3))
+        watch = self.watch
+        wx, wy = watch if watch is not None else (0.0, 0.0)
+        (self.x, self.y, self.theta, vl, vr, nl, nr, self.watch_min, moved, j) = _K.free_ticks(
+            ticks, tail, per, self.x, self.y, self.theta, *self.v_wheels, *self._target,
+            *self._noise, self._kpar, draws, j0, per_step, watch is not None, wx, wy,
+            self.watch_min, readings, poses)
+        self._u.advance(need)
+        self.v_wheels = [vl, vr]
+        self.wheel_speeds = (vl * nl, vr * nr)
+        if moved:
+            self._synced = False
+        n = ticks * per + tail
+        self._free_steps -= n
+        self.steps += n
+        self.t = self.steps * self.dt
+        if ticks:
+            self.ir_readings = readings[-1].tolist()
+        return readings, poses
 
     def _sync(self) -> None:
         if not self._synced:
