@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 import foxglove
-from foxglove import channels as fc
 from foxglove import messages as fm
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
@@ -32,10 +31,12 @@ METADATA_NAME = "hybridnav"
 JSON_KEYS_KEY = "_json_keys"
 CONTROLLER_SCHEMA = "hybridnav.ControllerState"
 
-_TYPED = {"/tf": fc.FrameTransformChannel, "/robot/pose": fc.PoseInFrameChannel,
-          "/scene": fc.SceneUpdateChannel, "/sensors/ir": fc.LaserScanChannel, "/log": fc.LogChannel}
+# Typed topics: the SDK's message classes, encoded by the SDK (``encode``) and logged as its
+# typed channels would (the same schema and bytes, a third of the cost per message).
+_TYPED = {"/tf": fm.FrameTransform, "/robot/pose": fm.PoseInFrame, "/scene": fm.SceneUpdate,
+          "/sensors/ir": fm.LaserScan, "/log": fm.Log}
 #: The schema of each topic the recorder writes.
-TOPIC_SCHEMAS = {**{t: "foxglove." + c.__name__.removesuffix("Channel") for t, c in _TYPED.items()},
+TOPIC_SCHEMAS = {**{t: "foxglove." + c.__name__ for t, c in _TYPED.items()},
                  "/controller": CONTROLLER_SCHEMA}
 
 #: Foxglove ``LogLevel`` values by name.
@@ -143,6 +144,7 @@ class _ScanLayout:
                 steps = k
                 break
         self.nbins = steps + 1
+        self.pose = fm.Pose(position=fm.Vector3(), orientation=_quat(0.0))  # every scan's
         self.bins = [0 if steps == 0 else round((float(x) - self.start) / (span / steps))
                      for x in angles]
 
@@ -222,16 +224,17 @@ class Recorder:
         ch = self._channels.get(topic)  # empty while the recorder is not open
         if ch is None:
             self._require()
-            ch = self._channels[topic] = (
-                foxglove.Channel(topic, schema=controller_schema(), context=self._context)
-                if topic == "/controller" else _TYPED[topic](topic, context=self._context))
+            typed = topic != "/controller"  # the SDK's channel; its base logs (bytes, ns)
+            ch = self._channels[topic] = foxglove.Channel(
+                topic, schema=_TYPED[topic].get_schema() if typed else controller_schema(),
+                message_encoding="protobuf" if typed else None, context=self._context).base
         return ch
 
     def _log(self, topic: str, msg: Any, ns: int) -> None:
         """Log a typed message, after any training steps still held (file order = call order)."""
         if self._steps:
             self._write_steps()
-        self._channel(topic).log(msg, log_time=ns)
+        self._channel(topic).log(msg.encode(), ns)
 
     @staticmethod
     def _ns(t_s: float) -> int:
@@ -244,11 +247,12 @@ class Recorder:
         """``/tf`` (``foxglove.FrameTransform`` world -> robot) and ``/robot/pose``
         (``foxglove.PoseInFrame`` in ``world``) of a planar pose (m, m, rad)."""
         ns, (x, y, yaw) = self._ns(t_s), _finite_pose(x, y, yaw, t_s)
+        ts, v, q = _ts(ns), fm.Vector3(x=x, y=y), _quat(yaw)  # the messages copy them
         if tf:
-            self._log("/tf", _frame_transform(ns, x, y, yaw), ns)
+            self._log("/tf", _frame_transform(ns, x, y, yaw, ts, v, q), ns)
         if pose:
-            p = fm.Pose(position=fm.Vector3(x=x, y=y), orientation=_quat(yaw))
-            self._log("/robot/pose", fm.PoseInFrame(timestamp=_ts(ns), frame_id="world", pose=p), ns)
+            p = fm.Pose(position=v, orientation=q)
+            self._log("/robot/pose", fm.PoseInFrame(timestamp=ts, frame_id="world", pose=p), ns)
 
     frame_transform = partialmethod(frame_transform_and_pose, pose=False)  # /tf only
     pose = partialmethod(frame_transform_and_pose, tf=False)  # /robot/pose only
@@ -273,8 +277,7 @@ class Recorder:
             if _isfinite(v):
                 inten[b] = float(v)
         self._log("/sensors/ir", fm.LaserScan(
-            timestamp=_ts(ns), frame_id="robot",
-            pose=fm.Pose(position=fm.Vector3(), orientation=_quat(0.0)), start_angle=layout.start,
+            timestamp=_ts(ns), frame_id="robot", pose=layout.pose, start_angle=layout.start,
             end_angle=layout.end, ranges=rng, intensities=inten), ns)
 
     def scene(self, t_s: float, entities: Iterable[Mapping[str, Any]],
@@ -325,10 +328,10 @@ class Recorder:
 
     def _write_steps(self) -> None:
         steps, self._steps = self._steps, []
-        ctrl = self._channel("/controller").base.log
+        ctrl = self._channel("/controller").log
         for ns, pose, state in steps:
             if pose is not None:
-                self._channel("/tf").log(_frame_transform(ns, *pose), log_time=ns)
+                self._channel("/tf").log(_frame_transform(ns, *pose).encode(), ns)
             ctrl(_controller_json(ns, *state), ns)  # JSON already
             if self.live is not None:
                 self.live.tick(ns)
@@ -349,9 +352,9 @@ def _ts(ns: int) -> Any:
     return fm.Timestamp(*divmod(ns, _NS))
 
 
-def _frame_transform(ns: int, x: float, y: float, yaw: float) -> Any:
-    return fm.FrameTransform(timestamp=_ts(ns), parent_frame_id="world", child_frame_id="robot",
-                             translation=fm.Vector3(x=x, y=y), rotation=_quat(yaw))
+def _frame_transform(ns: int, x: float, y: float, yaw: float, ts=None, v=None, q=None) -> Any:
+    return fm.FrameTransform(timestamp=ts or _ts(ns), parent_frame_id="world", child_frame_id="robot",
+                             translation=v or fm.Vector3(x=x, y=y), rotation=q or _quat(yaw))
 
 
 def _quat(yaw: float) -> Any:
