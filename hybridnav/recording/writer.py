@@ -31,8 +31,7 @@ METADATA_NAME = "hybridnav"
 JSON_KEYS_KEY = "_json_keys"
 CONTROLLER_SCHEMA = "hybridnav.ControllerState"
 
-# Typed topics: the SDK's message classes, encoded by the SDK (``encode``) and logged as its
-# typed channels would (the same schema and bytes, a third of the cost per message).
+# Typed topics: SDK messages, encode()d and logged as its typed channels do (same bytes)
 _TYPED = {"/tf": fm.FrameTransform, "/robot/pose": fm.PoseInFrame, "/scene": fm.SceneUpdate,
           "/sensors/ir": fm.LaserScan, "/log": fm.Log}
 #: The schema of each topic the recorder writes.
@@ -224,10 +223,10 @@ class Recorder:
         ch = self._channels.get(topic)  # empty while the recorder is not open
         if ch is None:
             self._require()
-            typed = topic != "/controller"  # the SDK's channel; its base logs (bytes, ns)
-            ch = self._channels[topic] = foxglove.Channel(
-                topic, schema=_TYPED[topic].get_schema() if typed else controller_schema(),
-                message_encoding="protobuf" if typed else None, context=self._context).base
+            typed = _TYPED.get(topic)  # the SDK's channel; its base logs (bytes, ns)
+            ch = self._channels[topic] = foxglove.Channel(topic, context=self._context, **(
+                {"schema": typed.get_schema(), "message_encoding": "protobuf"} if typed
+                else {"schema": controller_schema()})).base
         return ch
 
     def _log(self, topic: str, msg: Any, ns: int) -> None:
@@ -251,8 +250,8 @@ class Recorder:
         if tf:
             self._log("/tf", _frame_transform(ns, x, y, yaw, ts, v, q), ns)
         if pose:
-            p = fm.Pose(position=v, orientation=q)
-            self._log("/robot/pose", fm.PoseInFrame(timestamp=ts, frame_id="world", pose=p), ns)
+            self._log("/robot/pose", fm.PoseInFrame(timestamp=ts, frame_id="world",
+                                                    pose=fm.Pose(position=v, orientation=q)), ns)
 
     frame_transform = partialmethod(frame_transform_and_pose, pose=False)  # /tf only
     pose = partialmethod(frame_transform_and_pose, tf=False)  # /robot/pose only
@@ -263,8 +262,7 @@ class Recorder:
         (placed by ``/tf``): ``ranges_m[i]`` (m) is what sensor ``i`` at bearing
         ``angles_rad[i]`` (robot frame, anticlockwise) measured, ``readings[i]`` its raw
         reading (intensity)."""
-        ns = self._ns(t_s)
-        n = len(angles_rad)
+        ns, n = self._ns(t_s), len(angles_rad)
         if len(ranges_m) != n or len(readings) != n:
             raise ValueError(f"laser_scan: {len(ranges_m)} ranges, {len(readings)} readings "
                              f"and {n} angles")
