@@ -413,6 +413,15 @@ class Architecture:
         # a logger may say it has no use for the avoidance ticks (8 calls per step saved)
         self._log_avoidance = (logger.log_avoidance if logger is not None
                                and getattr(logger, "logs_avoidance", True) else None)
+        # free stretches (_free_stretch): a world without obstacles, the avoidance module
+        # provably silent on its background readings, no noise drawn by a resend, and a
+        # logger (if it logs the ticks) that takes each tick's pose
+        self._silent_in_free_space = (
+            type(self.avoid).__call__ is Avoidance.__call__
+            and self.avoid.n_sensors == len(sim.robot.ir.positions_deg)
+            and self.avoid.silent_up_to(sim.robot.ir.background_max)
+            and (self._log_avoidance is None or getattr(logger, "takes_pose", False))
+            and getattr(sim, "can_advance_free", False) and not sim.command_draws_noise)
         self._hook_mission(mission, logger)
 
     def _hook_mission(self, mission, logger) -> None:
@@ -465,16 +474,58 @@ class Architecture:
             if limit is not None and now - start >= limit:
                 return "time_limit"
             # homeostatic control: the motor model, every physics step until the next tick
-            sim.step(max(1, self._next_tick(clock, None if limit is None else start + limit) - now))
+            end = None if limit is None else start + limit
+            if not self._free_stretch(clock, now, end, stop_when_done):
+                sim.step(max(1, self._next_tick(clock, end) - now))
 
     def _next_tick(self, clock: Clock, end: int | None) -> int:
         """The physics step at which anything happens next (a module, a door, the limit)."""
         nxt = min(clock.target_reaching, clock.avoidance)
-        for s in (self._door_events[0][0] if self._door_events else None, self._pending_plan,
-                  clock.planner, end):
+        for s in (self._next_world_event(clock), end):
             if s is not None:
                 nxt = min(nxt, s)
         return nxt
+
+    def _next_world_event(self, clock: Clock) -> int | None:
+        """The physics step of the next door event or replan, or None."""
+        nxt = None
+        for s in (self._door_events[0][0] if self._door_events else None, self._pending_plan,
+                  clock.planner):
+            if s is not None and (nxt is None or s < nxt):
+                nxt = s
+        return nxt
+
+    def _free_stretch(self, clock: Clock, now: int, end: int | None, stop_when_done: bool) -> bool:
+        """Run the avoidance ticks up to the next other event in one simulator call, where
+        each would only read the background and emit c_o = 0 again (a world without
+        obstacles, the Braitenberg module silent on background readings, c_o now 0, no
+        noise drawn by a resend), with the steps between them. A tick due with target
+        reaching or at the run's end is run too, as it comes first then; one due with a
+        door or a replan is not. The same draws, states and logs as ticking one by one
+        (``Simulation.advance_free``); False (and nothing done) where it does not apply."""
+        sim, per = self.sim, self.av_period
+        if not (self._silent_in_free_space and clock.avoidance == now + per
+                and not any(self.c_o) and not (stop_when_done and self.mission.done)):
+            return False
+        world = self._next_world_event(clock)
+        other = clock.target_reaching if end is None else min(clock.target_reaching, end)
+        if world is not None and world <= other:
+            other, last = world, world - 1  # the world ticks first: stop before it
+        else:
+            last = other
+        k = (last - now) // per  # the avoidance ticks at now + per, now + 2 per, ... <= last
+        if k < 1:
+            return False
+        readings, poses = sim.advance_free(k, per, other - (now + k * per))
+        n_log = min(k, max(0, 4096 - self.av_ticks))  # the ticks' bookkeeping (avoidance_tick)
+        self.av_ticks += k
+        self.av_tick_log += [(now + (i + 1) * per) * sim.dt for i in range(n_log)]  # sim.t then
+        if self._log_avoidance is not None:
+            for i in range(k):
+                self._log_avoidance((now + (i + 1) * per) * sim.dt, self, readings[i].tolist(),
+                                    tuple(poses[i].tolist()))
+        clock.avoidance += k * per
+        return True
 
     # ------------------------------------------------------------------ the world
     def world_tick(self, now: int) -> None:

@@ -56,6 +56,11 @@ class Avoidance:
     def n_sensors(self) -> int:
         return self.Z.shape[1]
 
+    def silent_up_to(self, reading: float) -> bool:
+        """Whether c_o is exactly 0 whenever no reading exceeds ``reading`` (it lies in the
+        dead-band), as for the background of a sensor that sees nothing."""
+        return reading <= self.threshold
+
     def inputs(self, readings) -> np.ndarray:
         """u_o: the readings with the dead-band removed, scaled to [0, 1]."""
         r = np.asarray(readings, dtype=float)

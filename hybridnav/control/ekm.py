@@ -111,6 +111,7 @@ class EKM:
             out = rng.normal(0.0, s, size=shape) if s > 0 else np.zeros(shape)
         self.M, self.c = (out, None) if method == "indirect" else (None, out)
         self._scale = np.array([1.0 / config.alpha_scale_rad, 1.0 / config.d_scale_m])
+        self._s_alpha, self._s_d = self._scale.tolist()  # the same, as floats (kernels)
         # Neighbours of each neuron within the widest Gaussian's cutoff radius: G(k, i) is
         # below neighbourhood_cutoff outside it for every sigma of the schedule, so the
         # update touches only these (the result is the same as over the whole lattice).
@@ -208,8 +209,8 @@ class EKM:
             k = self.winner(alpha, d)
             return self.c[k].copy(), k
         c0, c1, k = _K.control_indirect(self._wa, self._wd, self.M, float(alpha), float(d),
-                                        *self._win, self._scale[0], self._scale[1],
-                                        self.c_star, self._mode)
+                                        *self._win, self._s_alpha, self._s_d, self.c_star,
+                                        self._mode)
         if k < 0:
             raise ValueError(f"EKM winner: no neuron comparable with input ({alpha}, {d})")
         return np.array([c0, c1]), k
@@ -250,8 +251,8 @@ class EKM:
                      self.c if self.method == "direct" else _NO_C, self._nbr_idx,
                      self._nbr_d2_pad, self._nbr_len, v_alpha, v_d, float(cp0), float(cp1),
                      eta, -0.5 / (sigma * sigma), self.config.neighbourhood_cutoff,
-                     v_d >= self.config.learn_alpha_min_d_m, *self._win, self._scale[0],
-                     self._scale[1], self._mode)
+                     v_d >= self.config.learn_alpha_min_d_m, *self._win, self._s_alpha,
+                     self._s_d, self._mode)
         if k < 0:
             raise ValueError(f"EKM winner: no neuron comparable with input ({v_alpha}, {v_d})")
         self.step += 1

@@ -48,8 +48,12 @@ class MotorState:
         return a
 
     def _recompute(self) -> np.ndarray:
-        self.c = self.beta * self.c_p + (1.0 - self.beta) * self.c_o
-        return self.c.copy()
+        # Eq. 10 value by value in Python floats: the roundings of the array expression
+        # beta * c_p + (1 - beta) * c_o, at a third of its cost for two values
+        b = self.beta
+        c = [b * p + (1.0 - b) * o for p, o in zip(self.c_p.tolist(), self.c_o.tolist(), strict=True)]
+        self.c = np.array(c)
+        return np.array(c)
 
     def update_p(self, c_p) -> np.ndarray:
         """Target reaching emitted c_p: returns the new fused command."""

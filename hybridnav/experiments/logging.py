@@ -116,8 +116,7 @@ class RunLogger:
         self.rec.scene(t, ents, deletions=sorted(self._scene_ids - ids))
         self._scene_ids = ids
 
-    def _pose(self, t) -> None:
-        self.rec.frame_transform_and_pose(t, *self.sim.pose)
+    takes_pose = True  # log_avoidance takes the tick's pose (Architecture's free stretches)
 
     @property
     def logs_avoidance(self) -> bool:
@@ -132,12 +131,15 @@ class RunLogger:
                 self.rec.log(tc, "WARNING", f"contact with {name}", name="contact")
             self._contacts = sim.contacts
 
-    def log_avoidance(self, t, arch, readings) -> None:
+    def log_avoidance(self, t, arch, readings, pose=None) -> None:
+        """An avoidance tick at t [s]: its IR readings and the robot's pose (x, y, theta),
+        by default the simulator's now. ``pose`` is given when the tick was one of a
+        stretch the simulator ran in one call (``Simulation.advance_free``)."""
         sim = self.sim
         self._contacts_since()
         if not self.full:
             return
-        self._pose(t)
+        self.rec.frame_transform_and_pose(t, *(sim.pose if pose is None else pose))
         ir = sim.robot.ir
         ranges = [
             ir.range_m * (1.0 - (r / ir.max_reading) ** (1.0 / ir.response_exponent))

@@ -169,6 +169,7 @@ class Simulation:
         self._target = (0.0, 0.0)  # commanded wheel speeds [m/s]
         self._noise = (1.0, 1.0)  # the current noise factors
         self._noise_per_step = r.motion_noise > 0.0 and r.motion_noise_per == "physics_step"
+        self._draws_noise = r.motion_noise > 0.0 and not self._noise_per_step  # by command
         self.v_wheels = [0.0, 0.0]  # wheel speeds before noise (the motor response) [m/s]
         self.wheel_speeds = (0.0, 0.0)  # actual wheel speeds [m/s]
         self._gain, self._dv = r.motor_gains()  # per physics step (speed_response)
@@ -178,6 +179,7 @@ class Simulation:
             (r.v_max_m_s * (1.0 + r.motion_noise) + self.arena.mover_speed_max) * self.dt
         )
         self._free_steps = 0 if self.arena.has_obstacles else 1 << 62
+        self._free_world = r.dynamics != "wheels" and not self.arena.has_obstacles
         self._phys_steps = 0
         self._clear_lb = 0.0 if self.arena.has_obstacles else math.inf  # lower bound [m]
         self._synced = True
@@ -259,8 +261,7 @@ class Simulation:
         unit = self.robot.speed_unit_m_s
         self.cmd = (cl, cr)
         self._target = (cl * unit, cr * unit)
-        n = self.robot.motion_noise
-        if n > 0.0 and not self._noise_per_step:
+        if self._draws_noise:
             self._noise = (self._u.next("wheel_noise"), self._u.next("wheel_noise"))
         return self.cmd
 
@@ -268,7 +269,7 @@ class Simulation:
     def command_draws_noise(self) -> bool:
         """Whether ``command`` draws noise factors (noise held per command), so that
         sending the same command again is not a no-op."""
-        return self.robot.motion_noise > 0.0 and not self._noise_per_step
+        return self._draws_noise
 
     def noise_factors(self, n: int) -> list[float] | None:
         """2n per-step noise factors (left, right, left, ...) or None when held per command."""
@@ -377,7 +378,7 @@ class Simulation:
     def can_advance_free(self) -> bool:
         """Whether :meth:`advance_free` applies: the planar body in a world without
         obstacles, where every physics step is free and every IR reading background."""
-        return self.robot.dynamics != "wheels" and not self.arena.has_obstacles
+        return self._free_world
 
     def advance_free(self, ticks: int, per: int, tail: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """``ticks`` times ``step(per)`` then ``read_ir()``, then ``step(tail)``, as one
@@ -386,7 +387,7 @@ class Simulation:
         The same draws in the same order, the same state and readings as that loop.
         Returns each tick's readings, shape (ticks, n_sensors), and the pose (x [m],
         y [m], theta [rad]) at its reading, shape (ticks, 3)."""
-        if not self.can_advance_free:
+        if not self._free_world:
             raise RuntimeError("advance_free needs the planar body in a world without obstacles")
         n_ir, per_step = len(self._ir), self._noise_per_step
         need = ticks * n_ir + (2 * (ticks * per + tail) if per_step else 0)
@@ -394,10 +395,10 @@ class Simulation:
         readings, poses = np.empty((ticks, n_ir)), np.empty((ticks, 3))
         watch = self.watch
         wx, wy = watch if watch is not None else (0.0, 0.0)
+        (vl, vr), (tl, tr), (nl, nr) = self.v_wheels, self._target, self._noise
         (self.x, self.y, self.theta, vl, vr, nl, nr, self.watch_min, moved, j) = _K.free_ticks(
-            ticks, tail, per, self.x, self.y, self.theta, *self.v_wheels, *self._target,
-            *self._noise, self._kpar, draws, j0, per_step, watch is not None, wx, wy,
-            self.watch_min, readings, poses)
+            ticks, tail, per, self.x, self.y, self.theta, vl, vr, tl, tr, nl, nr, self._kpar,
+            draws, j0, per_step, watch is not None, wx, wy, self.watch_min, readings, poses)
         self._u.advance(need)
         self.v_wheels = [vl, vr]
         self.wheel_speeds = (vl * nl, vr * nr)
