@@ -31,6 +31,9 @@ def robot_loop(world, robot, steps: int, seed: int = 0) -> dict:
     rng = np.random.default_rng(seed)
     n_cmd = -(-steps // COMMAND_EVERY)
     cmds = rng.integers(-lim, lim + 1, size=(n_cmd, 2)).tolist()
+    with Simulation(world, robot, np.random.default_rng(seed)) as warm:  # outside the timing:
+        warm.command(1, 1)  # the compiled kernels' one-off load (hybridnav/sim/_kernels.py)
+        warm.step(IR_EVERY)
     with Simulation(world, robot, np.random.default_rng(seed + 1)) as sim:
         t0 = time.perf_counter()
         done, reads = 0, 0
