@@ -34,12 +34,23 @@ from typing import Literal
 
 import numpy as np
 
-from hybridnav.control import _ekm_kernels as _K
 from hybridnav.core.config import from_dict, rng, to_dict
 from hybridnav.core.errors import DataError
 
 Method = Literal["indirect", "direct"]
 _NO_M, _NO_C = np.zeros((0, 2, 2)), np.zeros((0, 2))  # for the kernels: the method's other output
+_K = None  # hybridnav.control._ekm_kernels once a map first computes (see _kernels)
+
+
+def _kernels():
+    """The compiled kernels, imported when a map first computes: loading numba costs a
+    process about a second, which one that only reads snapshots (a figure) never pays."""
+    global _K
+    if _K is None:
+        from hybridnav.control import _ekm_kernels
+
+        _K = _ekm_kernels
+    return _K
 
 
 @dataclass(frozen=True)
@@ -135,8 +146,6 @@ class EKM:
             self._nbr_idx[k, :self._nbr_len[k]] = self._nbr[k]
             self._nbr_d2_pad[k, :self._nbr_len[k]] = self._nbr_d2[k]
         self._win_of = None  # the config self._win was made of
-        # the kernels round Eqs. 1, 5, 8 as numpy's matmul does here; None: numpy's own code
-        self._mode = _K.MATMUL_MODE
 
     @property
     def w(self) -> np.ndarray:
@@ -175,9 +184,10 @@ class EKM:
         writes them, |alpha - alpha_i| without wrapping: a target at 3.1 rad is far from a
         neuron at -3.1 rad, as the separate clusters at ±3 rad of Fig. 6 are.
         """
-        if self._mode is None:
+        K = _K or _kernels()
+        if K.MATMUL_MODE is None:  # numpy's matmul rounds in a way the kernels do not know
             return self._winner_numpy(alpha, d)
-        k = _K.winner(self._wa, self._wd, float(alpha), float(d), *self._win)
+        k = K.winner(self._wa, self._wd, float(alpha), float(d), *self._win)
         if k < 0:
             raise ValueError(f"EKM winner: no neuron comparable with input ({alpha}, {d})")
         return k
@@ -203,14 +213,15 @@ class EKM:
     # ------------------------------------------------------------------ Eq. 5
     def control(self, alpha: float, d: float) -> tuple[np.ndarray, int]:
         """Motor command c_p [speed units] for input u_p = (alpha, d), and the winner k."""
-        if self._mode is None:
+        K = _K or _kernels()
+        if K.MATMUL_MODE is None:
             return self._control_numpy(alpha, d)
         if self.method == "direct":
             k = self.winner(alpha, d)
             return self.c[k].copy(), k
-        c0, c1, k = _K.control_indirect(self._wa, self._wd, self.M, float(alpha), float(d),
+        c0, c1, k = K.control_indirect(self._wa, self._wd, self.M, float(alpha), float(d),
                                         *self._win, self._s_alpha, self._s_d, self.c_star,
-                                        self._mode)
+                                        K.MATMUL_MODE)
         if k < 0:
             raise ValueError(f"EKM winner: no neuron comparable with input ({alpha}, {d})")
         return np.array([c0, c1]), k
@@ -242,17 +253,18 @@ class EKM:
         Eq. 6: Δw_i = η G(k,i) (v − w_i); Eq. 8 (indirect): ΔM_i = η G(k,i) (c_p − M_i v) vᵀ;
         direct: Δc_i = η G(k,i) (c_p − c_i). Returns the winner k for v.
         """
-        if self._mode is None:
+        K = _K or _kernels()
+        if K.MATMUL_MODE is None:
             return self._train_numpy(v_alpha, v_d, c_p)
         eta, sigma = self.schedule()
         cp0, cp1 = c_p  # (left, right) [speed units]
         v_alpha, v_d = float(v_alpha), float(v_d)
-        k = _K.train(self._wa, self._wd, self.M if self.method == "indirect" else _NO_M,
+        k = K.train(self._wa, self._wd, self.M if self.method == "indirect" else _NO_M,
                      self.c if self.method == "direct" else _NO_C, self._nbr_idx,
                      self._nbr_d2_pad, self._nbr_len, v_alpha, v_d, float(cp0), float(cp1),
                      eta, -0.5 / (sigma * sigma), self.config.neighbourhood_cutoff,
                      v_d >= self.config.learn_alpha_min_d_m, *self._win, self._s_alpha,
-                     self._s_d, self._mode)
+                     self._s_d, K.MATMUL_MODE)
         if k < 0:
             raise ValueError(f"EKM winner: no neuron comparable with input ({v_alpha}, {v_d})")
         self.step += 1
