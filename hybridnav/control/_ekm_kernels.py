@@ -11,7 +11,8 @@ has the same bytes (tests/test_kernels.py). Two things make that hold:
   :func:`matmul_mode` finds out which, once, from numpy itself, and the kernels compute
   the same; if numpy rounds in neither way, ``EKM`` keeps to its numpy code.
 
-Arrays: ``wa``, ``wd`` (n,): alpha_i [rad] and d_i [m]; ``M`` (n, 2, 2) or ``c`` (n, 2);
+Arrays: ``wa``, ``wd`` (n,): alpha_i [rad] and d_i [m] (``wT`` (2, n): both); ``M``
+(n, 2, 2) or ``c`` (n, 2);
 the neighbour lists as padded rows ``nbr_idx`` (n, L) int64, ``nbr_d2`` (n, L) squared
 lattice distances, ``nbr_len`` (n,) int64.
 """
@@ -140,12 +141,25 @@ def winner(wa, wd, alpha, d, by_count, k, tol, gamma_alpha, gamma_d):
     return kbest
 
 
+# par, the map's settings as one array (fewer arguments: each costs a call ~0.1 us):
+# (by_count, K, tolerance [rad], gamma_alpha, gamma_d, s_alpha, s_d, c_star, cutoff, mode)
+BY_COUNT, K, TOL, GAMMA_ALPHA, GAMMA_D, S_ALPHA, S_D, C_STAR, CUTOFF, MODE = range(10)
+
+
 @njit
-def control_indirect(wa, wd, M, alpha, d, by_count, k, tol, gamma_alpha, gamma_d,
-                     s_alpha, s_d, c_star, mode):
+def winner_par(wT, par, alpha, d):
+    """``winner`` of the map ``wT`` = (alpha_i; d_i), shape (2, n), with settings ``par``."""
+    return winner(wT[0], wT[1], alpha, d, par[BY_COUNT] != 0.0, int(par[K]), par[TOL],
+                  par[GAMMA_ALPHA], par[GAMMA_D])
+
+
+@njit
+def control_indirect(wT, M, par, alpha, d):
     """(c_p left, c_p right, winner) of the indirect map (Eq. 5): M_k u, or M_k w_k when
     M_k u is not realisable (|c| > c_star); winner -1 as in ``winner``."""
-    kw = winner(wa, wd, alpha, d, by_count, k, tol, gamma_alpha, gamma_d)
+    wa, wd = wT[0], wT[1]
+    s_alpha, s_d, c_star, mode = par[S_ALPHA], par[S_D], par[C_STAR], int(par[MODE])
+    kw = winner_par(wT, par, alpha, d)
     if kw < 0:
         return 0.0, 0.0, kw
     u0, u1 = alpha * s_alpha, d * s_d
@@ -159,15 +173,17 @@ def control_indirect(wa, wd, M, alpha, d, by_count, k, tol, gamma_alpha, gamma_d
 
 
 @njit
-def train(wa, wd, M, c, nbr_idx, nbr_d2, nbr_len, v_alpha, v_d, cp0, cp1, eta, coef,
-          cutoff, learn_alpha, by_count, k, tol, gamma_alpha, gamma_d, s_alpha, s_d, mode):
+def train(wT, M, c, nbr_idx, nbr_d2, nbr_len, par, v_alpha, v_d, cp0, cp1, eta, coef,
+          learn_alpha):
     """One online update (Eqs. 6-8) in place, as ``EKM._train_numpy``; returns the winner
     for v (or -1 as in ``winner``, with nothing changed).
 
     ``coef`` is -1 / (2 sigma²), so G(k, i) = exp(coef · |r_k - r_i|²); the neurons with
     G >= cutoff (a prefix of k's neighbour list, which is sorted by distance) move by
     eta G. ``M`` is used when it has rows (indirect), else ``c`` (direct)."""
-    kw = winner(wa, wd, v_alpha, v_d, by_count, k, tol, gamma_alpha, gamma_d)
+    wa, wd = wT[0], wT[1]
+    cutoff, s_alpha, s_d, mode = par[CUTOFF], par[S_ALPHA], par[S_D], int(par[MODE])
+    kw = winner_par(wT, par, v_alpha, v_d)
     if kw < 0:
         return kw
     L = nbr_len[kw]

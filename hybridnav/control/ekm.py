@@ -145,7 +145,7 @@ class EKM:
         for k in range(n):
             self._nbr_idx[k, :self._nbr_len[k]] = self._nbr[k]
             self._nbr_d2_pad[k, :self._nbr_len[k]] = self._nbr_d2[k]
-        self._win_of = None  # the config self._win was made of
+        self._par_of = None  # the (config, c_star) that _par was made of
 
     @property
     def w(self) -> np.ndarray:
@@ -159,17 +159,17 @@ class EKM:
         self._wT = np.ascontiguousarray(np.asarray(value, dtype=float).T)
         self._wa, self._wd = self._wT  # views: alpha_i and d_i
 
-    @property
-    def _win(self) -> tuple:
-        """The winner rule's settings as the kernels take them (by_count, K, tolerance,
-        gamma_alpha, gamma_d), from the current config (which a caller may replace)."""
+    def _par(self, K) -> np.ndarray:
+        """The settings as the kernels take them (``_ekm_kernels.BY_COUNT`` ... ``MODE``),
+        from the current config (which a caller may replace) and c_star."""
         cfg = self.config
-        if self._win_of is not cfg:
-            self._win_args = (cfg.a_set == "count", int(cfg.a_set_k),
-                              float(cfg.alpha_tolerance_rad), float(cfg.gamma_alpha),
-                              float(cfg.gamma_d))
-            self._win_of = cfg
-        return self._win_args
+        if self._par_of != (cfg, self.c_star):
+            self._par_arr = np.array([cfg.a_set == "count", cfg.a_set_k, cfg.alpha_tolerance_rad,
+                                      cfg.gamma_alpha, cfg.gamma_d, self._s_alpha, self._s_d,
+                                      self.c_star, cfg.neighbourhood_cutoff, K.MATMUL_MODE],
+                                     dtype=float)
+            self._par_of = (cfg, self.c_star)
+        return self._par_arr
 
     # ------------------------------------------------------------------ Eqs. 2-4
     def winner(self, alpha: float, d: float) -> int:
@@ -187,7 +187,7 @@ class EKM:
         K = _K or _kernels()
         if K.MATMUL_MODE is None:  # numpy's matmul rounds in a way the kernels do not know
             return self._winner_numpy(alpha, d)
-        k = K.winner(self._wa, self._wd, float(alpha), float(d), *self._win)
+        k = K.winner_par(self._wT, self._par(K), float(alpha), float(d))
         if k < 0:
             raise ValueError(f"EKM winner: no neuron comparable with input ({alpha}, {d})")
         return k
@@ -219,9 +219,7 @@ class EKM:
         if self.method == "direct":
             k = self.winner(alpha, d)
             return self.c[k].copy(), k
-        c0, c1, k = K.control_indirect(self._wa, self._wd, self.M, float(alpha), float(d),
-                                        *self._win, self._s_alpha, self._s_d, self.c_star,
-                                        K.MATMUL_MODE)
+        c0, c1, k = K.control_indirect(self._wT, self.M, self._par(K), float(alpha), float(d))
         if k < 0:
             raise ValueError(f"EKM winner: no neuron comparable with input ({alpha}, {d})")
         return np.array([c0, c1]), k
@@ -259,12 +257,10 @@ class EKM:
         eta, sigma = self.schedule()
         cp0, cp1 = c_p  # (left, right) [speed units]
         v_alpha, v_d = float(v_alpha), float(v_d)
-        k = K.train(self._wa, self._wd, self.M if self.method == "indirect" else _NO_M,
-                     self.c if self.method == "direct" else _NO_C, self._nbr_idx,
-                     self._nbr_d2_pad, self._nbr_len, v_alpha, v_d, float(cp0), float(cp1),
-                     eta, -0.5 / (sigma * sigma), self.config.neighbourhood_cutoff,
-                     v_d >= self.config.learn_alpha_min_d_m, *self._win, self._s_alpha,
-                     self._s_d, K.MATMUL_MODE)
+        k = K.train(self._wT, self.M if self.method == "indirect" else _NO_M,
+                    self.c if self.method == "direct" else _NO_C, self._nbr_idx, self._nbr_d2_pad,
+                    self._nbr_len, self._par(K), v_alpha, v_d, float(cp0), float(cp1), eta,
+                    -0.5 / (sigma * sigma), v_d >= self.config.learn_alpha_min_d_m)
         if k < 0:
             raise ValueError(f"EKM winner: no neuron comparable with input ({v_alpha}, {v_d})")
         self.step += 1
