@@ -196,8 +196,13 @@ def _list(a):
     return a.tolist() if isinstance(a, np.ndarray) else a
 
 
+_PROVENANCE: dict[str, str] = {}  # this process's code and versions (two git calls, once)
+
+
 def _metadata(cfg, **extra) -> dict:
-    return {"config": cfg.as_dict(), **{k: v for k, v in extra.items()}, **provenance()}
+    if not _PROVENANCE:  # an evaluation job writes 11 logs: one look is enough
+        _PROVENANCE.update(provenance())
+    return {"config": cfg.as_dict(), **{k: v for k, v in extra.items()}, **_PROVENANCE}
 
 
 def training_logger_factory(path, cfg, method, seed, live=None):
