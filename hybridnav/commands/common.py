@@ -44,6 +44,17 @@ def live_server(args, logging: bool = True):
         yield live
 
 
+def freeze_start_up() -> None:
+    """Take every object made so far (the imports: numpy, pandas, numba, PyBullet; the
+    config, the map) out of the garbage collector's sight, before a run that allocates
+    many short-lived objects: otherwise its collections walk them again and again (in a
+    logged training trial, 40 % of the time). Called by the run commands just before
+    their run; it frees nothing and changes no result."""
+    import gc
+
+    gc.freeze()
+
+
 def load_config(args):
     from hybridnav.experiments.config import load_experiment
 

@@ -6,6 +6,7 @@ from hybridnav.commands.common import (
     add_config,
     add_live,
     existing_file,
+    freeze_start_up,
     live_server,
     load_config,
     load_controller,
@@ -109,6 +110,7 @@ def _test(args, cfg, ekm, header, avoidance, source, step_text) -> None:
             mcap = (args.mcap or args.out[: -len(".parquet")] + ".mcap").replace("{step}", step_text)
             Path(mcap).parent.mkdir(parents=True, exist_ok=True)
             factory = evaluation_logger_factory(mcap, cfg, header, source, live=live)
+        freeze_start_up()
         df = protocols.evaluate(cfg, ekm, test, seed=seed, logger_factory=factory,
                                 avoidance=avoidance)
     df.insert(0, "method", header["method"])

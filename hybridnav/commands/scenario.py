@@ -6,6 +6,7 @@ from hybridnav.commands.common import (
     add_config,
     add_live,
     existing_file,
+    freeze_start_up,
     live_server,
     load_config,
     load_controller,
@@ -91,6 +92,7 @@ def run(args) -> int:
         def show(i, s):
             print(f"  variant {i}: {one_line(s)}")
 
+        freeze_start_up()
         res = S.run_variants(cfg, label if name != "custom" else "custom", ekm, args.variants,
                              seed=args.seed, out_dir=args.out, world=world, progress=show,
                              avoidance=avoidance)
@@ -106,6 +108,7 @@ def run(args) -> int:
             Path(args.out).mkdir(parents=True, exist_ok=True)
             factory = scenario_logger_factory(Path(args.out) / "run.mcap", cfg, world, label,
                                               args.seed, live=live)
+        freeze_start_up()
         s = S.run_scenario(cfg, world, ekm, seed=args.seed, out_dir=args.out, name=label,
                            logger_factory=factory, avoidance=avoidance)
     print(f"{one_line(s)} -> {args.out}")

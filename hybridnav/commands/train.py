@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-from hybridnav.commands.common import add_config, add_live, live_server, load_config
+from hybridnav.commands.common import (
+    add_config,
+    add_live,
+    freeze_start_up,
+    live_server,
+    load_config,
+)
 
 HELP = "train a direct or indirect EKM online in the free world; snapshots every N steps"
 
@@ -44,6 +50,7 @@ def run(args) -> int:
 
             mcap = args.mcap or str(Path(args.out) / "train.mcap")
             factory = training_logger_factory(mcap, cfg, args.method, args.seed, live=live)
+        freeze_start_up()
         paths = protocols.train(cfg, args.method, args.seed, args.out, logger_factory=factory)
     print(f"wrote {len(paths)} snapshots to {args.out}")
     return 0
