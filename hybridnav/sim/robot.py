@@ -32,12 +32,14 @@ import pybullet as pb
 from hybridnav.core.kinematics import SPEED_SNAP_M_S, arc_step, quantize_command
 from hybridnav.core.robot import RobotConfig
 from hybridnav.core.world import WorldConfig
+from hybridnav.sim import _kernels as _K
 from hybridnav.sim.world import Arena, mover_state, yaw_quat
 
 CLEARANCE_HORIZON_M = 0.25  # how far one clearance query looks [m]
 CONTACT_MARGIN_M = 0.002  # keep this far from obstacles before trusting the shortcut [m]
 TOUCH_M = 1e-4  # a contact point closer than this is a touch [m]
 PHYSICS_BATCH = 8  # physics steps near obstacles between two clearance queries
+_NO_DRAWS = np.empty(0)  # for the kernel: no per-step noise draws
 
 
 class UniformBuffer:
@@ -45,40 +47,63 @@ class UniformBuffer:
 
     ``take(k, view)`` hands out the next k draws u (one stream, one position) as they are
     (``view`` None) or through a named elementwise transform given at construction, e.g.
-    the noise factors 1 + a (2u - 1). A view is computed a block at a time; it holds the
-    same doubles as transforming each draw in Python (the same operations, in order).
+    the noise factors 1 + a (2u - 1). A view is computed a block at a time, when it is
+    first asked for; it holds the same doubles as transforming each draw in Python (the
+    same operations, in order). ``reserve(k)`` shows a compiled kernel the raw draws, which
+    it transforms itself (the same operations again), and ``advance(k)`` hands them out.
     """
 
     def __init__(self, rng: np.random.Generator, block: int = 4096, views=None):
         self.rng = rng
         self.block = block
         self._f = dict(views or {})
-        self._buf: list[float] = []
-        self._views: dict[str, list[float]] = dict.fromkeys(self._f, [])
+        self._raw = np.empty(0)  # the draws not yet handed out start at self._i
+        self._lists: dict[str | None, list[float]] = {}  # the block as floats, by view
         self._i = 0
 
     def _refill(self, k: int) -> None:
-        new, i = self.rng.random(max(self.block, k)), self._i
-        self._buf = self._buf[i:] + new.tolist()
-        self._views = {n: self._views[n][i:] + f(new).tolist() for n, f in self._f.items()}
+        new = self.rng.random(max(self.block, k))
+        self._raw = np.concatenate([self._raw[self._i:], new])
+        self._lists = {}
         self._i = 0
+
+    def _list(self, view: str | None) -> list[float]:
+        out = self._lists.get(view)
+        if out is None:
+            out = self._lists[view] = (self._raw if view is None
+                                       else self._f[view](self._raw)).tolist()
+        return out
 
     def take(self, k: int, view: str | None = None) -> list[float]:
         """The next k draws as a list (through transform ``view``)."""
-        if self._i + k > len(self._buf):
+        if self._i + k > len(self._raw):
             self._refill(k)
-        src = self._buf if view is None else self._views[view]
-        out = src[self._i:self._i + k]
+        out = self._list(view)[self._i:self._i + k]
         self._i += k
         return out
 
     def next(self, view: str | None = None) -> float:
         """The next draw (through transform ``view``)."""
-        if self._i >= len(self._buf):
+        if self._i >= len(self._raw):
             self._refill(1)
-        u = (self._buf if view is None else self._views[view])[self._i]
+        u = self._list(view)[self._i]
         self._i += 1
         return u
+
+    def reserve(self, k: int) -> tuple[np.ndarray, int]:
+        """(array, j): the next k raw draws are ``array[j:j + k]``, not yet handed out
+        (fetched as ``take(k)`` would, so the stream does not depend on who reads it)."""
+        if self._i + k > len(self._raw):
+            self._refill(k)
+        return self._raw, self._i
+
+    def advance(self, k: int) -> None:
+        """Hand out the k draws ``reserve(k)`` showed."""
+        self._i += k
+
+    def view(self, name: str) -> list[float]:
+        """The current block through transform ``name`` (indexed as ``reserve``'s j)."""
+        return self._list(name)
 
 
 class Simulation:
@@ -104,6 +129,7 @@ class Simulation:
         self.robot = robot
         self.rng = rng
         a, bg = robot.motion_noise, robot.ir.background_max + 1.0
+        self._ir_levels = bg  # a background reading is floor(u · this)
         self._u = UniformBuffer(rng, views={
             "wheel_noise": lambda u: 1.0 + a * (2.0 * u - 1.0),  # noise_factors
             "ir_background": lambda u: np.floor(u * bg),  # read_ir: float(int(u * bg)), u >= 0
@@ -143,13 +169,17 @@ class Simulation:
         self._target = (0.0, 0.0)  # commanded wheel speeds [m/s]
         self._noise = (1.0, 1.0)  # the current noise factors
         self._noise_per_step = r.motion_noise > 0.0 and r.motion_noise_per == "physics_step"
+        self._draws_noise = r.motion_noise > 0.0 and not self._noise_per_step  # by command
         self.v_wheels = [0.0, 0.0]  # wheel speeds before noise (the motor response) [m/s]
         self.wheel_speeds = (0.0, 0.0)  # actual wheel speeds [m/s]
         self._gain, self._dv = r.motor_gains()  # per physics step (speed_response)
+        self._kpar = np.array([self._gain, self._dv, SPEED_SNAP_M_S, r.axle_length_m, self.dt,
+                               r.motion_noise, self._ir_levels])  # for _kernels.free_ticks
         self._step_max = (
             (r.v_max_m_s * (1.0 + r.motion_noise) + self.arena.mover_speed_max) * self.dt
         )
         self._free_steps = 0 if self.arena.has_obstacles else 1 << 62
+        self._free_world = r.dynamics != "wheels" and not self.arena.has_obstacles
         self._phys_steps = 0
         self._clear_lb = 0.0 if self.arena.has_obstacles else math.inf  # lower bound [m]
         self._synced = True
@@ -231,8 +261,7 @@ class Simulation:
         unit = self.robot.speed_unit_m_s
         self.cmd = (cl, cr)
         self._target = (cl * unit, cr * unit)
-        n = self.robot.motion_noise
-        if n > 0.0 and not self._noise_per_step:
+        if self._draws_noise:
             self._noise = (self._u.next("wheel_noise"), self._u.next("wheel_noise"))
         return self.cmd
 
@@ -240,7 +269,7 @@ class Simulation:
     def command_draws_noise(self) -> bool:
         """Whether ``command`` draws noise factors (noise held per command), so that
         sending the same command again is not a no-op."""
-        return self.robot.motion_noise > 0.0 and not self._noise_per_step
+        return self._draws_noise
 
     def noise_factors(self, n: int) -> list[float] | None:
         """2n per-step noise factors (left, right, left, ...) or None when held per command."""
@@ -255,14 +284,18 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
-        """Advance n physics steps."""
+        """Advance n physics steps.
+
+        A stretch of free steps (``_free_steps``: no obstacle can be reached) runs as one
+        compiled kernel (:func:`hybridnav.sim._kernels.free_steps`); a step near obstacles
+        runs here, with PyBullet. Both do the same arithmetic, so where a step runs does
+        not change its result."""
         if self.robot.dynamics == "wheels":
             from hybridnav.sim.wheels import step_wheels
 
             step_wheels(self, n)
             return
         dt, gain, dv = self.dt, self._gain, self._dv
-        snap = SPEED_SNAP_M_S
         axle = self.robot.axle_length_m
         tl, tr = self._target
         nl, nr = self._noise
@@ -271,60 +304,67 @@ class Simulation:
         watch = self.watch
         wx, wy = watch if watch is not None else (0.0, 0.0)
         wmin = self.watch_min
-        noise = self.noise_factors(n)
+        # the 2n per-step noise factors (left, right, left, ...) are drawn now, as one take
+        if self._noise_per_step:
+            draws, j0 = self._u.reserve(2 * n)
+            noise = self._u.view("wheel_noise")
+            self._u.advance(2 * n)
+        else:
+            draws, j0, noise = _NO_DRAWS, -1, None
         free, phys, synced = self._free_steps, self._phys_steps, self._synced
-        sin, cos, hypot = math.sin, math.cos, math.hypot
-        s0 = c0 = None  # sin and cos of th, carried from the last arc (this loop's hot spot)
-        for i in range(n):
-            # motor model (the homeostatic level): the wheel-speed response, then noise
-            # (kinematics.speed_response, inlined: this loop runs 6.4 million times a trial)
+        i = 0
+        while i < n:
+            if free > 0:  # no obstacle within reach: the stretch in one kernel call
+                k = min(n - i, free)
+                x, y, th, vl, vr, nl, nr, wmin, moved = _K.free_steps(
+                    k, x, y, th, vl, vr, tl, tr, nl, nr, gain, dv, SPEED_SNAP_M_S, axle, dt,
+                    draws, j0 + 2 * i if j0 >= 0 else -1, self.robot.motion_noise,
+                    watch is not None, wx, wy, wmin)
+                if moved and synced:
+                    self._synced = synced = False
+                free -= k
+                self.steps += k
+                i += k
+                continue
+            # near obstacles: one step, PyBullet's. The motor model (the homeostatic level,
+            # kinematics.speed_response inlined), then the noise, as _kernels.free_steps
             if vl != tl:
                 st = gain * (tl - vl)
                 vl += dv if st > dv else (-dv if st < -dv else st)
-                if -snap < tl - vl < snap:
+                if -SPEED_SNAP_M_S < tl - vl < SPEED_SNAP_M_S:
                     vl = tl
             if vr != tr:
                 st = gain * (tr - vr)
                 vr += dv if st > dv else (-dv if st < -dv else st)
-                if -snap < tr - vr < snap:
+                if -SPEED_SNAP_M_S < tr - vr < SPEED_SNAP_M_S:
                     vr = tr
             if noise is not None:
-                nl, nr = noise[2 * i], noise[2 * i + 1]
+                nl, nr = noise[j0 + 2 * i], noise[j0 + 2 * i + 1]
             al, ar = vl * nl, vr * nr
             v = 0.5 * (al + ar)
             w = (ar - al) / axle
-            if free <= 0 and phys <= 0:
+            if phys <= 0:
                 self.x, self.y, self.theta = x, y, th
                 self._free_steps, self._phys_steps = free, phys
                 self._refresh_clearance()
                 free, phys, synced = self._free_steps, self._phys_steps, self._synced
-            if free > 0:
+            if free > 0:  # the clearance allows free steps from this one on
                 free -= 1
                 if v != 0.0 or w != 0.0:
                     if synced:
                         self._synced = synced = False
-                    if s0 is None:
-                        s0, c0 = sin(th), cos(th)
-                    if -1e-12 < w < 1e-12:  # as arc_step: round-off turns, no arc
-                        x += v * c0 * dt
-                        y += v * s0 * dt
-                    else:
-                        th2 = th + w * dt
-                        s2, c2 = sin(th2), cos(th2)
-                        rr = v / w
-                        x += rr * (s2 - s0)
-                        y -= rr * (c2 - c0)
-                        th, s0, c0 = th2, s2, c2
+                    x, y, th = arc_step(x, y, th, v, w, dt)
             else:
                 phys -= 1
                 self.t = self.steps * dt
                 x, y, th = self._physics_step(x, y, th, v, w)
-                synced, s0 = self._synced, None
+                synced = self._synced
             if watch is not None:
-                dw = hypot(x - wx, y - wy)
+                dw = math.hypot(x - wx, y - wy)
                 if dw < wmin:
                     wmin = dw
             self.steps += 1
+            i += 1
         self._free_steps, self._phys_steps = free, phys
         self.t = self.steps * dt
         self.watch_min = wmin
@@ -333,6 +373,44 @@ class Simulation:
         self.x, self.y, self.theta = x, y, th
         if self.arena.has_obstacles:
             self._clear_lb = max(0.0, self._clear_lb - n * self._step_max)
+
+    @property
+    def can_advance_free(self) -> bool:
+        """Whether :meth:`advance_free` applies: the planar body in a world without
+        obstacles, where every physics step is free and every IR reading background."""
+        return self._free_world
+
+    def advance_free(self, ticks: int, per: int, tail: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """``ticks`` times ``step(per)`` then ``read_ir()``, then ``step(tail)``, as one
+        kernel call (:func:`hybridnav.sim._kernels.free_ticks`), where ``can_advance_free``.
+
+        The same draws in the same order, the same state and readings as that loop.
+        Returns each tick's readings, shape (ticks, n_sensors), and the pose (x [m],
+        y [m], theta [rad]) at its reading, shape (ticks, 3)."""
+        if not self._free_world:
+            raise RuntimeError("advance_free needs the planar body in a world without obstacles")
+        n_ir, per_step = len(self._ir), self._noise_per_step
+        need = ticks * n_ir + (2 * (ticks * per + tail) if per_step else 0)
+        draws, j0 = self._u.reserve(need)
+        readings, poses = np.empty((ticks, n_ir)), np.empty((ticks, 3))
+        watch = self.watch
+        wx, wy = watch if watch is not None else (0.0, 0.0)
+        (vl, vr), (tl, tr), (nl, nr) = self.v_wheels, self._target, self._noise
+        (self.x, self.y, self.theta, vl, vr, nl, nr, self.watch_min, moved, j) = _K.free_ticks(
+            ticks, tail, per, self.x, self.y, self.theta, vl, vr, tl, tr, nl, nr, self._kpar,
+            draws, j0, per_step, watch is not None, wx, wy, self.watch_min, readings, poses)
+        self._u.advance(need)
+        self.v_wheels = [vl, vr]
+        self.wheel_speeds = (vl * nl, vr * nr)
+        if moved:
+            self._synced = False
+        n = ticks * per + tail
+        self._free_steps -= n
+        self.steps += n
+        self.t = self.steps * self.dt
+        if ticks:
+            self.ir_readings = readings[-1].tolist()
+        return readings, poses
 
     def _sync(self) -> None:
         if not self._synced:
