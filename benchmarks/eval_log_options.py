@@ -1,18 +1,22 @@
 """What an evaluation job's MCAP log costs, and what leaner logs would cost (issue 19).
 
-An evaluation (the DAG's evaluate job: a trial's 11 snapshots, 50 targets each) logs at
+An evaluation (the DAG's evaluate job: a trial's 11 snapshots, 50 targets each) logged at
 every avoidance tick (0.128 s) ``/tf``, ``/robot/pose`` and ``/sensors/ir``, and at every
 target-reaching tick ``/controller``: three messages a tick, 143,000 ticks for the indirect
 map's trial, 227,000 for the direct one's. The SDK costs about a microsecond and a half a
-message before anything is built, so the log dominates the job. This measures, in one
-process after a warm-up, the CPU time of the 11 tests without a log and with
+message before anything is built, so the log dominated the job. In a world without
+obstacles the shipped evaluation log now keeps the target-reaching ticks only
+(``default``; docs/foxglove.md). This measures, in one process after a warm-up, the CPU
+time of the 11 tests without a log and with
 
-- ``full``: the log as it is (docs/foxglove.md);
+- ``default``: the log as shipped (in the free world: ``/tf`` and ``/controller`` at every
+  target-reaching tick);
+- ``full``: every avoidance tick (``hybridnav evaluate --full-log``);
 - ``no_pose``: without ``/robot/pose``, which repeats ``/tf``'s pose (the training log
   already leaves it out);
 - ``no_background_ir``: without the scans in which no sensor sees anything (in the free
   world of the test, every scan: the background noise of the seed);
-- ``lean``: both.
+- ``lean``: both (still at every avoidance tick).
 
 It changes nothing in the package: the leaner logs are RunLogger subclasses here.
 
@@ -58,11 +62,12 @@ def variant(pose: bool, background: bool):
 
 
 def factory(kind, path, cfg, header, snapshot):
-    if kind == "full":
-        return evaluation_logger_factory(path, cfg, header, snapshot)
+    if kind in ("default", "full"):
+        return evaluation_logger_factory(path, cfg, header, snapshot,
+                                         full=True if kind == "full" else None)
     cls = {"no_pose": variant(False, True), "no_background_ir": variant(True, False),
            "lean": variant(False, False)}[kind]
-    base = evaluation_logger_factory(path, cfg, header, snapshot)
+    base = evaluation_logger_factory(path, cfg, header, snapshot, full=True)
 
     def make(sim):
         logger = base(sim)
@@ -82,7 +87,7 @@ def main(argv=None) -> int:
     snaps = sorted(Path(a.snapshots).glob("snap_*.npz"))
     maps = [EKM.load(s) for s in snaps]
     protocols.evaluate(cfg, maps[-1][0])  # warm-up: the kernels' one-off load
-    kinds = ["none", "full", "no_pose", "no_background_ir", "lean"]
+    kinds = ["none", "default", "full", "no_pose", "no_background_ir", "lean"]
     best = dict.fromkeys(kinds, float("inf"))
     sizes = {}
     with tempfile.TemporaryDirectory() as tmp:

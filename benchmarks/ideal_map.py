@@ -127,14 +127,15 @@ def evaluate(config: str, out: Path, set_name: str, seed: int, snapshot: Path | 
 def tick_table(df: pd.DataFrame, mcap: Path, c_star: float | None, scale: np.ndarray | None) -> pd.DataFrame:
     """One row per target-reaching tick of an evaluation: its target, d at the tick [m],
     whether c_p was Eq. 5's fallback, the step length and progress over its period [m]."""
+    from hybridnav.experiments.logging import read_poses
     from hybridnav.recording import read_topic
 
     ctrl = read_topic(mcap, "/controller")
-    pose = read_topic(mcap, "/robot/pose")
+    pose = read_poses(mcap)
     key = ["timestamp.sec", "timestamp.nsec"]
     pose = pose.drop_duplicates(key, keep="last").set_index(key)
     xy = pose.loc[list(zip(ctrl["timestamp.sec"], ctrl["timestamp.nsec"], strict=True)),
-                  ["pose.position.x", "pose.position.y"]].to_numpy()
+                  ["x", "y"]].to_numpy()
     target = np.full(len(ctrl), -1)
     approach = np.zeros(len(ctrl), dtype=bool)  # before the target is first within 10 mm
     for i, ((s, e), dmin) in enumerate(zip(segments(df), df["dist_min_m"], strict=True)):

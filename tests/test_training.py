@@ -90,6 +90,18 @@ def test_train_and_evaluate_write_their_mcap_logs_unless_told_not_to(tmp_path):
     assert not (tmp_path / "e" / "n.mcap").exists()
     pd.testing.assert_frame_equal(pd.read_parquet(out), pd.read_parquet(tmp_path / "e" / "n.parquet"),
                                   check_exact=True)
+    # the free world: every target-reaching tick (/tf, /controller), no avoidance-rate pose
+    # or IR scan unless --full-log; the table is the same either way
+    lean = summarize(out.with_suffix(".mcap"))["message_counts"]
+    assert lean["/tf"] == lean["/controller"] > 0
+    assert "/robot/pose" not in lean and "/sensors/ir" not in lean
+    full = tmp_path / "e" / "f.parquet"
+    assert main(["evaluate", "--config", "configs/ci_small.yaml", "--snapshot", snap,
+                 "--out", str(full), "--full-log"]) == 0
+    counts = summarize(full.with_suffix(".mcap"))["message_counts"]
+    assert counts["/sensors/ir"] == counts["/robot/pose"] == counts["/tf"] > 7 * lean["/tf"]
+    assert counts["/controller"] == lean["/controller"]
+    pd.testing.assert_frame_equal(pd.read_parquet(out), pd.read_parquet(full), check_exact=True)
 
 
 def test_one_evaluate_of_several_snapshots_equals_one_run_each(tmp_path):

@@ -37,6 +37,9 @@ def configure(p) -> None:
     p.add_argument("--mcap", default=None,
                    help="the run's log (MCAP; default OUT with .mcap; '{step}' as in --out)")
     p.add_argument("--no-mcap", action="store_true", help="write no MCAP log")
+    p.add_argument("--full-log", action="store_true",
+                   help="log every avoidance tick (pose, IR scan) even in a world without "
+                        "obstacles, where by default the log keeps the target-reaching ticks")
     add_live(p)
 
 
@@ -109,7 +112,8 @@ def _test(args, cfg, ekm, header, avoidance, source, step_text) -> None:
 
             mcap = (args.mcap or args.out[: -len(".parquet")] + ".mcap").replace("{step}", step_text)
             Path(mcap).parent.mkdir(parents=True, exist_ok=True)
-            factory = evaluation_logger_factory(mcap, cfg, header, source, live=live)
+            factory = evaluation_logger_factory(mcap, cfg, header, source, live=live,
+                                                 full=True if args.full_log else None)
         freeze_start_up()
         df = protocols.evaluate(cfg, ekm, test, seed=seed, logger_factory=factory,
                                 avoidance=avoidance)

@@ -8,8 +8,12 @@ door, contact, target ended) and ``/controller`` (u_p, winner and its weights, c
 c, wheel speeds). All stamps are simulated time.
 
 Training logs at the target-reaching rate only, every ``training.log_every``-th step
-(no IR or avoidance messages), which keeps a 100,000-step log small; evaluations and
-scenarios log every module tick.
+(no IR or avoidance messages), which keeps a 100,000-step log small. Evaluations log every
+target-reaching tick the same lean way when their world has no obstacle (the 50-target
+test in the free world: there every avoidance tick reads background noise and emits
+c_o = 0, so its pose and IR scan would only repeat the arc of the tick's command at
+8 times the rate and triple the job's cost); ``full=True`` (``hybridnav evaluate
+--full-log``) logs every avoidance tick, as scenario logs always do.
 """
 
 from __future__ import annotations
@@ -218,14 +222,33 @@ def training_logger_factory(path, cfg, method, seed, live=None):
     return make
 
 
-def evaluation_logger_factory(path, cfg, header, snapshot, live=None):
+def evaluation_logger_factory(path, cfg, header, snapshot, live=None, full: bool | None = None):
+    """``full`` None: every avoidance tick only where the world has obstacles (see the
+    module docstring); True / False: always / never."""
     def make(sim):
         meta = _metadata(cfg, run="evaluate", snapshot=str(snapshot),
                          method=header.get("method"), seed=header.get("meta", {}).get("seed"),
                          snapshot_step=header.get("step"))
-        return RunLogger(Recorder(path, meta, live=live), sim, every=1, full=True)
+        every_tick = (sim.arena.has_obstacles or bool(sim.arena.movers)) if full is None else full
+        return RunLogger(Recorder(path, meta, live=live), sim, every=1, full=every_tick)
 
     return make
+
+
+def read_poses(path):
+    """The robot's poses in a run's log as a DataFrame (t_s, x, y [m]): ``/robot/pose``
+    where the log has it (every avoidance tick), else ``/tf`` (a lean log's target-reaching
+    ticks)."""
+    from hybridnav.recording import read_topic, summarize
+
+    if "/robot/pose" in summarize(path)["message_counts"]:
+        df = read_topic(path, "/robot/pose")
+        x, y = "pose.position.x", "pose.position.y"
+    else:
+        df = read_topic(path, "/tf")
+        x, y = "translation.x", "translation.y"
+    out = df[["t_s", "timestamp.sec", "timestamp.nsec", x, y]].rename(columns={x: "x", y: "y"})
+    return out.reset_index(drop=True)
 
 
 def scenario_logger_factory(path, cfg, world, name, seed, live=None):

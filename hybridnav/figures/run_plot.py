@@ -110,12 +110,10 @@ def plot_evaluation(d: Path, table: Path, cfg) -> dict:
     mcap = table.with_suffix(".mcap")
     if mcap.is_file():
         try:
-            from hybridnav.recording import read_topic
+            from hybridnav.experiments.logging import read_poses
 
-            pose = read_topic(mcap, "/robot/pose")
-            cx = next(c for c in pose.columns if c.endswith("position.x"))
-            cy = next(c for c in pose.columns if c.endswith("position.y"))
-            px, py, path_src = pose[cx].to_numpy(float), pose[cy].to_numpy(float), str(mcap.name)
+            pose = read_poses(mcap)
+            px, py, path_src = pose["x"].to_numpy(float), pose["y"].to_numpy(float), str(mcap.name)
         except Exception:  # noqa: BLE001 - an unreadable log: fall back to the table
             path_src = "none"
     if path_src == "none" and np.isfinite(fx).all():
