@@ -95,4 +95,10 @@ validation:                 # for hyper-parameter search only; never the test ta
   region: [-0.5, -0.5, 0.5, 0.5]
   step_cap: 60
 
+holdout:                    # a third target set of the same region, its own seed: the DAG tests
+  seed: 4711                # every final map on it too, to check the test's numbers; it chooses
+  n_targets: 10             # nothing
+  region: [-0.5, -0.5, 0.5, 0.5]
+  step_cap: 60
+
 epsilons_m: [0.002, 0.003, 0.005, 0.0075, 0.01, 0.015, 0.02, 0.025, 0.03, 0.04, 0.05]

@@ -216,19 +216,19 @@ def test_paper_config_that_does_not_exist_is_a_user_error(tmp_path, capsys):
 
 def test_check_of_the_committed_reference(capsys):
     """hybridnav check on results/reference/metrics.json against itself: every regression
-    metric is met exactly; the exit is 0 unless configs/paper.yaml has changed since the
-    reference was made (then the reference is stale, and says so)."""
+    metric is met exactly and the exit is 0; and the reference is that of the shipped
+    configs/paper.yaml (otherwise a run of it fails its check as stale: refresh the
+    reference with a full run, workflow/README.md)."""
     ref = json.loads(open("results/reference/metrics.json").read())
     rc = main(["check", "--metrics", "results/reference/metrics.json", "--json"])
     checks = json.loads(capsys.readouterr().out)
-    stale = ref["meta"]["config_fingerprint"] != paper_fingerprint()
     reg = [c for c in checks if c["name"].startswith("regression:")]
-    assert rc == (1 if stale else 0)
-    if stale:
-        assert [c["name"] for c in reg] == ["regression:config"] and "stale" in reg[0]["band"]
-    else:
-        assert len(reg) >= 20 and all(c["pass"] for c in reg)
+    assert rc == 0
+    assert len(reg) >= 20 and all(c["pass"] for c in reg)
     assert by_name(checks)["metric:all"]["pass"]
+    assert ref["meta"]["config_fingerprint"] == paper_fingerprint(), (
+        "results/reference/ was made with another config than configs/paper.yaml: it is stale "
+        "(snakemake -j2 baselines sweeps reference after a full run)")
 
 
 def test_intervals_of_the_bands_and_claims(tmp_path, capsys):

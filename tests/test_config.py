@@ -202,7 +202,8 @@ def test_ci_config_differs_from_the_paper_config_only_in_size():
     paper = load_experiment(CONFIGS / "paper.yaml").as_dict()
     ci = load_experiment(CONFIGS / "ci_small.yaml").as_dict()
     size_keys = {"seeds", "scenario_methods", "scenario_variants", "training.steps",
-                 "training.snapshot_every", "test.n_targets", "sweeps", "baselines"}
+                 "training.snapshot_every", "test.n_targets", "holdout.n_targets", "sweeps",
+                 "baselines"}
     assert _differing(paper, ci) == size_keys
 
 

@@ -107,6 +107,13 @@ def test_aggregate_tables(run_dir):
     assert (sc["n_variants"] == 2).all()
     m = json.loads((agg / "metrics.json").read_text())
     assert set(m["methods"]) == {"indirect", "direct"} and m["meta"]["E_50k_step"] == 1000
+    # the final maps on the holdout targets: a row per trial, a summary per method
+    h = pd.read_csv(agg / "holdout.csv")
+    assert list(h.columns) == aggregate.HOLDOUT_COLUMNS and len(h) == 2 * 2
+    assert set(m["holdout"]) == {"indirect", "direct"} and m["meta"]["holdout_seed"] == 4711
+    for meth in ("indirect", "direct"):
+        assert m["holdout"][meth]["E_m"] == pytest.approx(h[h["method"] == meth]["E_m"].mean())
+    assert "### The same numbers on a second target set" in (run_dir / "results" / "REPORT.md").read_text()
 
 
 def test_check_json_shape(run_dir):

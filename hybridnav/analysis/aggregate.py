@@ -22,6 +22,10 @@ Outputs in ``OUT/`` (written atomically; columns exactly in this order):
   variants_success_rate, n_variants (empty when no variants.json), path_efficiency,
   smoothness_units (the single run's), variants_success_ci_low, variants_success_ci_high
   (the interval over variants).
+- ``holdout.csv``: method, seed, E_m, E_stopped_m, stopped_frac, P_10mm, T_10mm: the final
+  map of every trial on the holdout targets (config ``holdout``), when
+  ``EVALS/{method}/seed{seed}/holdout.parquet`` exist (empty otherwise); a check of the
+  test's numbers on a third target set, which chooses nothing.
 - ``metrics.json``: ``{"meta": {...}, "methods": {method: {key: float}}, "orderings": {...},
   "seed_values": {...}}``; the keys per method are listed in :data:`METRIC_KEYS` (see
   :func:`headline`), each with its 95 % bootstrap interval over seeds (``<key>_ci_low``/
@@ -124,6 +128,41 @@ def e_table(records: dict) -> pd.DataFrame:
         sm = metrics.summary(df, [0.01])
         rows.append([m, s, step, sm["E_m"], sm["E_stopped_m"], sm["stopped_frac"], sm["P_10mm"], sm["T_10mm"]])
     return pd.DataFrame(rows, columns=E_COLUMNS)
+
+
+HOLDOUT_COLUMNS = ["method", "seed", "E_m", "E_stopped_m", "stopped_frac", "P_10mm", "T_10mm"]
+HOLDOUT_KEYS = HOLDOUT_COLUMNS[2:]
+
+
+def holdout_table(evals: Path, methods: list[str], seeds: list[int]) -> pd.DataFrame:
+    """The final maps on the holdout targets (``holdout.parquet`` beside a trial's
+    evaluations), one row per method and seed; rows only for the files that exist."""
+    rows = []
+    for m in methods:
+        for s in seeds:
+            p = evals / m / f"seed{s}" / "holdout.parquet"
+            if not p.is_file():
+                continue
+            try:
+                sm = metrics.summary(pd.read_parquet(p), [0.01])
+            except Exception as e:  # noqa: BLE001 - any parse failure is a data error
+                raise DataError(f"{p}: cannot read parquet ({e})") from e
+            rows.append([m, s] + [sm[k] for k in HOLDOUT_KEYS])
+    return pd.DataFrame(rows, columns=HOLDOUT_COLUMNS)
+
+
+def holdout_summary(h: pd.DataFrame) -> dict[str, dict[str, float]]:
+    """metrics.json's ``holdout``: per method, each key's mean over seeds and its 95 %
+    interval (``<key>_ci_low`` / ``_ci_high``), and ``n_seeds``."""
+    out = {}
+    for m, g in h.groupby("method", sort=False):
+        d: dict[str, float] = {"n_seeds": float(len(g))}
+        for k in HOLDOUT_KEYS:
+            d[k] = _mean(g[k])
+            ci = mean_ci(g[k])
+            d[f"{k}_ci_low"], d[f"{k}_ci_high"] = ci["ci_low"], ci["ci_high"]
+        out[m] = d
+    return out
 
 
 def e_summary(e: pd.DataFrame) -> pd.DataFrame:
@@ -353,8 +392,9 @@ def aggregate(cfg, evals: Path, train: Path, scenarios: Path, out: Path) -> dict
     ns = neuron_summary(neurons)
     sc = scenario_table(Path(scenarios), list(dict.fromkeys(list(cfg.scenario_methods) + methods)),
                         list(cfg.scenarios))
+    holdout = holdout_table(Path(evals), methods, seeds)
     tables = {"E": e, "E_summary": e_summary(e), "PT": pt, "PT_summary": pt_summary(pt),
-              "neurons": neurons, "neurons_summary": ns, "scenarios": sc}
+              "neurons": neurons, "neurons_summary": ns, "scenarios": sc, "holdout": holdout}
     out = Path(out)
     written = {}
     for name, df in tables.items():
@@ -363,6 +403,9 @@ def aggregate(cfg, evals: Path, train: Path, scenarios: Path, out: Path) -> dict
         written[name] = p
     m = headline(e, pt, ns, sc, methods, seeds, steps, list(cfg.scenarios), list(cfg.scenario_methods))
     m["meta"]["config_fingerprint"] = cfg.fingerprint()  # what hybridnav check matches on
+    m["holdout"] = holdout_summary(holdout)
+    m["meta"]["holdout_seed"] = int(cfg.holdout.seed)
+    m["meta"]["holdout_n_targets"] = int(cfg.holdout.n_targets)
     p = out / "metrics.json"
     write_atomic(p, json.dumps(_clean(m), indent=2, sort_keys=True) + "\n")
     written["metrics"] = p

@@ -169,6 +169,36 @@ def scorecard(metrics: dict, checks: list[dict], bands: dict[str, dict]) -> list
     return L
 
 
+def holdout_section(metrics: dict) -> list[str]:
+    """The final maps on the holdout targets beside the test's numbers (nothing when the run
+    has no holdout evaluations): a check that the test's numbers are not its targets' luck."""
+    h = metrics.get("holdout") or {}
+    if not h:
+        return []
+    seed = metrics.get("meta", {}).get("holdout_seed")
+    n = metrics.get("meta", {}).get("holdout_n_targets", 50)
+
+    def cell(d: dict, key: str, scale: float = 1.0) -> str:
+        lo, hi = d.get(f"{key}_ci_low"), d.get(f"{key}_ci_high")
+        if lo is None and key.endswith("_m"):  # metrics.json's E_final_ci_low_m
+            lo, hi = d.get(f"{key[:-2]}_ci_low_m"), d.get(f"{key[:-2]}_ci_high_m")
+        interval = f" [{_sig(lo, scale)}, {_sig(hi, scale)}]" if lo is not None and hi is not None else ""
+        return _sig(d.get(key), scale) + interval
+
+    L = ["### The same numbers on a second target set", "",
+         f"The final map of every trial on another {n} targets of the same region (config `holdout`, "
+         f"seed {seed}), which no choice ever saw: if the test's numbers were the luck of its "
+         "targets, they would differ here. Mean [95 % interval] over seeds.", "",
+         "| Method | Set | E [mm] | stopped [%] | P(10 mm) | T(10 mm) [steps/m] |", "|---|---|---|---|---|---|"]
+    for m in sorted(h, key=lambda name: (name != "indirect", name)):  # the paper's method first
+        d, t = h[m], metrics.get("methods", {}).get(m, {})
+        L.append(f"| {m} | test | {cell(t, 'E_final_m', 1000) if 'E_final_m' in t else '–'} | "
+                 f"{cell(t, 'stopped_frac_final', 100)} | {cell(t, 'P_10mm')} | {cell(t, 'T_10mm')} |")
+        L.append(f"| {m} | holdout | {cell(d, 'E_m', 1000)} | {cell(d, 'stopped_frac', 100)} | "
+                 f"{cell(d, 'P_10mm')} | {cell(d, 'T_10mm')} |")
+    return L + [""]
+
+
 def git_commit(cwd: str | Path = ".") -> str:
     rev, dirty = git_revision(cwd)
     if rev == "unknown":
@@ -258,6 +288,7 @@ def render(metrics: dict, checks: list[dict], scenarios: list[dict], figures: Pa
           f"Seeds: {meta.get('seeds')} ({meta.get('n_seeds')} per method); training steps: "
           f"{meta.get('final_step')}; 'E at 50%' is the snapshot at step {meta.get('E_50k_step')}.", ""]
     L += scorecard(metrics, checks, bands)
+    L += holdout_section(metrics)
 
     if notes.strip():
         L += [notes.strip(), ""]

@@ -32,8 +32,9 @@ def configure(p) -> None:
     p.add_argument("--out", required=True,
                    help="output .parquet (one row per target); '{step}' in it is replaced by "
                         "the snapshot's training step (required with several snapshots)")
-    p.add_argument("--set", default="test", choices=["test", "validation"],
-                   help="target set: the fixed test set (default) or the validation set")
+    p.add_argument("--set", default="test", choices=["test", "validation", "holdout"],
+                   help="target set: the fixed test set (default), the validation set (for "
+                        "choosing hyper-parameters) or the holdout set (a check of the test)")
     p.add_argument("--mcap", default=None,
                    help="the run's log (MCAP; default OUT with .mcap; '{step}' as in --out)")
     p.add_argument("--no-mcap", action="store_true", help="write no MCAP log")
@@ -99,7 +100,7 @@ def _test(args, cfg, ekm, header, avoidance, source, step_text) -> None:
     from hybridnav.experiments import protocols
 
     out = args.out.replace("{step}", step_text)
-    test = cfg.test if args.set == "test" else cfg.validation
+    test = getattr(cfg, args.set)  # test, validation or holdout
     seed = args.seed if args.seed is not None else int(header.get("meta", {}).get("seed", 0))
     if args.seed is not None:
         header = {**header, "meta": {**header.get("meta", {}), "seed": seed}}

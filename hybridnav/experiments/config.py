@@ -102,6 +102,10 @@ class ExperimentConfig:
     training: TrainingConfig = field(default_factory=TrainingConfig)
     test: TestConfig = field(default_factory=TestConfig)
     validation: TestConfig = field(default_factory=lambda: TestConfig(seed=777))
+    # A third set of the same region, drawn with a seed of its own: the DAG tests every final
+    # map on it too, only to check that the test's numbers are not the test set's luck. It
+    # chooses nothing (issue 20).
+    holdout: TestConfig = field(default_factory=lambda: TestConfig(seed=4711))
     epsilons_m: list[float] = field(
         default_factory=lambda: [0.002, 0.003, 0.005, 0.0075, 0.01, 0.015, 0.02, 0.025, 0.03, 0.04, 0.05],
         metadata=rng(min_len=1, gt=0),

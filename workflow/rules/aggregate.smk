@@ -7,6 +7,7 @@ rule aggregate:
         config=CONFIG,
         files=CONFIG_FILES,
         evals=EVALS,
+        holdout=HOLDOUT_EVALS,
         snapshots=FINAL_SNAPSHOTS,
         scenarios=SCENARIO_OUTPUTS,
         variants=VARIANT_OUTPUTS,

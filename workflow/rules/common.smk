@@ -116,8 +116,10 @@ EVALS = expand(
     step=SNAP_STEPS,
 )
 FINAL_SNAPSHOTS = [snapshot(m, s, FINAL_STEP) for m in METHODS for s in SEEDS]
+# the final map of every trial on the holdout targets (config `holdout`): a check, never a choice
+HOLDOUT_EVALS = expand(f"{RESULTS}/eval/{{method}}/seed{{seed}}/holdout.parquet", method=METHODS, seed=SEEDS)
 # the MCAP log of every training and evaluation run (the scenarios' are in SCENARIO_FILES)
-RUN_LOGS = [e[: -len(".parquet")] + ".mcap" for e in EVALS] + (
+RUN_LOGS = [e[: -len(".parquet")] + ".mcap" for e in EVALS + HOLDOUT_EVALS] + (
     expand(f"{RESULTS}/train/{{method}}/seed{{seed}}/train.mcap", method=METHODS, seed=SEEDS)
     if TRAIN_MCAP else []
 )

@@ -30,7 +30,7 @@ rule train:
 rule evaluate:
     """The fixed 50-target test (§3.1) of every snapshot of one training trial, one after
     the other in one process (one job per trial: the start-up of a job costs about as much
-    as a test of a good map)."""
+    as a test of a good map), then the final map on the holdout targets."""
     input:
         config=CONFIG_RUN,
         files=CONFIG_FILES,
@@ -38,8 +38,12 @@ rule evaluate:
     output:
         parquet=expand(f"{RESULTS}/eval/{{{{method}}}}/seed{{{{seed}}}}/step{{step}}.parquet", step=SNAP_STEPS),
         mcap=expand(f"{RESULTS}/eval/{{{{method}}}}/seed{{{{seed}}}}/step{{step}}.mcap", step=SNAP_STEPS),
+        # the final map on the holdout targets too (config `holdout`: a check of the test)
+        holdout=f"{RESULTS}/eval/{{method}}/seed{{seed}}/holdout.parquet",
+        holdout_mcap=f"{RESULTS}/eval/{{method}}/seed{{seed}}/holdout.mcap",
     params:
         out=lambda wc: f"{RESULTS}/eval/{wc.method}/seed{wc.seed}/step{{step}}",
+        final=lambda wc: snapshot(wc.method, wc.seed, FINAL_STEP),
     log:
         f"{RESULTS}/logs/eval/{{method}}/seed{{seed}}.log",
     benchmark:
@@ -51,5 +55,7 @@ rule evaluate:
         mem_mb=500,
         runtime=30,
     shell:
-        "hybridnav evaluate --config {input.config} --snapshot {input.snapshots} "
-        "--out {params.out}.parquet --mcap {params.out}.mcap > {log} 2>&1"
+        "(hybridnav evaluate --config {input.config} --snapshot {input.snapshots} "
+        "--out {params.out}.parquet --mcap {params.out}.mcap && "
+        "hybridnav evaluate --config {input.config} --snapshot {params.final} --set holdout "
+        "--out {output.holdout} --mcap {output.holdout_mcap}) > {log} 2>&1"

@@ -41,6 +41,7 @@ properties:
     required: [steps, snapshot_every]
   test: {type: object}
   validation: {type: object}
+  holdout: {type: object}
   epsilons_m:
     type: array
     minItems: 1
