@@ -37,13 +37,15 @@ _FB9045E = {  # phases H-M: paper.yaml of commit fb9045e (phase D's values, spee
     "ekm.a_set": "tolerance", "ekm.a_set_k": 8, "ekm.d_init_max_m": 0.16,
     "ekm.init_output_dist": "normal", "ekm.init_output_std": 5.0, "ekm.init_output_max": 25.0,
     "training.zero_step": "next_checkpoint", "training.train_target": "c_p",
+    "ekm.alpha_scale_rad": math.pi, "ekm.eta_end": 0.01,
 }
 _PHASE_I = {**_FB9045E, "ekm.a_set": "count", "ekm.d_init_max_m": 0.1,  # phase N
             "ekm.init_output_dist": "uniform", "training.zero_step": "execute"}
 _K8 = {**_FB9045E, "ekm.a_set": "count", "ekm.d_init_max_m": 0.1}  # phases O-P (phase N's choice)
-_RULE_PICK = {**_K8, "ekm.init_output_std": 10.0, "training.zero_step": "execute"}  # from Q on
-BASES = {**dict.fromkeys("HIJKLM", _FB9045E), "N": _PHASE_I, "O": _K8, "P": _K8}
-LATER_BASE = _RULE_PICK  # phases after P: paper.yaml as the rule left it (tune_ekm_results.md)
+_RULE_PICK = {**_K8, "ekm.init_output_std": 10.0, "training.zero_step": "execute"}  # phase Q
+_PHASE_Q_PICK = {**_RULE_PICK, "ekm.alpha_scale_rad": 1.0, "ekm.eta_end": 0.03}  # from R on
+BASES = {**dict.fromkeys("HIJKLM", _FB9045E), "N": _PHASE_I, "O": _K8, "P": _K8, "Q": _RULE_PICK}
+LATER_BASE = _PHASE_Q_PICK  # phases after Q: paper.yaml as the rule left it (tune_ekm_results.md)
 
 # Switches the paper's text does not describe: a value (other than the default) that adds a
 # mechanism §2-3 do not mention. Hyper-parameters the paper leaves open (learning rates,
@@ -80,7 +82,7 @@ def switches(full: dict) -> list[str]:
 
 def label(full: dict) -> str:
     """The setting relative to the rule's pick (what changes against configs/paper.yaml)."""
-    ref = resolve("Q", "{}")
+    ref = resolve("R", "{}")
     diff = {k: v for k, v in full.items() if ref.get(k) != v}
     diff.update({k: None for k in ref if k not in full})
     return json.dumps(diff, sort_keys=True) if diff else "(the rule's pick: configs/paper.yaml)"

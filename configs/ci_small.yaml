@@ -36,7 +36,9 @@ ekm:
                             # ±pi/2); a grid to 0.16 m leaves 52 neurons no move ever selects, which
                             # win far targets at side bearings and spin the robot (phase H); this
                             # grid leaves 12 (tests/test_ekm.py; docs/findings.md item 3a)
-  alpha_scale_rad: 3.141592653589793   # [rad] input scaling of the linear model M
+  alpha_scale_rad: 1.0      # [rad] input scaling of the linear model M (Eq. 1 sees alpha / this).
+                            # Eq. 8 moves M's bearing column in proportion to it: with pi the turn
+                            # was not learned (benchmarks/ideal_map_results.md §4); phase Q
   d_scale_m: 0.16           # [m] (phase K: 0.08 and 0.05 stop less often: worse)
   gamma_alpha: 1.0          # [1/rad^2] Eq. 3
   gamma_d: 100.0            # [1/m^2] Eq. 3 (search: 100 beat 400 on validation E and T)
@@ -44,7 +46,7 @@ ekm:
   a_set_k: 8                # §10; phase H: better than "within 0.05 rad", which holds 1-2
   alpha_tolerance_rad: 0.05 # neurons where the map is sparse); tolerance used only by "tolerance"
   eta_start: 0.1            # learning rate, exponential decay to eta_end over schedule_steps;
-  eta_end: 0.01             # (search phases C-D, benchmarks/tune_ekm_results.md)
+  eta_end: 0.03             # (phases C-D; 0.03: phase Q, benchmarks/tune_ekm_results.md)
   sigma_start: 0.7          # Gaussian neighbourhood width [lattice units], same decay;
                             # wider starts collapse every d_i to small moves (DESIGN.md §9;
   sigma_end: 0.3            # phase J: sigma_start 2 leaves the direct map at d_max 4 mm)
@@ -53,10 +55,11 @@ ekm:
   init_output_dist: normal  # every entry of M_i (or c_i) ~ N(0, init_output_std^2) from the seed.
   init_output_std: 10.0     # [speed units] The selection rule (benchmarks/tune_ekm_results.md, "The
                             # selection rule"): the lowest mean validation E of the indirect map
-                            # over seeds 10-14 (4.66 mm; phase N). Uniform +-25 (= c*/beta, phase I,
-                            # configs/study_uniform_init.yaml) ties within a standard error (4.74);
-                            # N(0, 5^2) with zero steps replaced (configs/study_small_init.yaml) is
-                            # 2.9 mm worse
+                            # over seeds 10-14. With this draw and zero steps executed (phase N,
+                            # 4.66 mm), then alpha_scale_rad 1 and eta_end 0.03 (phase Q, 2.81 mm).
+                            # Uniform +-25 (= c*/beta, configs/study_uniform_init.yaml) tied phase
+                            # N's row; N(0, 5^2) with zero steps replaced (configs/study_small_init.yaml,
+                            # the orderings' condition) is 2.9 mm worse than it
   init_output_max: 25.0     # [speed units] used by init_output_dist: uniform only
   learn_alpha_min_d_m: 0.0  # [m] moves shorter than this leave alpha_i unchanged
 
