@@ -158,7 +158,9 @@ def test_three_rooms_cells(world):
     assert len(p.cells) == 6  # 3 rooms + 3 doorway gaps
     assert p.graph.number_of_edges() == 6
     for _, _, d in p.graph.edges(data=True):
-        assert d["segment"].length == pytest.approx(0.12)
+        # the 120 mm gaps between wall centre lines, less the half thickness by which the
+        # simulator extends each wall beyond its ends
+        assert d["segment"].length == pytest.approx(0.11)
     rooms = sorted((c.polygon.area for c in p.cells), reverse=True)[:3]
     assert rooms[0] == pytest.approx(0.33 * 0.49)
 
@@ -215,3 +217,96 @@ def test_prune_keeps_only_doorways_and_goal(world):
     assert plan(world, world.start.xy, world.goal, prune=True).checkpoints == (
         plan(world, world.start.xy, world.goal).checkpoints
     )
+
+
+# ------------------------------------------------------ clearance-aware checkpoints (issue 21)
+
+CLEAR = 0.0739 + 0.005  # the Khepera's quiet clearance (avoidance.quiet_clearance_m) + the reach
+WORLDS = sorted((ROOT / "tests" / "worlds").glob("*.yaml"))
+
+
+def _clearance_plan(world, start=None, closed=frozenset(), opened=frozenset()):
+    return plan(world, start or world.start.xy, world.goal, closed, 0.0275, open_doors=opened,
+                prune=True, clearance_m=CLEAR)
+
+
+def test_narrow_doorways_get_a_checkpoint_before_and_after_on_their_centre_line(world):
+    p = _clearance_plan(world)
+    cps = p.checkpoints
+    assert len(cps) == 5 and not p.warnings
+    assert min(p.clearances_m) >= CLEAR - 1e-9
+    (a, b), (c, d) = cps[0:2], cps[2:4]
+    assert a[1] == b[1] == 0.0 and a[0] < -0.175 and b[0] > -0.165  # both sides of x = -0.17
+    assert a[0] + b[0] == pytest.approx(2 * -0.17)  # symmetric about the wall
+    assert c[1] == d[1] == pytest.approx(-0.11) and c[0] + d[0] == pytest.approx(2 * 0.17)
+    # without clearance_m: the doorway centres, as before
+    assert plan(world, world.start.xy, world.goal, prune=True).checkpoints[:2] == [(-0.17, 0.0), (0.17, -0.11)]
+
+
+def test_a_wide_doorway_keeps_one_checkpoint_at_its_centre(world):
+    walls = [w for w in world.walls if w.name not in ("left_mid_s", "left_mid_n")]
+    walls += [Wall("wide_s", (-0.17, -0.25), (-0.17, -0.1)), Wall("wide_n", (-0.17, 0.1), (-0.17, 0.25))]
+    p = _clearance_plan(dataclasses.replace(world, walls=walls))
+    assert p.checkpoints[0] == pytest.approx((-0.17, 0.0))  # 95 mm from each jamb
+
+
+def test_a_checkpoint_without_room_warns_on_one_line_naming_it(world):
+    """A 130 mm corridor behind the left doorway (its walls 65 mm from the centre line,
+    nearer than the 79 mm clearance): the checkpoint after the doorway goes to the best
+    place in it and one warning line names the doorway and the nearest wall."""
+    walls = [*world.walls, Wall("corr_s", (-0.165, -0.065), (0.1, -0.065)),
+             Wall("corr_n", (-0.165, 0.065), (0.1, 0.065))]
+    w = dataclasses.replace(world, walls=walls, goal=(0.0, 0.0))
+    p = _clearance_plan(w)
+    assert len(p.warnings) == 2 and not any("\n" in m for m in p.warnings)
+    assert p.warnings[0].startswith("checkpoint after the doorway between 'left_mid_s' and 'left_mid_n'")
+    assert "60 mm from 'corr_" in p.warnings[0]  # the most there is: 65 mm less half a wall
+    assert p.warnings[1].startswith("goal (0, 0) is 60 mm from 'corr_")
+    # a goal beside a wall is named too
+    p = _clearance_plan(dataclasses.replace(world, goal=(0.36, -0.2)))
+    assert p.warnings and p.warnings[-1].startswith("goal (0.36, -0.2) is 45 mm from 'south'")
+
+
+def test_a_leg_along_a_wall_gets_a_detour():
+    """tests/worlds/gates.yaml after its south gate closes: the route goes round the island's
+    west end, between two crossings on the line of its west wall; a checkpoint out in the
+    room keeps the robot off that wall."""
+    import shapely
+    from shapely.geometry import LineString
+
+    from hybridnav.planning.cells import obstacles
+
+    w = load_world(ROOT / "tests" / "worlds" / "gates.yaml")
+    p = _clearance_plan(w, (-0.2, -0.13), closed={"south_gate"}, opened={"north_gate"})
+    walls = shapely.union_all([q for _, q in obstacles(w, {"south_gate"}, open_doors={"north_gate"})])
+    pts = [(-0.2, -0.13), *p.checkpoints]
+    legs = [LineString([a, b]).distance(walls) for a, b in zip(pts[:-1], pts[1:], strict=True)]
+    assert min(legs) >= 0.0275 + 0.01, legs
+    assert any(x < -0.25 for x, _ in p.checkpoints)  # out west of the island
+
+
+@pytest.mark.parametrize("path", [ROOT / "configs" / "worlds" / "three_rooms.yaml", *WORLDS],
+                         ids=lambda p: Path(p).stem)
+def test_avoidance_is_silent_at_every_checkpoint(path):
+    """The criterion itself, in the simulator: the robot placed at each checkpoint of the
+    first plan, facing any of 12 headings, reads nothing beyond the dead-band on any IR
+    sensor (noise included), so c_o = 0 and avoidance cannot hold it off the checkpoint."""
+    import numpy as np
+
+    from hybridnav.control.avoidance import Avoidance
+    from hybridnav.core.robot import load_robot
+    from hybridnav.sim import Simulation
+
+    w = load_world(path)
+    w = dataclasses.replace(w, boxes=[b for b in w.boxes if b.known_to_planner],
+                            cylinders=[c for c in w.cylinders if c.known_to_planner])
+    robot = load_robot(ROOT / "configs" / "robots" / "khepera.yaml")
+    avoid = Avoidance.from_robot(robot)
+    p = _clearance_plan(w)
+    assert not p.warnings
+    with Simulation(w, robot, np.random.default_rng(0)) as sim:
+        for x, y in p.checkpoints:
+            for k in range(12):
+                sim.set_pose(x, y, k * math.pi / 6)
+                for _ in range(3):
+                    assert np.all(avoid(sim.read_ir()) == 0.0), (x, y, k)

@@ -67,14 +67,18 @@ class Cell:
 # ----------------------------------------------------------------------------- geometry
 
 
-def _segment_rect(a: XY, b: XY, thickness: float) -> Polygon:
-    """The rectangle of ``thickness`` around the segment a-b (flat ends at a and b).
+def _segment_rect(a: XY, b: XY, thickness: float, extend: float = 0.0) -> Polygon:
+    """The rectangle of ``thickness`` around the segment a-b, its flat ends ``extend`` [m]
+    beyond a and b.
 
     Built from the unit normal directly (not shapely's buffer) so that axis-aligned walls
     get exact corner coordinates and touching walls share vertices exactly.
     """
     dx, dy = b[0] - a[0], b[1] - a[1]
     n = math.hypot(dx, dy)
+    if extend:
+        ex, ey = extend * dx / n, extend * dy / n
+        a, b = (a[0] - ex, a[1] - ey), (b[0] + ex, b[1] + ey)
     if dx == 0.0:
         nx_, ny_ = (-1.0 if dy > 0 else 1.0), 0.0
     elif dy == 0.0:
@@ -132,14 +136,17 @@ def obstacles(
 ) -> list[tuple[str, Polygon]]:
     """The obstacles in the planner's world model as ``(name, polygon)``.
 
-    Walls always; boxes and cylinders if enabled (non-optional or listed in
-    ``world.enable``) and ``known_to_planner`` (or ``include_unknown``); doors if enabled
-    and closed (see :func:`door_is_closed`; a disabled optional door is absent = open).
-    Moving obstacles are never part of the planner's model.
+    Walls always, extended by half their thickness beyond both ends as the simulator
+    builds them (docs/formats.md: walls that meet close the corner), so that a doorway's
+    width and a wall end's position are those the robot meets; boxes and cylinders if
+    enabled (non-optional or listed in ``world.enable``) and ``known_to_planner`` (or
+    ``include_unknown``); doors if enabled and closed (see :func:`door_is_closed`; a
+    disabled optional door is absent = open). Moving obstacles are never part of the
+    planner's model.
     """
     out: list[tuple[str, Polygon]] = []
     for w in world.walls:
-        out.append((w.name, _segment_rect(w.from_, w.to, w.thickness_m)))
+        out.append((w.name, _segment_rect(w.from_, w.to, w.thickness_m, 0.5 * w.thickness_m)))
     for b in world.boxes:
         if world.is_enabled(b) and (b.known_to_planner or include_unknown):
             out.append((b.name, _box_poly(b.center, b.size, b.yaw_deg)))

@@ -21,6 +21,26 @@ doorway and that cell's exit (entry) face gets no checkpoint. Crossing checkpoin
 within ``skip_tol_m`` of the start are skipped (already there: the paper's 5 mm reach
 criterion).
 
+Clearance-aware checkpoints (``clearance_m`` > 0; the scenarios pass the distance at
+which the robot's obstacle avoidance falls silent, see
+:func:`hybridnav.control.avoidance.quiet_clearance_m`): a checkpoint must be reachable
+within 5 mm by a robot under its own avoidance, so it is placed where every wall, wall
+end and known obstacle is at least ``clearance_m`` away, and avoidance adds nothing
+there (c_o = 0):
+
+- a doorway (narrow cell) whose centre has that clearance keeps its one checkpoint
+  there; a narrower one (the three-room world's 110 mm gaps: 55 mm from centre to jamb)
+  gets TWO, on its centre line (the line through its entry and exit midpoints), one
+  before it and one after it, each at the nearest distance from the doorway where the
+  clearance holds. The robot passes the doorway on the straight line between them, along
+  the centre line, where the jambs are beside it and only its side sensors see them;
+- a crossing of two wide cells moves along its portal to the point nearest the midpoint
+  that has the clearance;
+- where no such point exists (a doorway into a corridor narrower than 2 ``clearance_m``,
+  a portal between close obstacles, a goal beside a wall), the checkpoint goes to the
+  best available place (the most clearance on the centre line or the portal; the goal
+  stays) and :attr:`Plan.warnings` gets one line naming it and the nearest obstacle.
+
 Errors raise :class:`~hybridnav.core.errors.PlanningError` with a one-line message: start or
 goal outside the bounds, inside an obstacle or closer to one than the robot radius, or a
 goal that no passage reaches (portals shorter than the robot diameter are impassable).
@@ -34,7 +54,9 @@ from collections.abc import Collection
 from dataclasses import dataclass, field
 
 import networkx as nx
-from shapely.geometry import Point
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Point
 
 from hybridnav.core.errors import PlanningError
 from hybridnav.core.world import WorldConfig
@@ -69,6 +91,10 @@ class Plan:
     closed_doors: frozenset[str] = field(default_factory=frozenset)
     narrow_cells: frozenset[int] = field(default_factory=frozenset)
     doorway_cells: frozenset[int] = field(default_factory=frozenset)
+    #: each checkpoint's clearance from the planner's obstacles [m] (the world model's)
+    clearances_m: list[float] = field(default_factory=list)
+    #: one line per checkpoint nearer an obstacle than ``clearance_m`` (none when 0)
+    warnings: list[str] = field(default_factory=list)
 
 
 def _fmt(p: XY) -> str:
@@ -121,9 +147,6 @@ def _in_wall_line(cell: Cell, world: WorldConfig) -> bool:
 
 
 def _prune(start: XY, cps: list[XY], keep: list[bool], obs: list, r: float) -> list[XY]:
-    import shapely
-    from shapely.geometry import LineString
-
     blocked = shapely.union_all([p for _, p in obs]) if obs else None
 
     def clear(a: XY, b: XY) -> bool:
@@ -139,6 +162,191 @@ def _prune(start: XY, cps: list[XY], keep: list[bool], obs: list, r: float) -> l
     return out
 
 
+# ----------------------------------------------------------------- clearance-aware places
+
+#: [m] step of the searches along a doorway's centre line and along a portal
+SEARCH_STEP_M = 0.001
+#: how far from a doorway the search for a checkpoint with the clearance goes, in clearances
+SEARCH_REACH = 3.0
+
+
+class _Clearance:
+    """Distances from points to the planner's obstacles (shapely, vectorised)."""
+
+    def __init__(self, obs: list, free):
+        self.names = [n for n, _ in obs]
+        self.polys = np.array([p for _, p in obs], dtype=object)
+        self.free = free
+
+    def of(self, pts) -> np.ndarray:
+        """Clearance [m] of each point (n x 2) from the nearest obstacle (inf without any)."""
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        if not len(self.polys):
+            return np.full(len(pts), math.inf)
+        d = shapely.distance(self.polys[:, None], shapely.points(pts)[None, :])
+        return d.min(axis=0)
+
+    def nearest(self, p: XY) -> tuple[str, float]:
+        """(name, distance [m]) of the obstacle nearest to ``p``."""
+        if not len(self.polys):
+            return "", math.inf
+        d = shapely.distance(self.polys, Point(p))
+        k = int(np.argmin(d))
+        return self.names[k], float(d[k])
+
+    def passable(self, a: XY, b: XY, r: float) -> bool:
+        """Whether the straight segment a-b keeps ``r`` [m] from every obstacle and lies
+        in the free workspace."""
+        seg = LineString([a, b]) if math.dist(a, b) > 0 else Point(a)
+        if not self.free.covers(seg):
+            return False
+        return not len(self.polys) or float(shapely.distance(self.polys, seg).min()) >= r
+
+
+def _along(origin: XY, u: XY, clear: _Clearance, need: float, reach: float, r: float, within=None):
+    """The point origin + s u, s in [0, reach] (and inside the polygon ``within``, the cell
+    the point belongs to), nearest the origin whose clearance is at least ``need`` and that
+    the robot (radius ``r``) reaches straight from the origin; else the one with the most
+    clearance. Returns (point, clearance [m], ok)."""
+    s = np.arange(0.0, reach + 0.5 * SEARCH_STEP_M, SEARCH_STEP_M)
+    pts = np.c_[origin[0] + s * u[0], origin[1] + s * u[1]]
+    if within is not None:
+        inside = shapely.intersects_xy(within.buffer(1e-9), pts[:, 0], pts[:, 1])
+        # the run of points from the origin that stays inside (the cell is convex)
+        stop = int(np.argmin(inside)) if not inside.all() else len(pts)
+        pts = pts[:max(1, stop)]
+    c = clear.of(pts)
+    best = None
+    for k in np.flatnonzero(c >= need):
+        p = (float(pts[k, 0]), float(pts[k, 1]))
+        if clear.passable(origin, p, r):
+            return p, float(c[k]), True
+        break  # the first point with the clearance is cut off: take the best reachable one
+    for k in np.argsort(-c, kind="stable"):
+        p = (float(pts[k, 0]), float(pts[k, 1]))
+        if clear.passable(origin, p, r):
+            best = (p, float(c[k]), False)
+            break
+    return best if best is not None else (origin, float(c[0]), False)
+
+
+#: [m] grid of the search beside a doorway's centre line when the line itself has no place
+LATERAL_STEP_M = 0.002
+
+
+def _beside_line(origin: XY, u: XY, half_width: float, clear: _Clearance, need: float,
+                 reach: float, r: float, within=None):
+    """As :func:`_along`, but on lines parallel to the centre line, up to ``half_width``
+    [m] to either side (an asymmetric doorway: a post beside a wide corridor, whose centre
+    line runs nearer one wall than the corridor's): the point with the clearance nearest
+    the doorway, then nearest the centre line, that the robot reaches straight from the
+    origin. None when there is none."""
+    s = np.arange(0.0, reach + 0.5 * LATERAL_STEP_M, LATERAL_STEP_M)
+    o = np.arange(-half_width, half_width + 0.5 * LATERAL_STEP_M, LATERAL_STEP_M)
+    S, O = np.meshgrid(s, o, indexing="ij")
+    pts = np.c_[(origin[0] + S * u[0] - O * u[1]).ravel(), (origin[1] + S * u[1] + O * u[0]).ravel()]
+    keep = np.ones(len(pts), dtype=bool)
+    if within is not None:
+        keep = shapely.intersects_xy(within.buffer(1e-9), pts[:, 0], pts[:, 1])
+    c = np.where(keep, clear.of(pts), -np.inf)
+    for k in np.lexsort((np.abs(O.ravel()), S.ravel()))[c[np.lexsort((np.abs(O.ravel()), S.ravel()))] >= need]:
+        p = (float(pts[k, 0]), float(pts[k, 1]))
+        if clear.passable(origin, p, r):
+            return p, float(c[k]), True
+    return None
+
+
+def _on_portal(seg, clear: _Clearance, need: float):
+    """The point of a portal segment nearest its midpoint whose clearance is at least
+    ``need``, else the one with the most clearance. Returns (point, clearance [m], ok)."""
+    (ax, ay), (bx, by) = seg.coords[0], seg.coords[-1]
+    n = max(2, int(math.ceil(seg.length / SEARCH_STEP_M)) + 1)
+    f = np.linspace(0.0, 1.0, n)
+    pts = np.c_[ax + f * (bx - ax), ay + f * (by - ay)]
+    c = clear.of(pts)
+    off = np.abs(f - 0.5)
+    ok = np.flatnonzero(c >= need)
+    if len(ok):
+        k = int(ok[np.argmin(off[ok])])
+        return (float(pts[k, 0]), float(pts[k, 1])), float(c[k]), True
+    k = int(np.lexsort((off, -c))[0])  # most clearance; ties: nearest the midpoint
+    return (float(pts[k, 0]), float(pts[k, 1])), float(c[k]), False
+
+
+#: [m] grid of the search for a detour point beside a leg that grazes an obstacle
+DETOUR_GRID_M = 0.01
+
+
+def _detours(start: XY, cps: list[XY], clear: _Clearance, need_leg: float, need_point: float,
+             robot_radius_m: float) -> list[XY]:
+    """Insert a checkpoint where a leg (start -> first checkpoint, or between two) passes
+    nearer than ``need_leg`` to an obstacle, as two crossings on one straight wall do (the
+    leg runs along the wall between them): of the free points within ``2 need_point`` of
+    the leg's box with at least ``need_point`` clearance (or the most there is), the one
+    whose two legs keep the most clearance, up to ``need_leg``, and of those the shortest
+    detour; only when that beats the direct leg. Once per leg."""
+    if not len(clear.polys):
+        return cps
+    blocked = shapely.union_all(list(clear.polys))
+    out: list[XY] = []
+    prev = start
+    for c in cps:
+        direct = float(LineString([prev, c]).distance(blocked)) if math.dist(prev, c) > 0 else math.inf
+        if direct < need_leg:
+            pad = 2.0 * need_point
+            x0, x1 = min(prev[0], c[0]) - pad, max(prev[0], c[0]) + pad
+            y0, y1 = min(prev[1], c[1]) - pad, max(prev[1], c[1]) + pad
+            gx, gy = np.meshgrid(np.arange(x0, x1, DETOUR_GRID_M), np.arange(y0, y1, DETOUR_GRID_M))
+            pts = np.c_[gx.ravel(), gy.ravel()]
+            pts = pts[shapely.contains_xy(clear.free, pts[:, 0], pts[:, 1])]
+            pc = clear.of(pts) if len(pts) else np.zeros(0)
+            if len(pts):
+                pts, pc = pts[pc >= min(need_point, float(pc.max()))], pc[pc >= min(need_point, float(pc.max()))]
+                legs_a = shapely.linestrings(np.stack([np.broadcast_to(prev, pts.shape), pts], axis=1))
+                legs_b = shapely.linestrings(np.stack([pts, np.broadcast_to(c, pts.shape)], axis=1))
+                score = np.minimum(shapely.distance(legs_a, blocked), shapely.distance(legs_b, blocked))
+                ok = shapely.covers(clear.free, legs_a) & shapely.covers(clear.free, legs_b)
+                score = np.where(ok, np.minimum(score, need_leg), -np.inf)
+                length = (np.hypot(pts[:, 0] - prev[0], pts[:, 1] - prev[1])
+                          + np.hypot(pts[:, 0] - c[0], pts[:, 1] - c[1]))
+                k = int(np.lexsort((length, -np.round(score / SEARCH_STEP_M)))[0])
+                if score[k] > max(direct, robot_radius_m) + SEARCH_STEP_M:
+                    out.append((float(pts[k, 0]), float(pts[k, 1])))
+        out.append(c)
+        prev = c
+    return out
+
+
+def _unit(a: XY, b: XY) -> XY | None:
+    d = math.dist(a, b)
+    return None if d < 1e-12 else ((b[0] - a[0]) / d, (b[1] - a[1]) / d)
+
+
+def _into(seg, cell: Cell) -> XY:
+    """The unit normal of a portal segment pointing into ``cell``."""
+    (ax, ay), (bx, by) = seg.coords[0], seg.coords[-1]
+    L = math.hypot(bx - ax, by - ay)
+    nx_, ny_ = -(by - ay) / L, (bx - ax) / L
+    m = ((ax + bx) / 2.0, (ay + by) / 2.0)
+    cx, cy = cell.centroid
+    return (nx_, ny_) if (cx - m[0]) * nx_ + (cy - m[1]) * ny_ >= 0 else (-nx_, -ny_)
+
+
+def _doorway_name(cell: Cell, world: WorldConfig, clear: _Clearance) -> str:
+    """A doorway for a message: its door, else the two obstacles nearest its centre."""
+    for d in world.doors:
+        if world.is_enabled(d):
+            mid = ((d.from_[0] + d.to[0]) / 2.0, (d.from_[1] + d.to[1]) / 2.0)
+            if cell.polygon.buffer(1e-6).covers(Point(mid)):
+                return f"the doorway of door {d.name!r}"
+    c = cell.centroid
+    if len(clear.polys) >= 2:
+        d = shapely.distance(clear.polys, Point(c))
+        i, j = (int(k) for k in np.argsort(d, kind="stable")[:2])
+        return f"the doorway between {clear.names[i]!r} and {clear.names[j]!r}"
+    return f"the passage at {_fmt(c)}"
+
+
 def plan(
     world: WorldConfig,
     start_xy: XY,
@@ -151,6 +359,7 @@ def plan(
     skip_tol_m: float = 0.005,
     clearance_tol_m: float = 1e-3,
     prune: bool = False,
+    clearance_m: float = 0.0,
 ) -> Plan:
     """Plan checkpoints from ``start_xy`` to ``goal_xy`` in ``world``.
 
@@ -163,6 +372,10 @@ def plan(
     not a doorway centre when the straight line from the previous kept point to the next
     checkpoint keeps ``robot_radius_m`` clear of every obstacle (fewer checkpoints around
     cluttered rooms, where slab cuts add crossings; no change for the three-room world).
+    ``clearance_m`` > 0 places every checkpoint at least that far from the planner's
+    obstacles where it can (see the module docstring: clearance-aware checkpoints) and
+    lists the ones it cannot place so in ``Plan.warnings``; 0 keeps portal midpoints and
+    doorway centres.
     """
     start = (float(start_xy[0]), float(start_xy[1]))
     goal = (float(goal_xy[0]), float(goal_xy[1]))
@@ -220,6 +433,60 @@ def plan(
 
     cell_path = [s_cell.id] + [c for _, c in states]
     crossings = [mid[p] for p, _ in states]  # crossing i leaves cell_path[i], enters [i+1]
+    portals = [graph.edges[tuple(p)]["segment"] for p, _ in states]
+    by_id = {c.id: c for c in cells}
+    clear = _Clearance(obs, free) if clearance_m > 0 else None
+    short: dict[XY, str] = {}  # checkpoints placed without the clearance -> what they are
+
+    def warn(p: XY, c: float, what: str) -> None:
+        short[(float(p[0]), float(p[1]))] = what
+
+    def beside(i: int) -> list[XY]:
+        """Checkpoints for a pass through narrow cell cell_path[i + 1], entered by crossing
+        i and left by crossing i + 1 (either may be absent: start or goal in the cell)."""
+        cell = by_id[cell_path[i + 1]]
+        a = crossings[i] if i >= 0 else None
+        b = crossings[i + 1] if i + 1 < n else None
+        centre = ((a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0) if a and b else None
+        if clear is None:
+            return [centre] if centre else []
+        if centre and clear.of([centre])[0] >= clearance_m:
+            return [centre]  # a doorway wide enough: its centre, as the paper draws it
+        u = _unit(a, b) if a and b else None
+        out = []
+        reach = SEARCH_REACH * clearance_m
+        where = _doorway_name(cell, world, clear)
+        if a is not None:  # before the doorway, on its centre line
+            ui = u or _into(portals[i], cell)
+            p, c, ok = _along(a, (-ui[0], -ui[1]), clear, clearance_m, reach, robot_radius_m,
+                              by_id[cell_path[i]].polygon)
+            if not ok:
+                side = _beside_line(a, (-ui[0], -ui[1]), 0.5 * portals[i].length - robot_radius_m,
+                                    clear, clearance_m, reach, robot_radius_m, by_id[cell_path[i]].polygon)
+                p, c, ok = side if side is not None else (p, c, ok)
+            # already between that point and the doorway (a replan at the doorway): skip it
+            ahead = (start[0] - a[0]) * -ui[0] + (start[1] - a[1]) * -ui[1]
+            side = abs((start[0] - a[0]) * -ui[1] + (start[1] - a[1]) * ui[0])
+            if not (0.0 <= ahead <= math.dist(a, p) and side <= 0.5 * portals[i].length):
+                out.append(p)
+                if not ok:
+                    warn(p, c, f"checkpoint before {where}")
+        if b is not None:  # after the doorway
+            uo = u or _into(portals[i + 1], by_id[cell_path[i + 2]])
+            p, c, ok = _along(b, uo, clear, clearance_m, reach, robot_radius_m,
+                              by_id[cell_path[i + 2]].polygon)
+            if not ok:
+                side = _beside_line(b, uo, 0.5 * portals[i + 1].length - robot_radius_m, clear,
+                                    clearance_m, reach, robot_radius_m, by_id[cell_path[i + 2]].polygon)
+                p, c, ok = side if side is not None else (p, c, ok)
+            past = (goal[0] - b[0]) * uo[0] + (goal[1] - b[1]) * uo[1]
+            side = abs((goal[0] - b[0]) * uo[1] - (goal[1] - b[1]) * uo[0])
+            if not (0.0 <= past <= math.dist(b, p) and side <= 0.5 * portals[i + 1].length):
+                out.append(p)
+                if not ok:
+                    warn(p, c, f"checkpoint after {where}")
+        return out
+
     cps: list[XY] = []
     doorway: list[bool] = []
     i = 0
@@ -227,18 +494,28 @@ def plan(
     while i < n:
         leaving, entering = cell_path[i], cell_path[i + 1]
         if i == 0 and leaving in narrow:
-            i += 1  # start is inside a doorway: no checkpoint on its exit face
+            # start is inside a doorway: no checkpoint on its exit face (one after it, when
+            # the checkpoints keep their clearance)
+            if clear is not None:
+                extra = beside(-1)
+                cps += extra
+                doorway += [leaving in doorways] * len(extra)
+            i += 1
             continue
         if entering in narrow:
-            if i + 1 < n:  # passes through the doorway: one checkpoint at its centre
-                a, b = crossings[i], crossings[i + 1]
-                cps.append(((a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0))
-                doorway.append(entering in doorways)
-                i += 2
-                continue
-            i += 1  # the goal lies in the doorway: no checkpoint on its entry face
+            # passes through the doorway (or the goal lies in it): its centre, or a
+            # checkpoint before and after it
+            extra = beside(i)
+            cps += extra
+            doorway += [entering in doorways] * len(extra)
+            i += 2 if i + 1 < n else 1
             continue
-        cps.append(crossings[i])
+        c = crossings[i]
+        if clear is not None:
+            c, cl, ok = _on_portal(portals[i], clear, clearance_m)
+            if not ok:
+                warn(c, cl, "checkpoint between two cells")
+        cps.append(c)
         doorway.append(False)
         i += 1
     out: list[XY] = []
@@ -253,7 +530,32 @@ def plan(
     out.append(goal)
     kinds.append(True)
     if prune and len(out) > 1:
-        out = _prune(start, out, kinds, obs, robot_radius_m)
+        # with clearance-aware checkpoints a crossing is dropped only where the straight line
+        # keeps the clearance too, less the reach (skip_tol_m): avoidance stays silent for a
+        # robot on that line. A line that grazes a known obstacle is one avoidance deflects
+        # the robot from, into whatever lies beside it.
+        out = _prune(start, out, kinds, obs, max(robot_radius_m, clearance_m - skip_tol_m))
+    if clear is not None:
+        # a leg nearer an obstacle than midway between touching it (the robot radius) and
+        # silence (the clearance less the reach) gets a detour: the robot following it would
+        # be pushed off it all along, or scrape the obstacle
+        graze = 0.5 * (robot_radius_m + clearance_m - skip_tol_m)
+        out = _detours(start, out, clear, graze, clearance_m, robot_radius_m)
+    clearances = [float(v) for v in (clear or _Clearance(obs, free)).of(out)]
+    warnings: list[str] = []
+    for p, c in zip(out[:-1], clearances[:-1], strict=True):  # those that survived pruning
+        if p in short:
+            name, _ = clear.nearest(p)
+            warnings.append(
+                f"{short[p]} {_fmt(p)} is {c * 1000:.0f} mm from {name!r}, nearer than the "
+                f"{clearance_m * 1000:.0f} mm at which obstacle avoidance falls silent: the robot "
+                f"may be held off it (no place with that clearance within reach)")
+    if clear is not None and clearances[-1] < clearance_m:
+        name, _ = clear.nearest(goal)
+        warnings.append(
+            f"goal {_fmt(goal)} is {clearances[-1] * 1000:.0f} mm from {name!r}, nearer than "
+            f"the {clearance_m * 1000:.0f} mm at which obstacle avoidance falls silent: the "
+            f"robot may not come to rest within reach of it")
     return Plan(
         checkpoints=out,
         cell_path=cell_path,
@@ -264,4 +566,6 @@ def plan(
         closed_doors=closed,
         narrow_cells=narrow,
         doorway_cells=doorways,
+        clearances_m=clearances,
+        warnings=list(dict.fromkeys(warnings)),
     )
