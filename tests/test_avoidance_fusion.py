@@ -112,3 +112,46 @@ def test_from_robot_scales_only_the_negative_weights():
     scaled = Avoidance.from_robot(robot, negative_scale=3.0).Z
     assert np.array_equal(scaled[z < 0], 3.0 * z[z < 0]) and np.array_equal(scaled[z >= 0], z[z >= 0])
     assert np.array_equal(Avoidance.from_robot(robot).Z, z)
+
+
+# ------------------------------------------------------------ both directions of travel (issue 21)
+
+REAR_RIGHT, REAR_LEFT = 6, 7  # sensor indices: body angles -158 and 158 deg, both facing 180
+
+
+def test_the_rear_connections_mirror_the_front(robot):
+    """Reflected through the axle, the robot's front becomes its rear and backward becomes
+    forward: each rear sensor drives the opposite motor with the 10-degree front sensor's
+    weight, sign reversed; every other connection stays small positive."""
+    z = np.array(robot.avoidance_Z, dtype=float)
+    assert z[0, REAR_RIGHT] == -z[0, 3] > 0  # rear-right -> left motor, front-right 10 deg -> left
+    assert z[1, REAR_LEFT] == -z[1, 2] > 0
+    small = np.ones_like(z, dtype=bool)
+    small[0, [3, 4, REAR_RIGHT]] = small[1, [1, 2, REAR_LEFT]] = False
+    assert np.all((z[small] > 0) & (z[small] < 0.05 * np.abs(z).max()))
+
+
+def test_an_obstacle_behind_brakes_backward_travel_and_swings_the_rear_away(avoid):
+    """Rear-left: the right motor is pushed forward (the robot reversing slows down) far
+    more than the left, so the robot turns anticlockwise and its rear swings right, away."""
+    left, right = avoid(_readings([REAR_LEFT]))
+    assert right > left > 0 and right > 10 * left
+    left, right = avoid(_readings([REAR_RIGHT]))
+    assert left > right > 0
+    both = avoid(_readings([REAR_LEFT, REAR_RIGHT]))
+    assert both[0] == pytest.approx(both[1]) and both[0] > 0  # straight behind: a brake
+
+
+def test_avoidance_is_silent_beyond_the_quiet_clearance(robot, avoid):
+    """silent_range_m: a surface there reads, at the +noise extreme, exactly the dead-band
+    threshold; farther, every reading stays within it and c_o is exactly 0."""
+    from hybridnav.control.avoidance import quiet_clearance_m, silent_range_m
+
+    ir = robot.ir
+    x = silent_range_m(ir)
+    peak = ir.max_reading * (1 - x / ir.range_m) ** ir.response_exponent * (1 + ir.noise)
+    assert peak == pytest.approx(ir.background_max)
+    far = ir.max_reading * (1 - (x + 1e-4) / ir.range_m) ** ir.response_exponent * (1 + ir.noise)
+    assert np.all(avoid(np.full(8, far)) == 0.0)
+    assert quiet_clearance_m(robot) == pytest.approx(robot.body_radius_m + x)
+    assert 0.07 < quiet_clearance_m(robot) < 0.08  # the Khepera: 73.9 mm

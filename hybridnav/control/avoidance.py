@@ -15,13 +15,43 @@ max_reading`` the small positive weights would turn it into a constant forward p
 
 with ``threshold = robot.ir.background_max`` in :meth:`Avoidance.from_robot`, which makes
 c_o exactly 0 in free space. With ``threshold = 0`` it is the paper's plain scaling.
+
+Where avoidance falls silent (:func:`silent_range_m`, :func:`quiet_clearance_m`): a reading
+leaves the dead-band only for a surface nearer the sensor than the distance at which the
+response, at its +noise extreme, equals the threshold; a robot whose centre is farther than
+its body radius plus that distance from every surface gets c_o = 0 at any heading. The
+planner keeps its checkpoints that far (plus the 5 mm reach) from the obstacles it knows
+(:func:`hybridnav.planning.plan`, ``clearance_m``), so that avoidance never holds the robot
+off a checkpoint.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from hybridnav.core.robot import RobotConfig
+from hybridnav.core.robot import IRConfig, RobotConfig
+
+
+def silent_range_m(ir: IRConfig, threshold: float | None = None) -> float:
+    """[m] The sensor-to-surface distance beyond which every reading stays within the
+    dead-band (``threshold``, default ``ir.background_max``) even at its +noise extreme:
+    ``max_reading (1 - x / range)^exponent (1 + noise) = threshold`` solved for x (the IR
+    response of the robot file). The full ``range_m`` without a dead-band."""
+    thr = ir.background_max if threshold is None else float(threshold)
+    peak = ir.max_reading * (1.0 + ir.noise)
+    if thr <= 0.0:
+        return float(ir.range_m)
+    if thr >= peak:
+        return 0.0
+    return float(ir.range_m * (1.0 - (thr / peak) ** (1.0 / ir.response_exponent)))
+
+
+def quiet_clearance_m(robot: RobotConfig) -> float:
+    """[m] The clearance of the robot's centre from every surface beyond which c_o = 0 at
+    any heading: the body radius (the sensors sit on the rim) plus :func:`silent_range_m`.
+    The Khepera: 27.5 mm + 46.3 mm = 73.9 mm (range 5 cm, exponent 2, noise 10 %, dead-band
+    6 of 1023)."""
+    return float(robot.body_radius_m + silent_range_m(robot.ir))
 
 
 class Avoidance:
