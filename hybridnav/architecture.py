@@ -31,7 +31,7 @@ from hybridnav.control.ekm import EKM
 from hybridnav.control.fusion import MotorState
 from hybridnav.core.config import rng
 from hybridnav.core.errors import PlanningError
-from hybridnav.core.kinematics import bearing_distance, wrap_angle
+from hybridnav.core.kinematics import bearing_distance, quantize_command, wrap_angle
 
 
 @dataclass(frozen=True)
@@ -208,15 +208,28 @@ class CheckpointRecord:
 
 class CheckpointMission:
     """The planner's checkpoints, then the goal (§3.2). A checkpoint is reached within
-    ``reach_m``; the robot must stop at the goal. If the robot stops short of an
-    intermediate checkpoint, that checkpoint is given up (recorded as not reached)."""
+    ``reach_m``; the robot must stop at the goal.
 
-    def __init__(self, checkpoints, reach_m: float):
+    When the fused command rounds to zero at a target-reaching tick short of the
+    current checkpoint, the robot has stopped. Whose doing it is decides what follows:
+
+    - target reaching commanded the stop (beta c_p itself rounds to zero): the module
+      will not move the robot toward this checkpoint, so an intermediate checkpoint is
+      given up at once (recorded as not reached) and the goal ends the mission;
+    - avoidance holds the robot (beta c_p would move it; c_o cancels it, e.g. a moving
+      obstacle in the way): a stall, which may pass. Only ``stall_ticks`` stalled ticks
+      in a row give the checkpoint up (or end the mission at the goal), so that an
+      obstacle that moves away does not cost a checkpoint the robot would have reached.
+    """
+
+    def __init__(self, checkpoints, reach_m: float, stall_ticks: int = 3):
         self.reach_m = reach_m
+        self.stall_ticks = int(stall_ticks)
         self.history: list[CheckpointRecord] = []
         self.pending: list[CheckpointRecord] = []
         self.done = False
         self.stopped_at_goal = False
+        self.stalled = 0  # target-reaching ticks in a row that avoidance held the robot
         self.on_reached = None  # callback(index_in_executed_order, record): reached or given up
         self.set_checkpoints(checkpoints, 0.0)
 
@@ -233,6 +246,7 @@ class CheckpointMission:
             for i, (x, y) in enumerate(checkpoints)
         ]
         self.history.extend(self.pending)
+        self.stalled = 0
 
     def executed(self) -> list[CheckpointRecord]:
         return [c for c in self.history if not c.replaced]
@@ -254,6 +268,7 @@ class CheckpointMission:
         while cur is not None and cur.reached and not cur.is_goal:
             cur.ended_at_s = arch.sim.t
             self.pending.pop(0)
+            self.stalled = 0
             if self.on_reached is not None:
                 self.on_reached(len([c for c in self.executed() if c.ended_at_s is not None]) - 1, cur)
             cur = self.current
@@ -262,7 +277,15 @@ class CheckpointMission:
     def after_command(self, arch: Architecture, applied: tuple[int, int]) -> None:
         cur = self.current
         if cur is None or applied != (0, 0):
+            self.stalled = 0
             return
+        lim = arch.sim.robot.speed_limit_units
+        b = arch.config.beta
+        if quantize_command(b * arch.c_p[0], lim) or quantize_command(b * arch.c_p[1], lim):
+            self.stalled += 1  # avoidance holds the robot: wait, it may pass
+            if self.stalled < self.stall_ticks:
+                return
+        self.stalled = 0
         if cur.is_goal:
             self.stopped_at_goal = True
             cur.ended_at_s = arch.sim.t

@@ -94,3 +94,48 @@ def test_a_bad_directory_is_a_one_line_error(tmp_path):
     r = _plot(empty, "--eval", "a.parquet")
     assert r.returncode == 2 and len(_errors(r)) == 1 and "not a readable parquet" in r.stderr
     assert not (empty / "plot.png").exists()
+
+
+class _Stop:
+    """A target-reaching module that never moves the robot: it gives up every checkpoint."""
+
+    method, step = "stop", 0
+
+    def control(self, alpha, d):
+        import numpy as np
+
+        return np.zeros(2), -1
+
+
+def test_a_failed_variant_shows_why_it_failed(cfg, tmp_path):
+    """Contact: with avoidance off, the proportional controller drives into the unforeseen
+    box; the plot marks where it touched it (on the box's surface) and plot.json, like
+    summary.json, names the failure. A module that never moves gives its checkpoints up:
+    the plot marks the one given up and how far short."""
+    import numpy as np
+
+    from hybridnav.control.avoidance import Avoidance
+
+    world = dataclasses.replace(S.scenario_world(cfg, "static_obstacle"), time_limit_s=20.0)
+    run = tmp_path / "contact"
+    off = Avoidance(np.zeros((2, 8)), 1023.0, 6.0)
+    s = S.run_scenario(cfg, world, Proportional(), seed=0, out_dir=run, mcap=False,
+                       name="static_obstacle", avoidance=off)
+    assert s["failure"] == "contact" and s["failure_causes"][0]["body"] == "static_box"
+    assert _plot(run).returncode == 0
+    numbers = json.loads((run / "plot.json").read_text())
+    assert numbers["failure"] == "contact"
+    c = numbers["failure_causes"][0]
+    box = next(b for b in world.boxes if b.name == "static_box")
+    sx, sy = c["surface"]  # on the box's outline, where the robot touched it
+    assert max(abs(sx - box.center[0]), abs(sy - box.center[1])) == pytest.approx(0.02, abs=1e-6)
+    assert numbers["outcome"].startswith("outcome: failed, contact: contact with static_box")
+
+    run = tmp_path / "stop"
+    s = S.run_scenario(cfg, world, _Stop(), seed=0, out_dir=run, mcap=False, name="static_obstacle")
+    assert s["failure"] == "gave_up_checkpoint"
+    assert _plot(run).returncode == 0
+    numbers = json.loads((run / "plot.json").read_text())
+    given = [c for c in numbers["failure_causes"] if c["kind"] == "gave_up_checkpoint"]
+    assert given[0]["index"] == 0 and given[0]["checkpoint"] == pytest.approx(s["checkpoints"][0])
+    assert given[0]["closest_m"] == pytest.approx(s["checkpoint_distances_m"][0])

@@ -108,10 +108,16 @@ def test_scenario_writes_complete_summary(runs, name):
     assert not list(out.glob("*.tmp")) and not list(out.glob(".*.tmp"))
 
 
+# The first plan: the left doorway, the lower doorway (each 110 mm wide, too narrow for
+# a checkpoint at its centre to be as far from the jambs as the avoidance acts, so one
+# before it and one after it on its centre line, 57 mm from the wall line), the goal.
+FIRST_PLAN = [(-0.232, 0.0), (-0.108, 0.0), (0.108, -0.11), (0.232, -0.11), (0.36, -0.04)]
+
+
 @pytest.mark.parametrize("name", THREE)
 def test_first_plan_is_doorway_lower_doorway_goal(runs, name):
     s, _ = runs[name]
-    assert np.allclose(s["first_plan"], [(-0.17, 0.0), (0.17, -0.11), (0.36, -0.04)], atol=1e-9)
+    assert np.allclose(s["first_plan"], FIRST_PLAN, atol=1e-9)
 
 
 def test_moving_obstacle_is_in_the_trajectory(runs):
@@ -123,11 +129,12 @@ def test_moving_obstacle_is_in_the_trajectory(runs):
 def test_changed_environment_replans_through_the_upper_doorway(runs):
     s, out = runs["changed_environment"]
     assert s["replans"] >= 1
-    assert any(np.allclose(c["xy"], (0.17, -0.11)) for c in s["replaced_checkpoints"])
-    assert any(np.allclose(c, (0.17, 0.11)) for c in s["checkpoints"])
+    assert any(np.allclose(c["xy"], (0.108, -0.11)) for c in s["replaced_checkpoints"])
+    assert any(np.allclose(c, (0.108, 0.11)) for c in s["checkpoints"])  # before the upper doorway
     kinds = [e["kind"] for e in json.loads((out / "events.json").read_text())]
-    i_cp, i_door, i_plan = kinds.index("checkpoint_reached"), kinds.index("door"), kinds.index("replan")
-    assert i_cp <= i_door < i_plan  # checkpoint 0 -> the door closes -> a replan
+    i_door, i_plan = kinds.index("door"), kinds.index("replan")
+    # checkpoints 0 and 1 (through the left doorway) -> the door closes -> a replan
+    assert kinds[:i_door].count("checkpoint_reached") == 2 and i_door < i_plan
 
 
 def test_stand_in_map_completes_the_scenarios(runs):
@@ -141,16 +148,16 @@ def test_stand_in_map_completes_the_scenarios(runs):
 def test_door_rules_from_the_world_file(cfg):
     w = S.scenario_world(cfg, "changed_environment")
     events, triggers = S.door_rules(w)
-    assert events == [] and triggers == {0: [("lower_door", False)]}
+    assert events == [] and triggers == {1: [("lower_door", False)]}
     events, triggers = S.door_rules(load_world(CUSTOM))
     assert events == [(1.0, "lower_gate", False)] and triggers == {}
 
 
 def test_planner_hides_unknown_obstacles(cfg):
     w = S.scenario_world(cfg, "static_obstacle")
-    p = S.make_planner(w, 0.0275)
+    p = S.make_planner(w, 0.0275, S.checkpoint_clearance_m(cfg.load_robot(), 0.005))
     # the static box sits on the straight line between the doorways; the planner ignores it
-    assert np.allclose(p((-0.17, 0.0), frozenset()), [(0.17, -0.11), (0.36, -0.04)])
+    assert np.allclose(p((-0.108, 0.0), frozenset()), FIRST_PLAN[2:], atol=1e-9)
 
 
 def test_same_seed_same_run(cfg, ik):
@@ -206,7 +213,8 @@ def test_cli_custom_world(snapshot, tmp_path, capsys):
 
 def test_custom_world_with_stand_in_map_replans(cfg, ik):
     s = S.simulate(cfg, load_world(CUSTOM), ik, seed=0, name="custom").summary
-    assert s["replans"] >= 1 and any(np.allclose(c, (0.0, 0.1)) for c in s["checkpoints"])
+    # through the upper doorway: a checkpoint after it on its centre line y = 0.1
+    assert s["replans"] >= 1 and any(c[0] > 0 and np.isclose(c[1], 0.1) for c in s["checkpoints"][:-1])
 
 
 def test_cli_unknown_scenario(snapshot, tmp_path, capsys):
@@ -280,3 +288,55 @@ def test_trained_indirect_map_completes_scenario(cfg, paper_indirect, name, tmp_
     assert s["stopped_at_goal"], s["final_error_m"]
     assert s["contacts"] == 0, s["contact_events"]
     assert s["success"]
+
+
+# ------------------------------------------------------------------ why a run failed (issue 21)
+
+
+def _traj(t, x, y, cl, cr):
+    return pd.DataFrame({"t_s": t, "x": x, "y": y, "c_l": cl, "c_r": cr})
+
+
+def test_failure_analysis_names_each_cause_in_time_order():
+    t = np.arange(0.0, 120.01, 0.128)
+    traj = _traj(t, 0.36 + 0.02 * np.cos(t), -0.04 + 0.02 * np.sin(t), np.full(t.size, -5.0),
+                 np.full(t.size, -3.0))
+    summary = {"checkpoints": [[0.0, 0.0], [0.36, -0.04]], "checkpoints_reached": [False, False],
+               "checkpoint_distances_m": [0.012, 0.015], "contact_events": [{"t_s": 30.0, "body": "walls"}],
+               "stopped_pursuing_goal": False, "stopped_at_goal": False, "end_reason": "time_limit",
+               "sim_time_s": 120.0, "success": False}
+    events = [{"t_s": 10.0, "kind": "checkpoint_given_up", "index": 0, "x": 0.0, "y": 0.0}]
+    fa = S.failure_analysis(summary, events, traj)
+    kinds = [c["kind"] for c in fa["failure_causes"]]
+    assert kinds == ["gave_up_checkpoint", "contact", "circling_at_goal"] and fa["failure"] == kinds[0]
+    given, contact, circling = fa["failure_causes"]
+    assert given["closest_m"] == 0.012 and contact["travel"] == "backward"
+    assert 0.0 <= circling["distance_m"]["min"] <= circling["distance_m"]["max"] <= 0.021
+    # standing still at the time limit is being stuck, not circling
+    still = _traj(t, np.full(t.size, 0.1), np.zeros(t.size), np.zeros(t.size), np.zeros(t.size))
+    fa = S.failure_analysis({**summary, "contact_events": []}, [], still)
+    assert fa["failure"] == "stuck" and fa["failure_causes"][0]["pursuing"] == "checkpoint 0"
+    stop = {**summary, "contact_events": [], "stopped_pursuing_goal": True, "end_reason": "done",
+            "final_error_m": 0.009}
+    assert S.failure_analysis(stop, events, still)["failure_causes"][-1]["kind"] == "stopped_short_of_goal"
+    assert S.failure_analysis({**stop, "success": True}, [], still) == {"failure": None, "failure_causes": []}
+
+
+def test_every_variant_writes_a_lean_log(cfg, ik, tmp_path):
+    """run_variants: each variant's run.mcap, without /robot/pose (in /tf), pose and IR every
+    second avoidance tick, the outcome in /log; `hybridnav inspect` and `plot` read it."""
+    from hybridnav.recording import read_topic, summarize
+
+    S.run_variants(cfg, "static_obstacle", ik, 1, seed=3, out_dir=tmp_path)
+    d = tmp_path / "variant_000"
+    s = json.loads((d / "summary.json").read_text())
+    log = d / "run.mcap"
+    assert log.is_file()
+    assert set(summarize(log)["topics"]) == {"/tf", "/sensors/ir", "/controller", "/log", "/scene"}
+    tf = read_topic(log, "/tf")
+    traj = pd.read_parquet(d / "trajectory.parquet")
+    assert abs(len(tf) - len(traj) / 2) <= 2  # every second 0.128 s sample
+    assert "outcome" in " ".join(read_topic(log, "/log")["message"].astype(str))
+    assert main(["inspect", str(log)]) == 0
+    assert main(["plot", str(d)]) == 0
+    assert json.loads((d / "plot.json").read_text())["failure"] == s["failure"]

@@ -22,10 +22,13 @@ boxes:
   # Fig. 7: an unforeseen static obstacle between the first and the second checkpoint.
   - {name: static_box, center: [0.0, -0.055], size: [0.04, 0.04], known_to_planner: false, optional: true}
 doors:
-  # Fig. 9: the lower doorway closes once the robot has reached checkpoint 0 (so while it
-  # heads for checkpoint 1); the world model tells the planner, which replans.
+  # Fig. 9: the lower doorway closes once the robot has passed the left doorway (so while it
+  # heads for the lower doorway); the world model tells the planner, which replans. The
+  # planner keeps checkpoints where avoidance falls silent (hybridnav/planning/checkpoints.py),
+  # so each of these 110 mm doorways gets a checkpoint before it (0) and after it (1) on
+  # its centre line: "after checkpoint 1" is the paper's "after the first checkpoint".
   - {name: lower_door, wall: mid_right_s, from: [0.17, -0.17], to: [0.17, -0.05], thickness_m: 0.01,
-     open: true, toggle_after_checkpoint: 0, optional: true}
+     open: true, toggle_after_checkpoint: 1, optional: true}
 moving_obstacles:
   # Fig. 8: a second Khepera driving an anticlockwise circle in the middle room.
   - {name: circler, center: [0.0, -0.02], radius_m: 0.08, speed_m_s: 0.03, direction: ccw,

@@ -48,7 +48,19 @@ def one_line(s: dict) -> str:
             f"checkpoints {n_ok}/{len(s['checkpoints_reached'])} (closest {dist} mm), "
             f"{'stopped' if s['stopped_at_goal'] else 'not stopped'} at goal "
             f"(error {_fmt_mm(s['final_error_m'])} mm, time {ttg}), {s['contacts']} contacts, "
-            f"{s['replans']} replans, {s['end_reason']}")
+            f"{s['replans']} replans, {s['end_reason']}"
+            + (f"; {s['failure']}" if s.get("failure") else ""))
+
+
+def warn_planner(summaries) -> None:
+    """Each distinct planner warning of the runs, once, as ``hybridnav: warning: ...``."""
+    import sys
+
+    said: list[str] = []
+    for s in summaries:
+        said += [w for w in s.get("planner_warnings") or [] if w not in said]
+    for w in said:
+        print(f"hybridnav: warning: {w}", file=sys.stderr)
 
 
 def run(args) -> int:
@@ -68,7 +80,7 @@ def run(args) -> int:
     if args.variants < 0:
         raise UserError(f"--variants: {args.variants} (allowed: >= 0)")
     if args.variants and args.live is not None:
-        raise UserError("--live serves one run's log: not with --variants (they write none)")
+        raise UserError("--live serves one run's log: not with --variants (each writes its own file)")
     cfg = load_config(args)
     avoidance = None
     if args.baseline is not None:
@@ -94,7 +106,10 @@ def run(args) -> int:
         res = S.run_variants(cfg, label if name != "custom" else "custom", ekm, args.variants,
                              seed=args.seed, out_dir=args.out, world=world, progress=show,
                              avoidance=avoidance)
-        print(f"{label}: {res['n']} variants, success rate {res['success_rate']:.2f} -> {args.out}/variants.json")
+        fails = ", ".join(f"{k} {v}" for k, v in res["failures"].items())
+        print(f"{label}: {res['n']} variants, success rate {res['success_rate']:.2f}"
+              f"{f' (failures: {fails})' if fails else ''} -> {args.out}/variants.json")
+        warn_planner(res["variants"])
         return 0
     with live_server(args) as live:
         factory = None
@@ -109,4 +124,5 @@ def run(args) -> int:
         s = S.run_scenario(cfg, world, ekm, seed=args.seed, out_dir=args.out, name=label,
                            logger_factory=factory, avoidance=avoidance)
     print(f"{one_line(s)} -> {args.out}")
+    warn_planner([s])
     return 0

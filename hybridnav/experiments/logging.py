@@ -9,7 +9,11 @@ c, wheel speeds). All stamps are simulated time.
 
 Training logs at the target-reaching rate only, every ``training.log_every``-th step
 (no IR or avoidance messages), which keeps a 100,000-step log small; evaluations and
-scenarios log every module tick.
+scenarios log every module tick. A scenario's seeded *variants* each get a lean log
+(:func:`variant_logger_factory`): ``/tf``, ``/sensors/ir`` and the moving obstacles every
+second avoidance tick (0.256 s), no ``/robot/pose`` (``/tf`` places the robot), and every
+``/log`` event, ``/controller`` step and ``/scene`` change, so that any failed variant can
+be opened in Foxglove without rerunning it.
 """
 
 from __future__ import annotations
@@ -87,13 +91,19 @@ def scan_angles(directions_deg, positions_deg) -> list[float]:
 
 class RunLogger:
     """Logs an Architecture run to a Recorder. ``every`` decimates target-reaching logs;
-    ``full`` also logs every avoidance tick (pose, IR) and the moving obstacles."""
+    ``full`` also logs the avoidance ticks (pose, IR) and the moving obstacles, every
+    ``avoidance_every``-th one (contacts are logged at every tick whatever it is);
+    ``pose_topic`` False leaves out ``/robot/pose`` (the pose is in ``/tf`` as well)."""
 
-    def __init__(self, recorder: Recorder, sim, *, every: int = 1, full: bool = True):
+    def __init__(self, recorder: Recorder, sim, *, every: int = 1, full: bool = True,
+                 avoidance_every: int = 1, pose_topic: bool = True):
         self.rec = recorder
         self.sim = sim
         self.every = max(1, every)
         self.full = full
+        self.avoidance_every = max(1, int(avoidance_every))
+        self.pose_topic = bool(pose_topic)
+        self._n_av = 0
         self._contacts = 0
         self._n_tr = 0
         self._scene_ids: set[str] = set()
@@ -117,7 +127,7 @@ class RunLogger:
         self._scene_ids = ids
 
     def _pose(self, t) -> None:
-        self.rec.frame_transform_and_pose(t, *self.sim.pose)
+        self.rec.frame_transform_and_pose(t, *self.sim.pose, pose=self.pose_topic)
 
     @property
     def logs_avoidance(self) -> bool:
@@ -136,6 +146,9 @@ class RunLogger:
         sim = self.sim
         self._contacts_since()
         if not self.full:
+            return
+        self._n_av += 1
+        if (self._n_av - 1) % self.avoidance_every:
             return
         self._pose(t)
         ir = sim.robot.ir
@@ -226,5 +239,21 @@ def scenario_logger_factory(path, cfg, world, name, seed, live=None):
         return RunLogger(Recorder(path, _metadata(cfg, run="scenario", scenario=name, seed=seed,
                                                   world=world.name), live=live),
                          sim, every=1, full=True)
+
+    return make
+
+
+#: a variant's log keeps every this-many avoidance ticks of pose, IR and movers (0.256 s)
+VARIANT_AVOIDANCE_EVERY = 2
+
+
+def variant_logger_factory(path, cfg, world, name, seed, variant=None):
+    """The lean log of one scenario variant (see the module docstring): about 1 kB per
+    simulated second."""
+    def make(sim):
+        meta = _metadata(cfg, run="scenario_variant", scenario=name, seed=seed, world=world.name,
+                         variant=variant)
+        return RunLogger(Recorder(path, meta), sim, every=1, full=True,
+                         avoidance_every=VARIANT_AVOIDANCE_EVERY, pose_topic=False)
 
     return make

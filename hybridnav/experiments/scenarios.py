@@ -18,9 +18,15 @@ checkpoints as the mission, the world's simulated-time limit. It writes, into ``
 - ``trajectory.parquet``: one row per avoidance tick (0.128 s): t_s, x, y, theta [m, rad],
   c_l, c_r (applied command, speed units), c_p_*, c_o_*, contacts (count so far),
   clearance_m, and ``<mover>_x``/``<mover>_y`` for each moving obstacle;
-- ``events.json``: checkpoint reached, door, replan, replan_failed, contact;
-- ``summary.json``: the outcome (see :func:`summarise`);
-- ``run.mcap`` when ``hybridnav.experiments.logging.scenario_logger_factory`` exists.
+- ``events.json``: checkpoint reached or given up, door, replan, replan_failed, contact;
+- ``summary.json``: the outcome (see :func:`summarise`), with ``failure`` and
+  ``failure_causes`` (:func:`failure_analysis`: contact, checkpoint given up, circling at
+  the goal, ...) and the planner's ``planner_warnings``;
+- ``run.mcap`` (``hybridnav.experiments.logging``; a lean one for each seeded variant),
+  whose ``/log`` ends with the outcome line.
+
+The planner keeps its checkpoints where the robot's avoidance falls silent
+(:func:`checkpoint_clearance_m`), so that avoidance never holds the robot off one.
 
 Every file is written atomically (temporary name, then rename) and ``summary.json`` last,
 so an existing result is never replaced by a half-written one.
@@ -68,8 +74,18 @@ SUMMARY_KEYS = (
     "checkpoints_reached", "checkpoint_distances_m", "replaced_checkpoints",
     "stopped_at_goal", "stopped_pursuing_goal", "final_error_m", "contacts", "contacts_by_body", "contact_events",
     "time_to_goal_s", "path_length_m", "path_efficiency", "min_clearance_m", "smoothness_units",
-    "replans", "end_reason", "sim_time_s", "wall_time_s", "success", "run_setup",
+    "replans", "end_reason", "sim_time_s", "wall_time_s", "success", "failure", "failure_causes",
+    "planner_warnings", "run_setup",
 )
+
+#: why a run failed (``summary.json``'s ``failure``: the first in time; ``failure_causes``:
+#: all of them, in time order); see :func:`failure_analysis`
+FAILURES = ("contact", "gave_up_checkpoint", "stopped_short_of_goal", "circling_at_goal",
+            "stuck", "time_limit", "replan_failed", "missed_checkpoint")
+#: [s] the end of a run that decides between circling (moving) and stuck (standing)
+END_WINDOW_S = 10.0
+#: [m] driven in END_WINDOW_S below which a robot that never stopped counts as stuck
+STUCK_PATH_M = 0.01
 
 
 # ---------------------------------------------------------------------- the registry
@@ -150,11 +166,11 @@ def _moving_obstacle(world: WorldConfig, rng: np.random.Generator):
 
 @scenario("changed_environment", enable=["lower_door"], ranges={})
 def _changed_environment(world: WorldConfig, rng: np.random.Generator):
-    """Fig. 9: the lower doorway (``lower_door``, open at the start) closes once checkpoint
-    0 is reached, i.e. while the robot heads for checkpoint 1 in the lower doorway; the
-    world model tells the planner, which after ``planner_delay_s`` hands out a new
-    checkpoint in the upper doorway, and the robot turns en route. Variants: the noise
-    seed only (the door rule is the scenario)."""
+    """Fig. 9: the lower doorway (``lower_door``, open at the start) closes once the robot
+    has passed the left doorway (checkpoint 1, the one after it), i.e. while it heads for
+    the lower doorway; the world model tells the planner, which after ``planner_delay_s``
+    hands out new checkpoints at the upper doorway, and the robot turns en route.
+    Variants: the noise seed only (the door rule is the scenario)."""
     return noise_only(world, rng)
 
 
@@ -180,23 +196,42 @@ def door_rules(world: WorldConfig) -> tuple[list[tuple[float, str, bool]], dict[
     return events, triggers
 
 
-def make_planner(world: WorldConfig, robot_radius_m: float) -> Callable[[XY, frozenset], list[XY]]:
+def checkpoint_clearance_m(robot, reach_m: float) -> float:
+    """[m] How far the planner keeps checkpoints from the obstacles it knows: where the
+    robot's avoidance falls silent (:func:`hybridnav.control.avoidance.quiet_clearance_m`,
+    73.9 mm for the Khepera) plus the reach ``reach_m`` (§3.2's 5 mm), so that c_o = 0
+    wherever the robot counts as at the checkpoint and avoidance cannot hold it off."""
+    from hybridnav.control.avoidance import quiet_clearance_m
+
+    return quiet_clearance_m(robot) + float(reach_m)
+
+
+def make_planner(world: WorldConfig, robot_radius_m: float,
+                 clearance_m: float = 0.0) -> Callable[[XY, frozenset], list[XY]]:
     """The planner the architecture calls: ``(start_xy, closed_doors) -> checkpoints``.
 
     Its world model is ``world`` without unknown obstacles (``known_to_planner: false``)
     and moving obstacles; the doors it knows are closed are those the world model says.
+    ``clearance_m``: keep checkpoints that far from the known obstacles where possible
+    (:func:`hybridnav.planning.plan`); the planner's ``warnings`` attribute collects, in
+    order and once each, the lines of the checkpoints it could not place so.
     """
     goal = world.goal
     if goal is None:
         raise UserError(f"world {world.name!r}: no goal (allowed: goal: [x, y] in the world file)")
     initially_closed = {d.name for d in world.doors if world.is_enabled(d) and not d.open}
 
+    said: list[str] = []
+
     def planner(start_xy: XY, closed_doors: frozenset = frozenset()) -> list[XY]:
         closed = frozenset(closed_doors)
         p = plan(world, start_xy, goal, closed, robot_radius_m,
-                 open_doors=frozenset(initially_closed - closed), prune=True)
+                 open_doors=frozenset(initially_closed - closed), prune=True,
+                 clearance_m=clearance_m)
+        said.extend(w for w in p.warnings if w not in said)
         return [(float(x), float(y)) for x, y in p.checkpoints]
 
+    planner.warnings = said
     return planner
 
 
@@ -282,7 +317,8 @@ def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM | TargetReachin
     robot = cfg.load_robot()
     arch_cfg = cfg.architecture
     streams = seed_streams(int(seed))
-    planner = make_planner(world, robot.body_radius_m) if arch_cfg.use_planner else None
+    clearance = checkpoint_clearance_m(robot, arch_cfg.checkpoint_reach_m)
+    planner = make_planner(world, robot.body_radius_m, clearance) if arch_cfg.use_planner else None
     first_plan = planner(world.start.xy, frozenset()) if planner else [tuple(map(float, world.goal))]
     mission = CheckpointMission(first_plan, arch_cfg.checkpoint_reach_m)
     events, triggers = door_rules(world)
@@ -297,22 +333,30 @@ def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM | TargetReachin
                                 planner=planner, logger=probe, door_events=events, door_triggers=triggers,
                                 avoidance=avoidance)
             end_reason = arch.run(time_limit_s=world.time_limit_s)
+            mission.observe(arch)  # the approach while the robot came to rest counts too
             if not probe.rows or probe.rows[-1]["t_s"] < round(sim.t, 9):
                 probe.sample(sim.t, arch)  # the final pose
-        wall = time.perf_counter() - wall0
-        traj = pd.DataFrame(probe.rows)
-        all_events = list(arch.events) + [
-            {"t_s": round(t, 9), "kind": "contact", "message": f"contact with {body}", "body": body}
-            for t, body in sim.contact_events
-        ]
-        all_events.sort(key=lambda e: e["t_s"])
-        summary = summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj,
-                            probe.min_clearance, end_reason, wall)
+            wall = time.perf_counter() - wall0
+            traj = pd.DataFrame(probe.rows)
+            all_events = list(arch.events) + [
+                {"t_s": round(t, 9), "kind": "contact", "message": f"contact with {body}", "body": body}
+                for t, body in sim.contact_events
+            ]
+            all_events.sort(key=lambda e: e["t_s"])
+            summary = summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj,
+                                probe.min_clearance, end_reason, wall, events=all_events,
+                                planner_warnings=getattr(planner, "warnings", []))
+            if inner is not None:  # the outcome in the log, for whoever opens it in Foxglove
+                for w in summary["planner_warnings"]:
+                    inner.log_event(sim.t, "WARNING", "planner_warning", w)
+                inner.log_event(sim.t, "INFO" if summary["success"] else "WARNING", "outcome",
+                                outcome_line(summary))
     return ScenarioRun(summary, traj, all_events)
 
 
 def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_clearance,
-              end_reason, wall_s) -> dict[str, Any]:
+              end_reason, wall_s, *, events: list[dict] | None = None,
+              planner_warnings: list[str] | None = None) -> dict[str, Any]:
     """The summary.json of a run. Distances in m, times in simulated s (except wall_time_s).
 
     ``checkpoints`` are those executed in order (the last is the goal); a checkpoint the
@@ -331,7 +375,9 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
     it stopped at the goal) and ``smoothness_units`` (mean |Δ command| per wheel and
     0.128 s sample, speed units). ``run_setup`` holds what a drawing of the run needs: the
     world as it was run (a variant's shifted obstacle included), the robot's body radius
-    and the target-reaching period.
+    and the target-reaching period. ``failure`` and ``failure_causes`` say why a run failed
+    (:func:`failure_analysis`, from ``events``); ``planner_warnings`` lists the planner's
+    lines about checkpoints it could not keep clear of obstacles.
     """
     executed = mission.executed()
     gx, gy = world.goal
@@ -345,7 +391,7 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
     efficiency = (metrics.path_efficiency(world.start.xy, [(c.x, c.y) for c in executed], path_len)
                   if at_goal else None)
     smooth = metrics.smoothness(traj["c_l"], traj["c_r"]) if len(traj) else None
-    return {
+    out = {
         "scenario": name,
         "world": world.name,
         "seed": int(seed),
@@ -376,9 +422,148 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
         "sim_time_s": round(sim.t, 9),
         "wall_time_s": round(wall_s, 3),
         "success": bool(reached and all(reached) and stopped and sim.contacts == 0),
+        "failure": None,
+        "failure_causes": [],
+        "planner_warnings": list(planner_warnings or []),
         "run_setup": {"world": to_dict(world), "robot_body_radius_m": float(sim.robot.body_radius_m),
                       "target_reaching_period_s": float(arch.config.target_reaching_period_s)},
     }
+    out.update(failure_analysis(out, list(events or []), traj))
+    return out
+
+
+def _travel(traj, t: float) -> str:
+    """The robot's direction of travel at time t [s] from the applied command of the last
+    trajectory sample before it: forward, backward, turning (on the spot) or standing."""
+    if traj is None or not len(traj) or "c_l" not in traj.columns:
+        return "unknown"
+    k = max(0, int(np.searchsorted(traj["t_s"].to_numpy(float), t, side="right")) - 1)
+    cl, cr = float(traj["c_l"].iloc[k]), float(traj["c_r"].iloc[k])
+    if cl + cr > 0:
+        return "forward"
+    if cl + cr < 0:
+        return "backward"
+    return "turning" if cl != cr else "standing"
+
+
+def failure_analysis(summary: dict, events: list[dict], traj) -> dict[str, Any]:
+    """Why a run failed: ``{"failure": the first cause in time or None, "failure_causes":
+    [one dict per cause, in time order]}``, from a run's summary (its ``checkpoints``,
+    ``checkpoints_reached``, ``checkpoint_distances_m``, ``contact_events``,
+    ``stopped_pursuing_goal``, ``final_error_m``, ``end_reason``), its events and its
+    trajectory table (t_s, x, y, c_l, c_r), so that it applies to any run on disk too.
+
+    Causes (``kind``; positions in m, times in simulated s):
+
+    - ``contact``: each contact, where the robot was (interpolated in the trajectory),
+      the body touched and the direction of travel (``forward``, ``backward``, ...);
+    - ``gave_up_checkpoint``: an intermediate checkpoint given up when the robot stopped
+      short of it (its index in the executed order, its position, how close it came,
+      where the robot stood);
+    - ``stopped_short_of_goal``: stopped while pursuing the goal, farther than the reach;
+    - ``circling_at_goal``: the time limit ended the run while the robot pursued the goal
+      and still moved (more than ``STUCK_PATH_M`` in the last ``END_WINDOW_S``): the
+      nearest and farthest it was from the goal then;
+    - ``stuck``: the time limit while it stood (pressed against something) or barely
+      moved, pursuing the goal or a checkpoint;
+    - ``time_limit``: the time limit while it pursued an intermediate checkpoint, moving;
+    - ``replan_failed``: the planner found no route after a world change;
+    - ``missed_checkpoint``: none of these, yet not a success (a checkpoint left unreached
+      without being given up).
+    A successful run has none.
+    """
+    causes: list[dict] = []
+    t = traj["t_s"].to_numpy(float) if traj is not None and len(traj) else np.zeros(0)
+    x = traj["x"].to_numpy(float) if t.size else np.zeros(0)
+    y = traj["y"].to_numpy(float) if t.size else np.zeros(0)
+
+    def at(tc: float) -> tuple[float | None, float | None]:
+        if not t.size:
+            return None, None
+        return float(np.interp(tc, t, x)), float(np.interp(tc, t, y))
+
+    for c in summary.get("contact_events") or []:
+        tc = float(c.get("t_s", 0.0))
+        px, py = at(tc)
+        causes.append({"kind": "contact", "t_s": tc, "body": c.get("body"), "x": px, "y": py,
+                       "travel": _travel(traj, tc)})
+    cps = summary.get("checkpoints") or []
+    dists = summary.get("checkpoint_distances_m") or []
+    for e in events:
+        if e.get("kind") == "checkpoint_given_up":
+            i = int(e.get("index", -1))
+            te = float(e.get("t_s", 0.0))
+            px, py = at(te)
+            causes.append({"kind": "gave_up_checkpoint", "t_s": te, "index": i,
+                           "checkpoint": [e.get("x"), e.get("y")],
+                           "closest_m": dists[i] if 0 <= i < len(dists) else None,
+                           "robot_x": px, "robot_y": py})
+        elif e.get("kind") == "replan_failed":
+            causes.append({"kind": "replan_failed", "t_s": float(e.get("t_s", 0.0)),
+                           "message": e.get("message")})
+    t_end = float(summary.get("sim_time_s") or (t[-1] if t.size else 0.0))
+    ended = sum(e.get("kind") in ("checkpoint_reached", "checkpoint_given_up") for e in events)
+    pursuing_goal = bool(cps) and ended >= len(cps) - 1
+    goal = cps[-1] if cps else None
+    err = summary.get("final_error_m")
+    if summary.get("stopped_pursuing_goal") and not summary.get("stopped_at_goal"):
+        causes.append({"kind": "stopped_short_of_goal", "t_s": t_end, "final_error_m": err})
+    elif summary.get("end_reason") == "time_limit":
+        w = t >= t_end - END_WINDOW_S
+        moved = (float(np.hypot(np.diff(x[w]), np.diff(y[w])).sum()) if w.sum() > 1 else 0.0)
+        if moved < STUCK_PATH_M:
+            causes.append({"kind": "stuck", "t_s": t_end, "x": at(t_end)[0], "y": at(t_end)[1],
+                           "pursuing": "goal" if pursuing_goal else f"checkpoint {ended}",
+                           "moved_m": moved})
+        elif pursuing_goal and goal is not None:
+            d = np.hypot(x[w] - goal[0], y[w] - goal[1])
+            causes.append({"kind": "circling_at_goal", "t_s": t_end - END_WINDOW_S,
+                           "goal": list(goal), "distance_m": {"min": float(d.min()), "max": float(d.max())},
+                           "moved_m": moved})
+        else:
+            causes.append({"kind": "time_limit", "t_s": t_end, "pursuing": f"checkpoint {ended}",
+                           "moved_m": moved})
+    causes.sort(key=lambda c: c["t_s"])
+    if summary.get("success") or not causes:
+        if not summary.get("success") and not causes:  # e.g. a checkpoint the planner dropped
+            causes = [{"kind": "missed_checkpoint", "t_s": t_end}]
+        else:
+            return {"failure": None, "failure_causes": []}
+    return {"failure": causes[0]["kind"], "failure_causes": causes}
+
+
+def outcome_line(summary: dict) -> str:
+    """One line: success, or the failure and its first cause's particulars (m, s)."""
+    if summary.get("success"):
+        return "outcome: success"
+    causes = summary.get("failure_causes") or []
+    if not causes:
+        return "outcome: failed"
+    c = causes[0]
+    k = c["kind"]
+    if k == "contact":
+        what = f"contact with {c.get('body')} at t = {c['t_s']:.2f} s, driving {c.get('travel')}"
+    elif k == "gave_up_checkpoint":
+        cm = c.get("closest_m")
+        what = (f"checkpoint {c.get('index')} ({_xy_text(c.get('checkpoint'))}) given up at "
+                f"t = {c['t_s']:.2f} s, {'-' if cm is None else f'{cm * 1000:.1f}'} mm short")
+    elif k == "circling_at_goal":
+        d = c.get("distance_m") or {}
+        what = (f"circling {d.get('min', 0) * 1000:.0f}-{d.get('max', 0) * 1000:.0f} mm from the "
+                f"goal until the time limit")
+    elif k == "stopped_short_of_goal":
+        what = f"stopped {(c.get('final_error_m') or 0) * 1000:.1f} mm from the goal"
+    else:
+        what = k.replace("_", " ") + (f" ({c['pursuing']})" if c.get("pursuing") else "")
+    more = f" (+{len(causes) - 1} more)" if len(causes) > 1 else ""
+    return f"outcome: failed, {k}: {what}{more}"
+
+
+def _xy_text(p) -> str:
+    try:
+        return f"{float(p[0]):.3f}, {float(p[1]):.3f}"
+    except (TypeError, ValueError, IndexError):
+        return "?"
 
 
 def model_info(ekm) -> dict[str, Any]:
@@ -436,14 +621,17 @@ def variant_worlds(world: WorldConfig, sampler: Sampler, n: int, seed: int):
 
 
 def run_variants(cfg: ExperimentConfig, name: str, ekm: EKM | TargetReaching, n: int, *, seed: int,
-                 out_dir: str | Path, world: WorldConfig | None = None, mcap: bool = False,
+                 out_dir: str | Path, world: WorldConfig | None = None, mcap: bool = True,
                  progress: Callable[[int, dict], None] | None = None,
                  avoidance=None) -> dict[str, Any]:
     """n seeded variants of scenario ``name`` (``world`` defaults to the scenario's world).
 
-    Each runs into ``out_dir/variant_<i>/``; ``out_dir/variants.json`` gets
-    ``success_rate``, ``n``, ``ranges`` and one summary per variant (with its ``params``
-    and noise seed).
+    Each runs into ``out_dir/variant_<i>/`` (summary.json with its ``failure``,
+    trajectory.parquet, events.json and, with ``mcap``, a lean ``run.mcap``:
+    :func:`hybridnav.experiments.logging.variant_logger_factory`, about 1 kB per simulated
+    second); ``out_dir/variants.json`` gets ``success_rate``, ``n``, ``ranges``, the
+    ``failures`` counted by cause and one summary per variant (with its ``params`` and
+    noise seed).
     """
     if n < 1:
         raise UserError(f"--variants: {n} (allowed: >= 1)")
@@ -458,15 +646,28 @@ def run_variants(cfg: ExperimentConfig, name: str, ekm: EKM | TargetReaching, n:
     out = Path(out_dir)
     summaries = []
     for i, (w, params, noise_seed) in enumerate(variant_worlds(world, sampler, n, seed)):
-        s = run_scenario(cfg, w, ekm, seed=noise_seed, out_dir=out / f"variant_{i:03d}",
-                         name=name, mcap=mcap, avoidance=avoidance)
+        vdir = out / f"variant_{i:03d}"
+        factory = None
+        if mcap:
+            from hybridnav.experiments.logging import variant_logger_factory
+
+            vdir.mkdir(parents=True, exist_ok=True)
+            factory = variant_logger_factory(vdir / "run.mcap", cfg, w, name, noise_seed, i)
+        s = run_scenario(cfg, w, ekm, seed=noise_seed, out_dir=vdir, name=name, mcap=mcap,
+                         avoidance=avoidance, logger_factory=factory)
         s = {"variant": i, "params": params, **s}
         summaries.append(s)
         if progress is not None:
             progress(i, s)
     rate = sum(s["success"] for s in summaries) / n
+    failures: dict[str, int] = {}
+    for v in summaries:
+        if v.get("failure"):
+            failures[v["failure"]] = failures.get(v["failure"], 0) + 1
     result = {
         "scenario": name, "n": n, "seed": int(seed), "success_rate": rate,
+        "contact_free": sum(v["contacts"] == 0 for v in summaries) / n,
+        "failures": dict(sorted(failures.items())),
         "ranges": {**ranges, "noise_seed": "np.random.default_rng([seed, i]).integers(2**31 - 1)"},
         "variants": summaries,
     }

@@ -4,8 +4,10 @@
   scenario``, any world file, any variant): the world as it was run (its summary's
   ``run_setup``), doors as they ended with a note where one changed, obstacles, the
   moving obstacles' paths, the checkpoints, the robot's footprint every target-reaching
-  period and every contact, by :func:`hybridnav.figures.scenario_plot.draw_run`, the
-  drawing of Figs. 7-9.
+  period and, for a failed run, why it failed (red: each contact where the body was
+  touched, a checkpoint given up and how far short, the circling at the goal, a stop
+  short of it; the outcome line under the title; ``failure`` and ``failure_causes`` in
+  plot.json), by :func:`hybridnav.figures.scenario_plot.draw_run`, the drawing of Figs. 7-9.
 - An evaluation (one ``*.parquet`` of ``hybridnav evaluate`` in DIR, or the one named with
   ``--eval``): the test targets in order (numbered), the robot's path (from the MCAP log
   beside it, else straight lines between where each target ended) and where the robot
@@ -81,9 +83,13 @@ def plot_scenario(d: Path, cfg) -> dict:
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.8 / height + 0.06, top=0.93)
     label = (summary.get("model") or {}).get("method", "robot")
     drawn, handles = sp.draw_run(ax, world, run, radius, period, str(label))
-    ok = "success" if summary.get("success") else "failed"
-    ax.set_title(f"{summary.get('scenario', d.name)} ({world.name}), seed {summary.get('seed')}: {ok}, "
-                 f"{summary.get('contacts', 0)} contacts", fontsize=7)
+    ok = "success" if summary.get("success") else f"failed ({drawn.get('failure') or 'see summary'})"
+    title = (f"{summary.get('scenario', d.name)} ({world.name}), seed {summary.get('seed')}: {ok}, "
+             f"{summary.get('contacts', 0)} contacts")
+    if drawn.get("failure"):
+        title += "\n" + drawn["outcome"]
+        fig.subplots_adjust(top=0.93 - 0.25 / height)
+    ax.set_title(title, fontsize=7, color="black")
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.6 / height), ncol=3, frameon=False,
               fontsize=6, handlelength=1.6, columnspacing=1.2)
     return save_named(fig, d, STEM, {"kind": "scenario", "dir": str(d), "world_name": world.name,

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib import patches
 from matplotlib.lines import Line2D
 
 from hybridnav.core.errors import DataError
@@ -162,6 +163,111 @@ def contact_points(traj, summary: dict) -> list[dict]:
     return out
 
 
+FAIL_RED = "#d62728"
+
+
+def _surface_point(world, body: str | None, t: float, xy: tuple[float, float]):
+    """The point of the touched body's surface nearest the robot centre ``xy`` at time t
+    (walls together as ``walls``; a box, cylinder or door by name; a moving obstacle at
+    its place at t), or None for a body the world does not name."""
+    from shapely.geometry import Point
+    from shapely.ops import nearest_points, unary_union
+
+    from hybridnav.planning.cells import obstacles
+
+    p = Point(xy)
+    if body is None:
+        return None
+    for m in world.moving_obstacles:
+        if m.name == body:
+            shape = Point(mover_xy(m, t)).buffer(m.body_radius_m, 32)
+            break
+    else:
+        doors = [d.name for d in world.doors]
+        obs = obstacles(world, closed_doors=doors, include_unknown=True)
+        walls = {w.name for w in world.walls}
+        polys = [poly for name, poly in obs if (name in walls if body == "walls" else name == body)]
+        if not polys:
+            return None
+        shape = unary_union(polys)
+    q = nearest_points(shape, p)[0]
+    return float(q.x), float(q.y)
+
+
+def failure_marks(world, traj, summary: dict, events: list[dict]) -> dict:
+    """``{"failure", "failure_causes", "outcome"}`` of a run: its summary's (or, for a run
+    written before those fields existed, :func:`hybridnav.experiments.scenarios.failure_analysis`
+    of its data), each contact with ``surface``, the point of the touched body it touched."""
+    from hybridnav.experiments.scenarios import failure_analysis, outcome_line
+
+    if "failure_causes" in summary:
+        fa = {"failure": summary.get("failure"), "failure_causes": list(summary["failure_causes"])}
+    else:
+        fa = failure_analysis(summary, events, traj)
+    causes = []
+    for c in fa["failure_causes"]:
+        c = dict(c)
+        if c["kind"] == "contact" and c.get("x") is not None:
+            c["surface"] = _surface_point(world, c.get("body"), float(c["t_s"]), (c["x"], c["y"]))
+        causes.append(c)
+    return {"failure": fa["failure"], "failure_causes": causes,
+            "outcome": outcome_line({**summary, **fa, "success": summary.get("success")})}
+
+
+def draw_failure(ax, marks: dict, traj, robot_radius_m: float) -> list:
+    """Mark why a run failed (red): each contact where the body was touched (a cross on its
+    surface, the robot's outline there), a checkpoint given up (a square, a dotted line from
+    where the robot stopped, how far short), the circling at the goal (the band of
+    distances, the last part of the path), a stop short of the goal or where the robot
+    stood stuck. Returns the legend handles."""
+    handles: list = []
+    causes = marks.get("failure_causes") or []
+    if not causes:
+        return handles
+    t = traj["t_s"].to_numpy(float)
+    x, y = traj["x"].to_numpy(float), traj["y"].to_numpy(float)
+    kinds = set()
+    for c in causes:
+        k = c["kind"]
+        if k == "contact" and c.get("x") is not None:
+            draw_body(ax, c["x"], c["y"], None, robot_radius_m, color=FAIL_RED, lw=0.6, zorder=9)
+            sx, sy = c.get("surface") or (c["x"], c["y"])
+            ax.plot([sx], [sy], marker="x", markersize=6, markeredgewidth=1.2, color=FAIL_RED, zorder=10)
+        elif k == "gave_up_checkpoint" and c.get("checkpoint") and c["checkpoint"][0] is not None:
+            cx, cy = map(float, c["checkpoint"])
+            ax.plot([cx], [cy], marker="s", markersize=7, markerfacecolor="none", markeredgecolor=FAIL_RED,
+                    markeredgewidth=1.0, linestyle="none", zorder=10)
+            if c.get("robot_x") is not None:
+                ax.plot([c["robot_x"], cx], [c["robot_y"], cy], color=FAIL_RED, linestyle=":", linewidth=0.8,
+                        zorder=10)
+            short = c.get("closest_m")
+            ax.annotate(f"given up{'' if short is None else f', {short * 1000:.0f} mm short'}", xy=(cx, cy),
+                        xytext=(cx + 0.02, cy + 0.03), fontsize=5.5, color=FAIL_RED, zorder=10,
+                        arrowprops={"arrowstyle": "-", "linewidth": 0.4, "color": FAIL_RED})
+        elif k == "circling_at_goal" and c.get("goal"):
+            gx, gy = map(float, c["goal"])
+            d = c.get("distance_m") or {}
+            for r in (d.get("min"), d.get("max")):
+                if r:
+                    ax.add_patch(patches.Circle((gx, gy), float(r), fill=False, edgecolor=FAIL_RED,
+                                                linestyle=(0, (2, 2)), linewidth=0.7, zorder=9))
+            w = t >= float(c["t_s"])
+            ax.plot(x[w], y[w], color=FAIL_RED, linewidth=0.8, zorder=9)
+        elif k in ("stopped_short_of_goal", "stuck", "time_limit") and t.size:
+            ax.plot([x[-1]], [y[-1]], marker="D", markersize=5, markerfacecolor="none", markeredgecolor=FAIL_RED,
+                    linestyle="none", zorder=10)
+        kinds.add(k)
+    labels = {"contact": ("x", "contact: where it touched"), "gave_up_checkpoint": ("s", "checkpoint given up"),
+              "circling_at_goal": ("o", "circling at the goal (band, path)"),
+              "stopped_short_of_goal": ("D", "stopped short of the goal"), "stuck": ("D", "stuck"),
+              "time_limit": ("D", "time limit")}
+    for k in [k for k in labels if k in kinds]:
+        m, text = labels[k]
+        handles.append(Line2D([], [], linestyle="none", marker=m, markersize=5, markerfacecolor="none"
+                              if m != "x" else FAIL_RED, markeredgecolor=FAIL_RED, label=text))
+    return handles
+
+
 def draw_run(ax, world, run: dict, robot_radius_m: float, period_s: float, label: str,
              base_world=None, overlay: dict | None = None) -> tuple[dict, list]:
     """Draw one scenario run on ``ax`` to scale: the world (walls, obstacles, doors as they
@@ -232,10 +338,13 @@ def draw_run(ax, world, run: dict, robot_radius_m: float, period_s: float, label
         handles.append(Line2D([], [], marker="^", markersize=5, color="black", linestyle="none",
                               label="new checkpoint"))
     contacts = contact_points(traj, summary)
-    if contacts:
+    marks = failure_marks(world, traj, summary, events)
+    if marks["failure_causes"]:
+        handles += draw_failure(ax, marks, traj, robot_radius_m)
+    elif contacts:  # (a success has none; a run of an older format may)
         ax.plot([c["x"] for c in contacts], [c["y"] for c in contacts], linestyle="none", marker="x",
-                markersize=5, markeredgewidth=1.0, color="#d62728", zorder=9)
-        handles.append(Line2D([], [], linestyle="none", marker="x", markersize=5, color="#d62728",
+                markersize=5, markeredgewidth=1.0, color=FAIL_RED, zorder=9)
+        handles.append(Line2D([], [], linestyle="none", marker="x", markersize=5, color=FAIL_RED,
                               label=f"contact ({len(contacts)})"))
     for name, s in doors.items():
         d = next(dd for dd in world.doors if dd.name == name)
@@ -253,6 +362,7 @@ def draw_run(ax, world, run: dict, robot_radius_m: float, period_s: float, label
         "enabled": list(world.enable),
         "success": summary.get("success"), "stopped_at_goal": summary.get("stopped_at_goal"),
         "contacts": summary.get("contacts"), "contact_points": contacts,
+        "failure": marks["failure"], "failure_causes": marks["failure_causes"], "outcome": marks["outcome"],
         "checkpoints": cps, "doors": doors, "movers": movers, "world": geo,
         "robot_body_radius_m": robot_radius_m, "outline_period_s": period_s,
         "outlines": {"t_s": t[idx], "x": x[idx], "y": y[idx],
