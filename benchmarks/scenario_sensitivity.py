@@ -21,6 +21,13 @@ Z scale and scenario.
     python benchmarks/scenario_sensitivity.py            # ~1.5 min on 2 cores
     python benchmarks/scenario_sensitivity.py --steps 2000 --variants 2 --z-scales 1 3 \
         --out /tmp/smoke.csv                            # a smoke run, seconds
+
+``--count DIR ...`` runs nothing: it counts the failures by cause of every variants.json
+under the directories (e.g. ``results/scenarios`` and ``results/baselines/scenarios``
+after ``snakemake -j2 baselines``), one row per controller and scenario: the first cause
+of each failed variant (``failure`` of its summary; for runs written before that field,
+:func:`hybridnav.experiments.scenarios.failure_analysis` of its files), every cause
+counted once per run it occurs in, and contacts by direction of travel.
 """
 
 from __future__ import annotations
@@ -109,8 +116,44 @@ def scenario(args) -> dict:
     }
 
 
+def count(dirs: list[str]) -> list[dict]:
+    """Failure counts of every variants.json under ``dirs`` (see the module docstring)."""
+    import pandas as pd
+
+    from hybridnav.experiments.scenarios import failure_analysis
+
+    rows = []
+    for root in dirs:
+        for f in sorted(Path(root).rglob("variants.json")):
+            res = json.loads(f.read_text())
+            first: Counter = Counter()
+            anywhere: Counter = Counter()
+            travel: Counter = Counter()
+            for v in res["variants"]:
+                if "failure_causes" in v:
+                    fa = {"failure": v["failure"], "failure_causes": v["failure_causes"]}
+                else:  # an older run: from its files
+                    d = f.parent / f"variant_{v['variant']:03d}"
+                    ev = json.loads((d / "events.json").read_text()) if (d / "events.json").is_file() else []
+                    traj = pd.read_parquet(d / "trajectory.parquet") if (d / "trajectory.parquet").is_file() else None
+                    fa = failure_analysis(v, ev, traj)
+                if fa["failure"]:
+                    first[fa["failure"]] += 1
+                anywhere.update({c["kind"] for c in fa["failure_causes"]})
+                travel.update(c.get("travel", "?") for c in fa["failure_causes"] if c["kind"] == "contact")
+            method = (res["variants"][0].get("model") or {}).get("method", "?") if res["variants"] else "?"
+            rows.append({"dir": str(f.parent), "controller": method, "scenario": res["scenario"],
+                         "variants": res["n"], "success": sum(v["success"] for v in res["variants"]),
+                         "contact_free": sum(v["contacts"] == 0 for v in res["variants"]),
+                         "first_cause": json.dumps(dict(sorted(first.items()))),
+                         "runs_with_cause": json.dumps(dict(sorted(anywhere.items()))),
+                         "contacts_by_travel": json.dumps(dict(sorted(travel.items())))})
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--count", nargs="+", metavar="DIR", help="count failures of existing runs only")
     ap.add_argument("--variants", type=int, default=20)
     ap.add_argument("--z-scales", type=float, nargs="+", default=[1, 3, 6])
     ap.add_argument("--robots", nargs="+", default=list(ROBOTS), choices=list(ROBOTS))
@@ -121,6 +164,13 @@ def main() -> None:
     ap.add_argument("--out", default=str(ROOT / "results" / "reference" / "scenario_sensitivity.csv"))
     a = ap.parse_args()
     out = Path(a.out)
+    if a.count:
+        rows = count(a.count)
+        for row in rows:
+            show(row)
+        if rows and a.out != ap.get_default("out"):
+            write_rows(rows, out)
+        return
     with TemporaryDirectory() as tmp, ProcessPoolExecutor(a.jobs) as ex:
         models = (dict(zip(a.robots, ex.map(train, [(r, a.steps, tmp) for r in a.robots]), strict=True))
                   if "ekm" in a.controllers else {})

@@ -121,11 +121,12 @@ REAR_RIGHT, REAR_LEFT = 6, 7  # sensor indices: body angles -158 and 158 deg, bo
 
 def test_the_rear_connections_mirror_the_front(robot):
     """Reflected through the axle, the robot's front becomes its rear and backward becomes
-    forward: each rear sensor drives the opposite motor with the 10-degree front sensor's
-    weight, sign reversed; every other connection stays small positive."""
+    forward: each rear sensor drives the opposite motor with the weight of its side's two
+    front sensors together (10 and 45 deg), sign reversed; every other connection stays
+    small positive."""
     z = np.array(robot.avoidance_Z, dtype=float)
-    assert z[0, REAR_RIGHT] == -z[0, 3] > 0  # rear-right -> left motor, front-right 10 deg -> left
-    assert z[1, REAR_LEFT] == -z[1, 2] > 0
+    assert z[0, REAR_RIGHT] == -(z[0, 3] + z[0, 4]) > 0  # rear-right -> left, as front-right -> left
+    assert z[1, REAR_LEFT] == -(z[1, 1] + z[1, 2]) > 0
     small = np.ones_like(z, dtype=bool)
     small[0, [3, 4, REAR_RIGHT]] = small[1, [1, 2, REAR_LEFT]] = False
     assert np.all((z[small] > 0) & (z[small] < 0.05 * np.abs(z).max()))

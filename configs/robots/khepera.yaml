@@ -42,17 +42,40 @@ ir:
   rays_per_sensor: 5       # [-]
   aperture_deg: 60         # [deg] full width of the cone (an approximation of the lobe; Webots DistanceSensor "aperture")
 # Braitenberg type-3C avoidance, c_o = Z u_o (Eq. 9): rows = (left motor, right motor),
-# columns = the 8 sensors above, u_o = reading / max_reading in [0, 1], result in speed
-# units. Forward sensors on one side connect to the opposite motor with large negative
-# weights (obstacle front-left -> right motor backward -> turn right, away); every other
-# connection is small positive (Fig. 3). One matrix for all situations. Controller
-# parameters, not robot specifications: the crossed weights are 4x those first chosen by
-# hand (-40, -30), the scale with the highest success on VALIDATION scenario variants
-# (benchmarks/choose_z.py: variant seed 777, maps of validation seeds 13-14; x1 0.12,
-# x2 0.18, x4 0.28, x6 0.27; benchmarks/choose_z_results.csv).
+# columns = the 8 sensors above, u_o = max(0, reading - background_max) / (max_reading -
+# background_max) in [0, 1] (the dead-band: c_o = 0 in free space), result in speed units.
+# One fixed matrix for all situations and both directions of travel (docs/formats.md,
+# "Decisions"):
+# - front (the paper, Fig. 3): the forward-facing sensors of one side connect to the
+#   OPPOSITE motor with large NEGATIVE weights (obstacle front-left -> right motor
+#   backward -> the robot backs off and turns right, away);
+# - rear (the paper describes only the forward connections; DESIGN.md §11 leaves the rear
+#   to decide): the mirror image of the front through the axle. Reflected front to back,
+#   a forward-facing sensor becomes a rear-facing one and "backward" becomes "forward", so
+#   each rear sensor connects to the OPPOSITE motor with a large POSITIVE weight (obstacle
+#   rear-left -> right motor forward -> backward travel is braked and the rear swings
+#   right, away). Driving backward, the rear pair is the front of the mirrored vehicle,
+#   crossed and inhibitory as the front is when driving forward: still type 3C, one Z,
+#   nothing switched on the direction of travel. A side has one rear sensor where it has
+#   two front ones (10 and 45 deg), so its weight is theirs together: 160 + 120 = 280
+#   (the "side" rule of the search below);
+# - every other connection small positive (+4: the paper's "others small positive").
+# Controller parameters, not robot specifications. The sizes were chosen on VALIDATION
+# variants (variant seed 777, never the DAG's seed 0) of the three scenarios with the
+# accurate controllers of issue 21 (proportional, oracle) and of the hand-written worlds of
+# tests/worlds/ with the proportional one, with the clearance-aware planner:
+# benchmarks/choose_z.py -> benchmarks/choose_z_rear_results.csv (phase 3), rule: the
+# highest lowest success over controllers x runs. Front x1 (the shipped -160, -120, 4x the
+# first hand-set -40, -30) with the rear +280: lowest 0.75 (the oracle's static obstacle),
+# mean 0.91; x1 with the rear +160 (the 10-degree sensor's alone): 0.35; x1.5: 0.55-0.60;
+# x2 (phase 2) holds the robot off the 85 mm doorways of tests/worlds/zigzag.yaml (0.05);
+# the rear +4 of the paper read literally: 0.00-0.30 (phases 1-2). The first search (front
+# scale for EKM maps of seeds 13-14 with the planner of the time) is
+# benchmarks/choose_z_results.csv.
 avoidance_Z:
-  - [4, 4, 4, -160, -120, 4, 4, 4]    # left motor
-  - [4, -120, -160, 4, 4, 4, 4, 4]    # right motor
+  #  90   45    10   -10   -45  -90  rear-R rear-L   (sensor directions, deg)
+  - [4,   4,    4, -160, -120,  4,  280,    4]    # left motor
+  - [4, -120, -160,   4,    4,  4,    4,  280]    # right motor
 wheels:                    # only for dynamics: wheels
   lateral_friction: 1.0    # [-] wheel-floor Coulomb friction (rubber on wood, typical)
   caster_friction: 0.0     # [-] the two ball casters slide freely

@@ -36,18 +36,13 @@ ir:
   # fan of rays (all in the same rayTestBatch); the nearest hit sets the reading.
   rays_per_sensor: 5       # [-]
   aperture_deg: 60         # [deg] full width of the cone (an approximation of the lobe; Webots DistanceSensor "aperture")
-# Braitenberg type-3C avoidance, c_o = Z u_o (Eq. 9): rows = (left motor, right motor),
-# columns = the 8 sensors above, u_o = reading / max_reading in [0, 1], result in speed
-# units. Forward sensors on one side connect to the opposite motor with large negative
-# weights (obstacle front-left -> right motor backward -> turn right, away); every other
-# connection is small positive (Fig. 3). One matrix for all situations. Controller
-# parameters, not robot specifications: the crossed weights are 4x those first chosen by
-# hand (-40, -30), the scale with the highest success on VALIDATION scenario variants
-# (benchmarks/choose_z.py: variant seed 777, maps of validation seeds 13-14; x1 0.12,
-# x2 0.18, x4 0.28, x6 0.27; benchmarks/choose_z_results.csv).
+# Braitenberg type-3C avoidance (Eq. 9): the same Z as configs/robots/khepera.yaml, where
+# its shape (front crossed negative, rear crossed positive, the rest small positive) and
+# its choice on validation variants are written down.
 avoidance_Z:
-  - [4, 4, 4, -160, -120, 4, 4, 4]    # left motor
-  - [4, -120, -160, 4, 4, 4, 4, 4]    # right motor
+  #  90   45    10   -10   -45  -90  rear-R rear-L   (sensor directions, deg)
+  - [4,   4,    4, -160, -120,  4,  280,    4]    # left motor
+  - [4, -120, -160,   4,    4,  4,    4,  280]    # right motor
 wheels:                    # only for dynamics: wheels
   lateral_friction: 1.0    # [-] wheel-floor Coulomb friction (rubber on wood, typical)
   caster_friction: 0.0     # [-] the two ball casters slide freely
