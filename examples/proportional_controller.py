@@ -24,12 +24,10 @@ __all__ = ["Proportional", "scaled_avoidance"]
 
 
 def scaled_avoidance(robot, scale: float = 0.5):
-    """The robot's Braitenberg matrix (Eq. 9) with its large negative weights scaled: an
-    avoidance module is any callable from the 8 IR readings to c_o (speed units). The
-    default 0.5 is a gentler avoidance than the shipped Z (whose crossed weights were
-    chosen 4x the first hand-set ones, for the EKM): this controller needs less push,
-    and with the shipped Z it passes the static scenario's second checkpoint, beside the
-    obstacle, 8 mm off (the criterion is 5 mm)."""
+    """The robot's Braitenberg matrix (Eq. 9) with its large negative (front) weights
+    scaled: an avoidance module is any callable from the 8 IR readings to c_o (speed
+    units). The default 0.5 is a gentler avoidance than the shipped Z, whose weights were
+    chosen on validation variants (configs/robots/khepera.yaml); the example runs both."""
     from hybridnav.control.avoidance import Avoidance
 
     return Avoidance.from_robot(robot, negative_scale=scale)

@@ -204,6 +204,7 @@ class CheckpointRecord:
     replaced: bool = False
     handed_at_s: float = 0.0
     ended_at_s: float | None = None
+    ended_by: str = ""  # reached, or given up: stopped, stalled (avoidance), no_progress
 
 
 class CheckpointMission:
@@ -220,11 +221,21 @@ class CheckpointMission:
       obstacle in the way): a stall, which may pass. Only ``stall_ticks`` stalled ticks
       in a row give the checkpoint up (or end the mission at the goal), so that an
       obstacle that moves away does not cost a checkpoint the robot would have reached.
+
+    A robot that never stops but gets no nearer an intermediate checkpoint (its closest
+    approach better by less than ``progress_m`` over ``progress_ticks`` target-reaching
+    ticks: circling it, the stopping problem of docs/findings.md) gives it up too, and
+    moves on; at the goal it circles until the time limit (a failure either way).
     """
 
-    def __init__(self, checkpoints, reach_m: float, stall_ticks: int = 3):
+    def __init__(self, checkpoints, reach_m: float, stall_ticks: int = 3,
+                 progress_ticks: int = 10, progress_m: float = 0.001):
         self.reach_m = reach_m
         self.stall_ticks = int(stall_ticks)
+        self.progress_ticks = int(progress_ticks)
+        self.progress_m = float(progress_m)
+        self._best = math.inf  # the current checkpoint's closest approach at the last progress
+        self._idle = 0  # target-reaching ticks since then
         self.history: list[CheckpointRecord] = []
         self.pending: list[CheckpointRecord] = []
         self.done = False
@@ -247,6 +258,7 @@ class CheckpointMission:
         ]
         self.history.extend(self.pending)
         self.stalled = 0
+        self._best, self._idle = math.inf, 0
 
     def executed(self) -> list[CheckpointRecord]:
         return [c for c in self.history if not c.replaced]
@@ -265,14 +277,27 @@ class CheckpointMission:
     def target(self, arch: Architecture):
         self.observe(arch)
         cur = self.current
+        if cur is not None and not cur.reached and not cur.is_goal and arch.watch_started:
+            if cur.closest_m < self._best - self.progress_m:
+                self._best, self._idle = cur.closest_m, 0
+            else:
+                self._idle += 1
+                if self._idle >= self.progress_ticks:  # no nearer for a while: give it up
+                    self._end_current(arch, "no_progress")
+                    cur = self.current
         while cur is not None and cur.reached and not cur.is_goal:
-            cur.ended_at_s = arch.sim.t
-            self.pending.pop(0)
-            self.stalled = 0
-            if self.on_reached is not None:
-                self.on_reached(len([c for c in self.executed() if c.ended_at_s is not None]) - 1, cur)
+            self._end_current(arch, "reached")
             cur = self.current
         return None if cur is None else (cur.x, cur.y)
+
+    def _end_current(self, arch: Architecture, by: str) -> None:
+        """The robot moves on from the current checkpoint (reached, or given up ``by``)."""
+        cur = self.pending.pop(0)
+        cur.ended_at_s, cur.ended_by = arch.sim.t, by
+        self.stalled = 0
+        self._best, self._idle = math.inf, 0
+        if self.on_reached is not None:
+            self.on_reached(len([c for c in self.executed() if c.ended_at_s is not None]) - 1, cur)
 
     def after_command(self, arch: Architecture, applied: tuple[int, int]) -> None:
         cur = self.current
@@ -285,16 +310,14 @@ class CheckpointMission:
             self.stalled += 1  # avoidance holds the robot: wait, it may pass
             if self.stalled < self.stall_ticks:
                 return
+        by = "stalled" if self.stalled else "stopped"
         self.stalled = 0
         if cur.is_goal:
             self.stopped_at_goal = True
-            cur.ended_at_s = arch.sim.t
+            cur.ended_at_s, cur.ended_by = arch.sim.t, by
             self.done = True
         elif arch.tr_ticks > 1:  # stuck short of an intermediate checkpoint: give it up
-            cur.ended_at_s = arch.sim.t
-            self.pending.pop(0)
-            if self.on_reached is not None:
-                self.on_reached(len([c for c in self.executed() if c.ended_at_s is not None]) - 1, cur)
+            self._end_current(arch, by)
 
 
 # ---------------------------------------------------------------------- the architecture

@@ -260,9 +260,12 @@ def test_walled_in_robot_ends_every_target_at_its_step_cap(trained):
     df = protocols.evaluate(cage, ekm)
     assert time.monotonic() - t0 < 60
     assert len(df) == 4
-    assert (df["reason"] == "step_cap").all(), df[["reason", "steps"]]
-    assert (~df["stopped"]).all()
-    assert (df["steps"] == 12).all()
+    # every target ends: at its step cap, or stopped where the cage's walls all round hold
+    # the robot (since issue 21 the rear sensors push as the front ones do, so the fused
+    # command can round to zero in there)
+    assert set(df["reason"]) <= {"step_cap", "stopped"}, df[["reason", "steps"]]
+    assert (df["stopped"] == (df["reason"] == "stopped")).all()
+    assert (df["steps"] <= 12).all() and (df.loc[df["reason"] == "step_cap", "steps"] == 12).all()
     assert (df["final_error_m"] > 0.2).all()  # it never got out of the 12 cm cage
 
 

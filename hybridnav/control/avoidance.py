@@ -4,8 +4,12 @@
 
 ``u_o`` holds the N IR proximity readings scaled to [0, 1] and ``Z`` (2 x N; rows: left
 motor, right motor) is the one control matrix for all situations: forward sensors on one
-side connect to the opposite motor with large negative weights, every other connection is
-small positive (Fig. 3). The result is in Khepera speed units (float, not rounded).
+side connect to the opposite motor with large negative weights (Fig. 3); the Khepera's
+rear sensors, which the paper does not describe, connect to the opposite motor with large
+positive weights, the front's mirror image through the axle, so that the robot is
+protected when it drives backward too (configs/robots/khepera.yaml, docs/formats.md
+"Decisions"); every other connection is small positive. The result is in Khepera speed
+units (float, not rounded).
 
 Dead-band (our addition, documented): a Khepera IR sensor reads a little noise,
 0...``background_max`` of 1023, when nothing is in range; with the raw ``reading /
@@ -75,8 +79,8 @@ class Avoidance:
 
     @classmethod
     def from_robot(cls, robot: RobotConfig, negative_scale: float = 1.0) -> Avoidance:
-        """The robot's Z (``avoidance_Z``), with its negative (crossed, forward) weights
-        times ``negative_scale`` (1: as configured; the scenario study tries 3 and 6)."""
+        """The robot's Z (``avoidance_Z``), with its negative (front, crossed) weights times
+        ``negative_scale`` (1: as configured; the rear's positive crossed weights stay)."""
         Z = np.array(robot.avoidance_Z, dtype=float)
         if negative_scale != 1.0:
             Z = np.where(Z < 0, Z * negative_scale, Z)

@@ -248,8 +248,10 @@ VARIANT_AVOIDANCE_EVERY = 2
 
 
 def variant_logger_factory(path, cfg, world, name, seed, variant=None):
-    """The lean log of one scenario variant (see the module docstring): about 1 kB per
-    simulated second."""
+    """The lean log of one scenario variant (see the module docstring). Measured: 35 kB
+    for a 20 s run of the three-room world (48 kB at most over 60 variants; 11 kB of any
+    file are the message schemas), against 49 kB for the nominal run's full log; it adds
+    about 7 % to a variant's CPU time (docs/foxglove.md)."""
     def make(sim):
         meta = _metadata(cfg, run="scenario_variant", scenario=name, seed=seed, world=world.name,
                          variant=variant)

@@ -71,7 +71,7 @@ Sampler = Callable[[WorldConfig, np.random.Generator], tuple[WorldConfig, dict[s
 
 SUMMARY_KEYS = (
     "scenario", "world", "seed", "enabled", "model", "first_plan", "checkpoints",
-    "checkpoints_reached", "checkpoint_distances_m", "replaced_checkpoints",
+    "checkpoints_reached", "checkpoint_distances_m", "checkpoint_ended_by", "replaced_checkpoints",
     "stopped_at_goal", "stopped_pursuing_goal", "final_error_m", "contacts", "contacts_by_body", "contact_events",
     "time_to_goal_s", "path_length_m", "path_efficiency", "min_clearance_m", "smoothness_units",
     "replans", "end_reason", "sim_time_s", "wall_time_s", "success", "failure", "failure_causes",
@@ -81,11 +81,13 @@ SUMMARY_KEYS = (
 #: why a run failed (``summary.json``'s ``failure``: the first in time; ``failure_causes``:
 #: all of them, in time order); see :func:`failure_analysis`
 FAILURES = ("contact", "gave_up_checkpoint", "stopped_short_of_goal", "circling_at_goal",
-            "stuck", "time_limit", "replan_failed", "missed_checkpoint")
+            "circling_at_checkpoint", "stuck", "time_limit", "replan_failed", "missed_checkpoint")
 #: [s] the end of a run that decides between circling (moving) and stuck (standing)
 END_WINDOW_S = 10.0
 #: [m] driven in END_WINDOW_S below which a robot that never stopped counts as stuck
 STUCK_PATH_M = 0.01
+#: [m] a robot that moved all through END_WINDOW_S within this of what it pursued circled it
+CIRCLING_RADIUS_M = 0.2
 
 
 # ---------------------------------------------------------------------- the registry
@@ -360,7 +362,10 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
     """The summary.json of a run. Distances in m, times in simulated s (except wall_time_s).
 
     ``checkpoints`` are those executed in order (the last is the goal); a checkpoint the
-    planner replaced before it was reached is in ``replaced_checkpoints`` instead.
+    planner replaced before it was reached is in ``replaced_checkpoints`` instead;
+    ``checkpoint_ended_by`` says how each ended (``reached``, or given up: ``stopped`` by
+    target reaching, ``stalled`` by avoidance, ``no_progress`` while circling it; None
+    while still pursued).
     ``stopped_at_goal``: the robot stopped while pursuing the goal and rests within
     ``checkpoint_reach_m`` of it (``stopped_pursuing_goal``: stopped, anywhere).
     ``success``: every checkpoint reached (within checkpoint_reach_m), stopped at the goal,
@@ -401,6 +406,7 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
         "checkpoints": [[c.x, c.y] for c in executed],
         "checkpoints_reached": reached,
         "checkpoint_distances_m": [_finite(c.closest_m) for c in executed],
+        "checkpoint_ended_by": [c.ended_by or None for c in executed],
         "replaced_checkpoints": [
             {"xy": [c.x, c.y], "closest_m": _finite(c.closest_m), "reached": bool(c.reached),
              "handed_at_s": c.handed_at_s, "replaced_at_s": c.ended_at_s}
@@ -457,16 +463,17 @@ def failure_analysis(summary: dict, events: list[dict], traj) -> dict[str, Any]:
 
     - ``contact``: each contact, where the robot was (interpolated in the trajectory),
       the body touched and the direction of travel (``forward``, ``backward``, ...);
-    - ``gave_up_checkpoint``: an intermediate checkpoint given up when the robot stopped
-      short of it (its index in the executed order, its position, how close it came,
-      where the robot stood);
+    - ``gave_up_checkpoint``: an intermediate checkpoint given up (its index in the
+      executed order, its position, how close it came, ``why``: stopped, stalled or
+      no_progress, where the robot was);
     - ``stopped_short_of_goal``: stopped while pursuing the goal, farther than the reach;
-    - ``circling_at_goal``: the time limit ended the run while the robot pursued the goal
-      and still moved (more than ``STUCK_PATH_M`` in the last ``END_WINDOW_S``): the
-      nearest and farthest it was from the goal then;
+    - ``circling_at_goal`` (``circling_at_checkpoint``): the time limit ended the run while
+      the robot pursued the goal (an intermediate checkpoint), still moving (more than
+      ``STUCK_PATH_M`` in the last ``END_WINDOW_S``) and never farther than
+      ``CIRCLING_RADIUS_M`` from it then: the nearest and farthest it was;
     - ``stuck``: the time limit while it stood (pressed against something) or barely
       moved, pursuing the goal or a checkpoint;
-    - ``time_limit``: the time limit while it pursued an intermediate checkpoint, moving;
+    - ``time_limit``: the time limit while it moved about, farther away;
     - ``replan_failed``: the planner found no route after a world change;
     - ``missed_checkpoint``: none of these, yet not a success (a checkpoint left unreached
       without being given up).
@@ -494,9 +501,11 @@ def failure_analysis(summary: dict, events: list[dict], traj) -> dict[str, Any]:
             i = int(e.get("index", -1))
             te = float(e.get("t_s", 0.0))
             px, py = at(te)
+            by = summary.get("checkpoint_ended_by") or []
             causes.append({"kind": "gave_up_checkpoint", "t_s": te, "index": i,
                            "checkpoint": [e.get("x"), e.get("y")],
                            "closest_m": dists[i] if 0 <= i < len(dists) else None,
+                           "why": by[i] if 0 <= i < len(by) else None,
                            "robot_x": px, "robot_y": py})
         elif e.get("kind") == "replan_failed":
             causes.append({"kind": "replan_failed", "t_s": float(e.get("t_s", 0.0)),
@@ -515,14 +524,19 @@ def failure_analysis(summary: dict, events: list[dict], traj) -> dict[str, Any]:
             causes.append({"kind": "stuck", "t_s": t_end, "x": at(t_end)[0], "y": at(t_end)[1],
                            "pursuing": "goal" if pursuing_goal else f"checkpoint {ended}",
                            "moved_m": moved})
-        elif pursuing_goal and goal is not None:
-            d = np.hypot(x[w] - goal[0], y[w] - goal[1])
-            causes.append({"kind": "circling_at_goal", "t_s": t_end - END_WINDOW_S,
-                           "goal": list(goal), "distance_m": {"min": float(d.min()), "max": float(d.max())},
-                           "moved_m": moved})
         else:
-            causes.append({"kind": "time_limit", "t_s": t_end, "pursuing": f"checkpoint {ended}",
-                           "moved_m": moved})
+            target = goal if pursuing_goal else (cps[ended] if ended < len(cps) else None)
+            d = np.hypot(x[w] - target[0], y[w] - target[1]) if target is not None else np.zeros(0)
+            if d.size and float(d.max()) <= CIRCLING_RADIUS_M:
+                causes.append({"kind": "circling_at_goal" if pursuing_goal else "circling_at_checkpoint",
+                               "t_s": t_end - END_WINDOW_S, "index": None if pursuing_goal else ended,
+                               "goal" if pursuing_goal else "checkpoint": list(target),
+                               "distance_m": {"min": float(d.min()), "max": float(d.max())},
+                               "moved_m": moved})
+            else:
+                causes.append({"kind": "time_limit", "t_s": t_end,
+                               "pursuing": "goal" if pursuing_goal else f"checkpoint {ended}",
+                               "moved_m": moved})
     causes.sort(key=lambda c: c["t_s"])
     if summary.get("success") or not causes:
         if not summary.get("success") and not causes:  # e.g. a checkpoint the planner dropped
@@ -545,12 +559,16 @@ def outcome_line(summary: dict) -> str:
         what = f"contact with {c.get('body')} at t = {c['t_s']:.2f} s, driving {c.get('travel')}"
     elif k == "gave_up_checkpoint":
         cm = c.get("closest_m")
+        why = {"stopped": "stopped", "stalled": "held by avoidance",
+               "no_progress": "no nearer for 10 s"}.get(c.get("why") or "", "")
         what = (f"checkpoint {c.get('index')} ({_xy_text(c.get('checkpoint'))}) given up at "
-                f"t = {c['t_s']:.2f} s, {'-' if cm is None else f'{cm * 1000:.1f}'} mm short")
-    elif k == "circling_at_goal":
+                f"t = {c['t_s']:.2f} s, {'-' if cm is None else f'{cm * 1000:.1f}'} mm short"
+                + (f" ({why})" if why else ""))
+    elif k in ("circling_at_goal", "circling_at_checkpoint"):
         d = c.get("distance_m") or {}
-        what = (f"circling {d.get('min', 0) * 1000:.0f}-{d.get('max', 0) * 1000:.0f} mm from the "
-                f"goal until the time limit")
+        where = "the goal" if k == "circling_at_goal" else f"checkpoint {c.get('index')}"
+        what = (f"circling {d.get('min', 0) * 1000:.0f}-{d.get('max', 0) * 1000:.0f} mm from "
+                f"{where} until the time limit")
     elif k == "stopped_short_of_goal":
         what = f"stopped {(c.get('final_error_m') or 0) * 1000:.1f} mm from the goal"
     else:
@@ -628,8 +646,8 @@ def run_variants(cfg: ExperimentConfig, name: str, ekm: EKM | TargetReaching, n:
 
     Each runs into ``out_dir/variant_<i>/`` (summary.json with its ``failure``,
     trajectory.parquet, events.json and, with ``mcap``, a lean ``run.mcap``:
-    :func:`hybridnav.experiments.logging.variant_logger_factory`, about 1 kB per simulated
-    second); ``out_dir/variants.json`` gets ``success_rate``, ``n``, ``ranges``, the
+    :func:`hybridnav.experiments.logging.variant_logger_factory`, about 35 kB for a 20 s
+    run); ``out_dir/variants.json`` gets ``success_rate``, ``n``, ``ranges``, the
     ``failures`` counted by cause and one summary per variant (with its ``params`` and
     noise seed).
     """

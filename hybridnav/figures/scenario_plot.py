@@ -244,8 +244,8 @@ def draw_failure(ax, marks: dict, traj, robot_radius_m: float) -> list:
             ax.annotate(f"given up{'' if short is None else f', {short * 1000:.0f} mm short'}", xy=(cx, cy),
                         xytext=(cx + 0.02, cy + 0.03), fontsize=5.5, color=FAIL_RED, zorder=10,
                         arrowprops={"arrowstyle": "-", "linewidth": 0.4, "color": FAIL_RED})
-        elif k == "circling_at_goal" and c.get("goal"):
-            gx, gy = map(float, c["goal"])
+        elif k in ("circling_at_goal", "circling_at_checkpoint") and (c.get("goal") or c.get("checkpoint")):
+            gx, gy = map(float, c.get("goal") or c["checkpoint"])
             d = c.get("distance_m") or {}
             for r in (d.get("min"), d.get("max")):
                 if r:
@@ -259,6 +259,7 @@ def draw_failure(ax, marks: dict, traj, robot_radius_m: float) -> list:
         kinds.add(k)
     labels = {"contact": ("x", "contact: where it touched"), "gave_up_checkpoint": ("s", "checkpoint given up"),
               "circling_at_goal": ("o", "circling at the goal (band, path)"),
+              "circling_at_checkpoint": ("o", "circling at a checkpoint (band, path)"),
               "stopped_short_of_goal": ("D", "stopped short of the goal"), "stuck": ("D", "stuck"),
               "time_limit": ("D", "time limit")}
     for k in [k for k in labels if k in kinds]:
