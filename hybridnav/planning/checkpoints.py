@@ -35,7 +35,11 @@ there (c_o = 0):
   clearance holds. The robot passes the doorway on the straight line between them, along
   the centre line, where the jambs are beside it and only its side sensors see them;
 - a crossing of two wide cells moves along its portal to the point nearest the midpoint
-  that has the clearance;
+  that has the clearance; ``prune`` drops one only where the straight line keeps the
+  clearance less the reach (avoidance silent all along it);
+- a leg (start to checkpoint, or between two) passing nearer a known obstacle than
+  midway between the robot radius and that clearance (two crossings on one straight wall:
+  the leg runs along it) gets a detour checkpoint out in the free space;
 - where no such point exists (a doorway into a corridor narrower than 2 ``clearance_m``,
   a portal between close obstacles, a goal beside a wall), the checkpoint goes to the
   best available place (the most clearance on the centre line or the portal; the goal
@@ -249,7 +253,8 @@ def _beside_line(origin: XY, u: XY, half_width: float, clear: _Clearance, need: 
     if within is not None:
         keep = shapely.intersects_xy(within.buffer(1e-9), pts[:, 0], pts[:, 1])
     c = np.where(keep, clear.of(pts), -np.inf)
-    for k in np.lexsort((np.abs(O.ravel()), S.ravel()))[c[np.lexsort((np.abs(O.ravel()), S.ravel()))] >= need]:
+    order = np.lexsort((np.abs(O.ravel()), S.ravel()))  # nearest the doorway, then the line
+    for k in order[c[order] >= need]:
         p = (float(pts[k, 0]), float(pts[k, 1]))
         if clear.passable(origin, p, r):
             return p, float(c[k]), True
