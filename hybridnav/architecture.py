@@ -31,7 +31,7 @@ from hybridnav.control.ekm import EKM
 from hybridnav.control.fusion import MotorState
 from hybridnav.core.config import rng
 from hybridnav.core.errors import PlanningError
-from hybridnav.core.kinematics import bearing_distance, wrap_angle
+from hybridnav.core.kinematics import bearing_distance, quantize_command, wrap_angle
 
 
 @dataclass(frozen=True)
@@ -204,19 +204,43 @@ class CheckpointRecord:
     replaced: bool = False
     handed_at_s: float = 0.0
     ended_at_s: float | None = None
+    ended_by: str = ""  # reached, or given up: stopped, stalled (avoidance), no_progress
 
 
 class CheckpointMission:
     """The planner's checkpoints, then the goal (§3.2). A checkpoint is reached within
-    ``reach_m``; the robot must stop at the goal. If the robot stops short of an
-    intermediate checkpoint, that checkpoint is given up (recorded as not reached)."""
+    ``reach_m``; the robot must stop at the goal.
 
-    def __init__(self, checkpoints, reach_m: float):
+    When the fused command rounds to zero at a target-reaching tick short of the
+    current checkpoint, the robot has stopped. Whose doing it is decides what follows:
+
+    - target reaching commanded the stop (beta c_p itself rounds to zero): the module
+      will not move the robot toward this checkpoint, so an intermediate checkpoint is
+      given up at once (recorded as not reached) and the goal ends the mission;
+    - avoidance holds the robot (beta c_p would move it; c_o cancels it, e.g. a moving
+      obstacle in the way): a stall, which may pass. Only ``stall_ticks`` stalled ticks
+      in a row give the checkpoint up (or end the mission at the goal), so that an
+      obstacle that moves away does not cost a checkpoint the robot would have reached.
+
+    A robot that never stops but gets no nearer an intermediate checkpoint (its closest
+    approach better by less than ``progress_m`` over ``progress_ticks`` target-reaching
+    ticks: circling it, the stopping problem of docs/findings.md) gives it up too, and
+    moves on; at the goal it circles until the time limit (a failure either way).
+    """
+
+    def __init__(self, checkpoints, reach_m: float, stall_ticks: int = 3,
+                 progress_ticks: int = 10, progress_m: float = 0.001):
         self.reach_m = reach_m
+        self.stall_ticks = int(stall_ticks)
+        self.progress_ticks = int(progress_ticks)
+        self.progress_m = float(progress_m)
+        self._best = math.inf  # the current checkpoint's closest approach at the last progress
+        self._idle = 0  # target-reaching ticks since then
         self.history: list[CheckpointRecord] = []
         self.pending: list[CheckpointRecord] = []
         self.done = False
         self.stopped_at_goal = False
+        self.stalled = 0  # target-reaching ticks in a row that avoidance held the robot
         self.on_reached = None  # callback(index_in_executed_order, record): reached or given up
         self.set_checkpoints(checkpoints, 0.0)
 
@@ -233,6 +257,8 @@ class CheckpointMission:
             for i, (x, y) in enumerate(checkpoints)
         ]
         self.history.extend(self.pending)
+        self.stalled = 0
+        self._best, self._idle = math.inf, 0
 
     def executed(self) -> list[CheckpointRecord]:
         return [c for c in self.history if not c.replaced]
@@ -251,27 +277,47 @@ class CheckpointMission:
     def target(self, arch: Architecture):
         self.observe(arch)
         cur = self.current
+        if cur is not None and not cur.reached and not cur.is_goal and arch.watch_started:
+            if cur.closest_m < self._best - self.progress_m:
+                self._best, self._idle = cur.closest_m, 0
+            else:
+                self._idle += 1
+                if self._idle >= self.progress_ticks:  # no nearer for a while: give it up
+                    self._end_current(arch, "no_progress")
+                    cur = self.current
         while cur is not None and cur.reached and not cur.is_goal:
-            cur.ended_at_s = arch.sim.t
-            self.pending.pop(0)
-            if self.on_reached is not None:
-                self.on_reached(len([c for c in self.executed() if c.ended_at_s is not None]) - 1, cur)
+            self._end_current(arch, "reached")
             cur = self.current
         return None if cur is None else (cur.x, cur.y)
+
+    def _end_current(self, arch: Architecture, by: str) -> None:
+        """The robot moves on from the current checkpoint (reached, or given up ``by``)."""
+        cur = self.pending.pop(0)
+        cur.ended_at_s, cur.ended_by = arch.sim.t, by
+        self.stalled = 0
+        self._best, self._idle = math.inf, 0
+        if self.on_reached is not None:
+            self.on_reached(len([c for c in self.executed() if c.ended_at_s is not None]) - 1, cur)
 
     def after_command(self, arch: Architecture, applied: tuple[int, int]) -> None:
         cur = self.current
         if cur is None or applied != (0, 0):
+            self.stalled = 0
             return
+        lim = arch.sim.robot.speed_limit_units
+        b = arch.config.beta
+        if quantize_command(b * arch.c_p[0], lim) or quantize_command(b * arch.c_p[1], lim):
+            self.stalled += 1  # avoidance holds the robot: wait, it may pass
+            if self.stalled < self.stall_ticks:
+                return
+        by = "stalled" if self.stalled else "stopped"
+        self.stalled = 0
         if cur.is_goal:
             self.stopped_at_goal = True
-            cur.ended_at_s = arch.sim.t
+            cur.ended_at_s, cur.ended_by = arch.sim.t, by
             self.done = True
         elif arch.tr_ticks > 1:  # stuck short of an intermediate checkpoint: give it up
-            cur.ended_at_s = arch.sim.t
-            self.pending.pop(0)
-            if self.on_reached is not None:
-                self.on_reached(len([c for c in self.executed() if c.ended_at_s is not None]) - 1, cur)
+            self._end_current(arch, by)
 
 
 # ---------------------------------------------------------------------- the architecture

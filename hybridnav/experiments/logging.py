@@ -13,7 +13,11 @@ target-reaching tick the same lean way when their world has no obstacle (the 50-
 test in the free world: there every avoidance tick reads background noise and emits
 c_o = 0, so its pose and IR scan would only repeat the arc of the tick's command at
 8 times the rate and triple the job's cost); ``full=True`` (``hybridnav evaluate
---full-log``) logs every avoidance tick, as scenario logs always do.
+--full-log``) logs every avoidance tick, as scenario logs always do. A scenario's seeded
+*variants* each get a lean log (:func:`variant_logger_factory`): ``/tf``, ``/sensors/ir``
+and the moving obstacles every second avoidance tick (0.256 s), no ``/robot/pose`` (``/tf``
+places the robot), and every ``/log`` event, ``/controller`` step and ``/scene`` change, so
+that any failed variant can be opened in Foxglove without rerunning it.
 """
 
 from __future__ import annotations
@@ -91,13 +95,19 @@ def scan_angles(directions_deg, positions_deg) -> list[float]:
 
 class RunLogger:
     """Logs an Architecture run to a Recorder. ``every`` decimates target-reaching logs;
-    ``full`` also logs every avoidance tick (pose, IR) and the moving obstacles."""
+    ``full`` also logs the avoidance ticks (pose, IR) and the moving obstacles, every
+    ``avoidance_every``-th one (contacts are logged at every tick whatever it is);
+    ``pose_topic`` False leaves out ``/robot/pose`` (the pose is in ``/tf`` as well)."""
 
-    def __init__(self, recorder: Recorder, sim, *, every: int = 1, full: bool = True):
+    def __init__(self, recorder: Recorder, sim, *, every: int = 1, full: bool = True,
+                 avoidance_every: int = 1, pose_topic: bool = True):
         self.rec = recorder
         self.sim = sim
         self.every = max(1, every)
         self.full = full
+        self.avoidance_every = max(1, int(avoidance_every))
+        self.pose_topic = bool(pose_topic)
+        self._n_av = 0
         self._contacts = 0
         self._n_tr = 0
         self._scene_ids: set[str] = set()
@@ -122,6 +132,10 @@ class RunLogger:
 
     takes_pose = True  # log_avoidance takes the tick's pose (Architecture's free stretches)
 
+    def _pose(self, t, pose=None) -> None:
+        self.rec.frame_transform_and_pose(t, *(self.sim.pose if pose is None else pose),
+                                          pose=self.pose_topic)
+
     @property
     def logs_avoidance(self) -> bool:
         """Whether Architecture needs to call log_avoidance (not for a training log: contacts
@@ -143,7 +157,10 @@ class RunLogger:
         self._contacts_since()
         if not self.full:
             return
-        self.rec.frame_transform_and_pose(t, *(sim.pose if pose is None else pose))
+        self._n_av += 1
+        if (self._n_av - 1) % self.avoidance_every:
+            return
+        self._pose(t, pose)
         ir = sim.robot.ir
         ranges = [
             ir.range_m * (1.0 - (r / ir.max_reading) ** (1.0 / ir.response_exponent))
@@ -256,5 +273,23 @@ def scenario_logger_factory(path, cfg, world, name, seed, live=None):
         return RunLogger(Recorder(path, _metadata(cfg, run="scenario", scenario=name, seed=seed,
                                                   world=world.name), live=live),
                          sim, every=1, full=True)
+
+    return make
+
+
+#: a variant's log keeps every this-many avoidance ticks of pose, IR and movers (0.256 s)
+VARIANT_AVOIDANCE_EVERY = 2
+
+
+def variant_logger_factory(path, cfg, world, name, seed, variant=None):
+    """The lean log of one scenario variant (see the module docstring). Measured: 35 kB
+    for a 20 s run of the three-room world (48 kB at most over 60 variants; 11 kB of any
+    file are the message schemas), against 49 kB for the nominal run's full log; it adds
+    about 7 % to a variant's CPU time (docs/foxglove.md)."""
+    def make(sim):
+        meta = _metadata(cfg, run="scenario_variant", scenario=name, seed=seed, world=world.name,
+                         variant=variant)
+        return RunLogger(Recorder(path, meta), sim, every=1, full=True,
+                         avoidance_every=VARIANT_AVOIDANCE_EVERY, pose_topic=False)
 
     return make
