@@ -11,10 +11,13 @@ One lattice of ``rows × cols`` neurons. Neuron i has a sensory weight
   ``c_p = M_k u_p`` (Eq. 1 applied locally, Eq. 5);
 - direct mapping (the baseline of [17, 35]): a motor vector ``c_i`` and ``c_p = c_k``.
 
-The linear model sees the input scaled by ``(alpha_scale_rad, d_scale_m)`` (default
-(π, 0.16 m)): ``c_p = M_k (alpha/π, d/0.16)ᵀ``. This is a change of units of ``M`` only
-(the paper's Eq. 1 holds with ``M diag(1/π, 1/0.16)``), chosen so that gradient descent
-(Eq. 8) moves both columns of ``M`` at comparable rates. Commands are in Khepera speed
+The linear model sees the input scaled by ``(alpha_scale_rad, d_scale_m)``:
+``c_p = M_k (alpha/alpha_scale_rad, d/d_scale_m)ᵀ``. This is a change of units of ``M`` only
+(the paper's Eq. 1 holds with ``M diag(1/alpha_scale_rad, 1/d_scale_m)``), but gradient
+descent (Eq. 8) moves each column of ``M`` in proportion to its scaled input, so the scale
+sets how fast each column learns: ``configs/paper.yaml`` takes (1 rad, 0.16 m), with which
+the bearing column (the turn) is learnt; with the class default π it hardly moves
+(benchmarks/ideal_map_results.md, search phase Q). Commands are in Khepera speed
 units (float; the motor boundary rounds them).
 
 Snapshots are ``.npz`` files written with fixed zip timestamps, so the same run gives the
