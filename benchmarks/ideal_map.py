@@ -63,6 +63,7 @@ from hybridnav.control.motion_model import MotionModel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from failure_modes import segments  # noqa: E402
+from studies import fmt, run_cli  # noqa: E402
 
 FAR_M = 0.16  # [m] "far": beyond one step's reach straight ahead (c* for 1.024 s)
 BANDS = (("far", FAR_M, math.inf), ("mid", 0.025, FAR_M), ("near", 0.010, 0.025))  # [m]
@@ -196,12 +197,6 @@ def measure(df: pd.DataFrame, ticks: pd.DataFrame | None, start_xy) -> dict[str,
 
 
 # ---------------------------------------------------------------------- printing
-def fmt(v, spec: str) -> str:
-    """``format(v, spec)``, or "-" in the same width for a missing or non-finite v."""
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "-".rjust(int(spec.split(".")[0] or 0))
-    return format(v, spec)
-
 
 def show(rows: list[dict]) -> None:
     head = (f"{'set':<10} {'map':<24} {'E':>6} {'E_stop':>6} {'stop':>5} {'P5':>5} {'P10':>5} {'P25':>5} "
@@ -321,16 +316,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def cli(argv: list[str] | None = None) -> int:
-    """main, with a bad config, snapshot or log as one line and exit code 2."""
-    from hybridnav.core.errors import UserError
-
-    try:
-        return main(argv)
-    except UserError as e:
-        print(f"ideal_map: error: {e}", file=sys.stderr)
-        return e.exit_code
 
 
 if __name__ == "__main__":
-    sys.exit(cli())
+    sys.exit(run_cli(main, "ideal_map"))

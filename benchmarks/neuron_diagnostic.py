@@ -71,6 +71,7 @@ from hybridnav.core.kinematics import quantize_command
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ideal_map import motion  # noqa: E402
+from studies import fmt, run_cli  # noqa: E402
 
 SMALL_D_M = 0.004  # [m] "small-d" neurons
 
@@ -191,12 +192,6 @@ def summarise(ekm: EKM, df: pd.DataFrame, few: int) -> list[dict]:
     return out
 
 
-def fmt(v, spec: str) -> str:
-    """``format(v, spec)``, or "-" in the same width for a missing or non-finite v."""
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "-".rjust(int(spec.split(".")[0] or 0))
-    return format(v, spec)
-
 
 def show(rows: list[dict]) -> None:
     print(f"{'region':<17} {'n':>3} {'won':>6} {'late':>6} {'med':>5} {'sd_a':>5} {'sd_d':>5} {'bias':>5} "
@@ -276,16 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def cli(argv: list[str] | None = None) -> int:
-    """main, with a bad config, snapshot or log as one line and exit code 2."""
-    from hybridnav.core.errors import UserError
-
-    try:
-        return main(argv)
-    except UserError as e:
-        print(f"neuron_diagnostic: error: {e}", file=sys.stderr)
-        return e.exit_code
 
 
 if __name__ == "__main__":
-    sys.exit(cli())
+    sys.exit(run_cli(main, "neuron_diagnostic"))

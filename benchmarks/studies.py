@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterable, Iterator
+import math
+import sys
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 
@@ -43,3 +45,21 @@ def append_rows(rows: Iterable[dict], path: str | Path) -> Iterator[dict]:
             w.writerow(row)
             f.flush()
             yield row
+
+
+def fmt(v, spec: str) -> str:
+    """``format(v, spec)``, or "-" in the same width for a missing or non-finite v."""
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-".rjust(int(spec.split(".")[0] or 0))
+    return format(v, spec)
+
+
+def run_cli(main: Callable[[list[str] | None], int], name: str, argv: list[str] | None = None) -> int:
+    """``main(argv)``, with a bad config, snapshot or log as one line and its exit code (2)."""
+    from hybridnav.core.errors import UserError
+
+    try:
+        return main(argv)
+    except UserError as e:
+        print(f"{name}: error: {e}", file=sys.stderr)
+        return e.exit_code

@@ -499,16 +499,13 @@ def write_json(path: str | Path, data: Any) -> None:
     os.replace(tmp, p)
 
 
-def update_reference(dest: str | Path, aggregate: str | Path, figures: str | Path,
-                     report: str | Path) -> list[Path]:
-    """Copy a run into dest/: metrics.json, REPORT.md, aggregate/*.csv, figures/fig*.png."""
-    dest, aggregate, figures, report = Path(dest), Path(aggregate), Path(figures), Path(report)
-    pairs = [(aggregate / "metrics.json", dest / "metrics.json"), (report, dest / "REPORT.md")]
-    pairs += [(p, dest / "aggregate" / p.name) for p in sorted(aggregate.glob("*.csv"))]
-    pairs += [(p, dest / "figures" / p.name) for p in sorted(figures.glob("fig*.png"))]
+def _copy_all(pairs: list[tuple[Path, Path]], hint: str) -> list[Path]:
+    """Copy every (source, destination) pair, each atomically (temporary name, rename),
+    after checking that every source exists: a missing one is a DataError naming it and
+    what to run (``hint``), before anything is written."""
     for src, _ in pairs:
         if not src.is_file():
-            raise DataError(f"{src}: not found (run the DAG first: snakemake -j2)")
+            raise DataError(f"{src}: not found ({hint})")
     written = []
     for src, dst in pairs:
         dst.parent.mkdir(parents=True, exist_ok=True)
@@ -517,6 +514,16 @@ def update_reference(dest: str | Path, aggregate: str | Path, figures: str | Pat
         os.replace(tmp, dst)
         written.append(dst)
     return written
+
+
+def update_reference(dest: str | Path, aggregate: str | Path, figures: str | Path,
+                     report: str | Path) -> list[Path]:
+    """Copy a run into dest/: metrics.json, REPORT.md, aggregate/*.csv, figures/fig*.png."""
+    dest, aggregate, figures, report = Path(dest), Path(aggregate), Path(figures), Path(report)
+    pairs = [(aggregate / "metrics.json", dest / "metrics.json"), (report, dest / "REPORT.md")]
+    pairs += [(p, dest / "aggregate" / p.name) for p in sorted(aggregate.glob("*.csv"))]
+    pairs += [(p, dest / "figures" / p.name) for p in sorted(figures.glob("fig*.png"))]
+    return _copy_all(pairs, "run the DAG first: snakemake -j2")
 
 
 def update_reference_extras(dest: str | Path, baselines: str | Path | None = None,
@@ -534,14 +541,4 @@ def update_reference_extras(dest: str | Path, baselines: str | Path | None = Non
     if sweeps is not None:
         s = Path(sweeps)
         pairs += [(p, dest / "sweeps" / p.name) for p in sorted(s.glob("*.csv")) + sorted(s.glob("*.png"))]
-    for src, _ in pairs:
-        if not src.is_file():
-            raise DataError(f"{src}: not found (run the target first: snakemake -j2 baselines / sweeps)")
-    written = []
-    for src, dst in pairs:
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        tmp = dst.with_name(f".{dst.name}.tmp")
-        shutil.copyfile(src, tmp)
-        os.replace(tmp, dst)
-        written.append(dst)
-    return written
+    return _copy_all(pairs, "run the target first: snakemake -j2 baselines / sweeps")
