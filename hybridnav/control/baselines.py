@@ -33,16 +33,27 @@ class Proportional:
     × the heading error turns toward the target (backward when it is behind), and the larger
     wheel command is capped at ``c_max`` [units] (the motors get β c_p: 12 → 9.6 units,
     0.077 m/s, slow enough to brake within the IR range). Inside ``stop_m`` [m] it commands
-    0, which ends a target (the robot stops). The defaults were picked on validation
+    0, which ends a target (the robot stops). Farther out, a command whose larger wheel
+    would reach the motors below ``min_units`` (β c_p, ``beta`` the architecture's Eq. 10
+    weight) is scaled up, direction kept, to exactly that: the proportional speed falls
+    under the motors' half-unit dead zone 5.7 mm from the target, where the command would
+    round to zero and end a checkpoint short of its 5 mm reach (issue 21: a checkpoint
+    given up 6 mm short). Within half the distance that smallest command covers in a step
+    (4.1 mm for 1 unit) it stops instead, as that move would end no nearer (scaled up
+    there, it circles the goal); 0 turns both off. The defaults were picked on validation
     variants (docs/extending.md). ``unit_m_s`` [m/s] is one speed unit."""
 
     method = "proportional"  # names the module in summaries and logs
     step = 0
 
     def __init__(self, speed_gain: float = 0.9, turn_gain: float = 6.0, stop_m: float = 0.003,
-                 period_s: float = 1.024, unit_m_s: float = 0.008, c_max: float = 12.0):
+                 period_s: float = 1.024, unit_m_s: float = 0.008, c_max: float = 12.0,
+                 min_units: float = 1.0, beta: float = 0.8):
+        if not 0.0 < beta <= 1.0:
+            raise ValueError(f"beta must be in (0, 1], got {beta!r}")
         self.speed_gain, self.turn_gain, self.stop_m = speed_gain, turn_gain, stop_m
         self.period_s, self.unit_m_s, self.c_max = period_s, unit_m_s, c_max
+        self.min_units, self.beta = min_units, beta
 
     def control(self, alpha: float, d: float) -> tuple[np.ndarray, int]:
         """alpha [rad], d [m] of the target -> ((left, right) [units], -1)."""
@@ -56,6 +67,10 @@ class Proportional:
         peak = float(np.max(np.abs(c)))
         if peak > self.c_max:
             c *= self.c_max / peak
+        elif 0.0 < self.beta * peak < self.min_units:  # would round to (near) zero short of the target
+            if d < 0.5 * self.min_units * self.unit_m_s * self.period_s:
+                return np.zeros(2), -1  # the smallest move would end no nearer: stop here
+            c *= self.min_units / (self.beta * peak)
         return c, -1  # -1: no neuron to log
 
 

@@ -74,7 +74,7 @@ def _proportional(cfg):
 
     robot = cfg.load_robot()
     return Proportional(period_s=cfg.architecture.target_reaching_period_s,
-                        unit_m_s=robot.speed_unit_m_s), None
+                        unit_m_s=robot.speed_unit_m_s, beta=cfg.architecture.beta), None
 
 
 def _oracle(cfg, lookahead: int):
