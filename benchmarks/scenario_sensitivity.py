@@ -27,7 +27,11 @@ under the directories (e.g. ``results/scenarios`` and ``results/baselines/scenar
 after ``snakemake -j2 baselines``), one row per controller and scenario: the first cause
 of each failed variant (``failure`` of its summary; for runs written before that field,
 :func:`hybridnav.experiments.scenarios.failure_analysis` of its files), every cause
-counted once per run it occurs in, and contacts by direction of travel.
+counted once per run it occurs in, contacts by direction of travel, and contacts by where
+on the body they happened (``contacts_by_bearing``: the touched point's bearing from the
+heading, |b| < 60 front, 60-120 side, 120-150 the rear quarter that no IR cone covers,
+150-180 rear; from the variant's world, the touched body's nearest point or the moving
+obstacle's centre at the contact's time).
 """
 
 from __future__ import annotations
@@ -116,6 +120,35 @@ def scenario(args) -> dict:
     }
 
 
+def contact_zone(world: dict, cause: dict, theta: float) -> str:
+    """Where on the robot a contact cause happened: the bearing zone (module docstring) of
+    the touched point from the robot's heading ``theta`` [rad] at the contact."""
+    import math
+
+    from shapely.geometry import Point
+
+    from hybridnav.core.config import from_dict
+    from hybridnav.core.world import WorldConfig
+    from hybridnav.figures.common import mover_xy
+    from hybridnav.planning.cells import obstacles
+
+    w = from_dict(WorldConfig, world, "run_setup.world: ")
+    x, y, body = cause["x"], cause["y"], cause.get("body")
+    movers = {m.name: m for m in w.moving_obstacles}
+    if body in movers:
+        px, py = mover_xy(movers[body], cause["t_s"])
+    else:
+        polys = dict(obstacles(w, closed_doors=[d.name for d in w.doors], include_unknown=True))
+        if body not in polys:
+            return "?"
+        from shapely.ops import nearest_points
+
+        q = nearest_points(polys[body], Point(x, y))[0]
+        px, py = q.x, q.y
+    b = abs((math.degrees(math.atan2(py - y, px - x) - theta) + 180.0) % 360.0 - 180.0)
+    return "front" if b < 60 else "side" if b <= 120 else "rear_quarter" if b < 150 else "rear"
+
+
 def count(dirs: list[str]) -> list[dict]:
     """Failure counts of every variants.json under ``dirs`` (see the module docstring)."""
     import pandas as pd
@@ -129,6 +162,7 @@ def count(dirs: list[str]) -> list[dict]:
             first: Counter = Counter()
             anywhere: Counter = Counter()
             travel: Counter = Counter()
+            zones: Counter = Counter()
             for v in res["variants"]:
                 if "failure_causes" in v:
                     fa = {"failure": v["failure"], "failure_causes": v["failure_causes"]}
@@ -141,13 +175,22 @@ def count(dirs: list[str]) -> list[dict]:
                     first[fa["failure"]] += 1
                 anywhere.update({c["kind"] for c in fa["failure_causes"]})
                 travel.update(c.get("travel", "?") for c in fa["failure_causes"] if c["kind"] == "contact")
+                d = f.parent / f"variant_{v['variant']:03d}"
+                world = (v.get("run_setup") or {}).get("world")
+                hits = [c for c in fa["failure_causes"] if c["kind"] == "contact" and "x" in c]
+                if hits and world and (d / "trajectory.parquet").is_file():
+                    traj = pd.read_parquet(d / "trajectory.parquet", columns=["t_s", "theta"])
+                    for c in hits:
+                        k = int((traj["t_s"] - c["t_s"]).abs().idxmin())
+                        zones[contact_zone(world, c, float(traj["theta"][k]))] += 1
             method = (res["variants"][0].get("model") or {}).get("method", "?") if res["variants"] else "?"
             rows.append({"dir": str(f.parent), "controller": method, "scenario": res["scenario"],
                          "variants": res["n"], "success": sum(v["success"] for v in res["variants"]),
                          "contact_free": sum(v["contacts"] == 0 for v in res["variants"]),
                          "first_cause": json.dumps(dict(sorted(first.items()))),
                          "runs_with_cause": json.dumps(dict(sorted(anywhere.items()))),
-                         "contacts_by_travel": json.dumps(dict(sorted(travel.items())))})
+                         "contacts_by_travel": json.dumps(dict(sorted(travel.items()))),
+                         "contacts_by_bearing": json.dumps(dict(sorted(zones.items())))})
     return rows
 
 
