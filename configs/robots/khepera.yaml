@@ -59,7 +59,12 @@ ir:
 #   nothing switched on the direction of travel. A side has one rear sensor where it has
 #   two front ones (10 and 45 deg), so its weight is theirs together: 160 + 120 = 280
 #   (the "side" rule of the search below);
-# - every other connection small positive (+4: the paper's "others small positive").
+# - every other connection small positive (+4: the paper's "others small positive"),
+#   the side sensors (90, -90 deg) included: an added weight pushes the same way whatever
+#   the wheels do, so a large one turns the robot away from a side obstacle in one
+#   direction of travel and toward it in the other (tried on validation variants: +20 to
+#   +120, to one or both motors, all worse; benchmarks/scen2_validation_results.csv,
+#   docs/formats.md "Decisions").
 # Controller parameters, not robot specifications. The sizes were chosen on VALIDATION
 # variants (variant seed 777, never the DAG's seed 0) of the three scenarios with the
 # accurate controllers of issue 21 (proportional, oracle) and of the hand-written worlds of
