@@ -61,9 +61,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from hybridnav.analysis.intervals import statistic_ci
+from hybridnav.core.config import read_yaml
 from hybridnav.core.errors import ConfigError, DataError
 
 CHECK_KEYS = ("name", "paper", "measured", "ci_low", "ci_high", "band", "pass", "gate")
@@ -118,14 +118,7 @@ def load_json(path: str | Path, what: str) -> dict:
 def load_targets(path: str | Path) -> list[dict]:
     """The bands of configs/paper_targets.yaml, validated (ConfigError naming the key)."""
     p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"{p}: targets file not found")
-    try:
-        data = yaml.safe_load(p.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{p}: not valid YAML ({e})") from e
-    if not isinstance(data, dict):
-        raise ConfigError(f"{p}: expected a mapping with 'bands'")
+    data = read_yaml(p, "targets file")
     if "claims" in data:
         raise ConfigError(f"{p}: claims: no longer read: the claims are reported, never "
                           "gates (hybridnav/analysis/check.py, CLAIMS); remove the key")

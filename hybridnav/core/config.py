@@ -203,11 +203,12 @@ def from_dict(cls: type[T], data: dict[str, Any], where: str) -> T:
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
-def read_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML mapping, raising ConfigError for a missing file or bad YAML."""
+def read_yaml(path: str | Path, what: str = "file") -> dict[str, Any]:
+    """Read a YAML mapping, raising ConfigError for a missing file ("{path}: {what} not
+    found"), bad YAML or a top level that is not a mapping."""
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"{path}: file not found")
+        raise ConfigError(f"{path}: {what} not found")
     try:
         data = yaml.load(path.read_text(), Loader=_YAML_LOADER)
     except yaml.YAMLError as e:

@@ -25,8 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from hybridnav.core.config import read_yaml
 from hybridnav.core.errors import ConfigError
 
 BASE_POINT = "base"
@@ -63,14 +62,7 @@ class SweepsConfig:
 def load_sweeps(path: str | Path) -> SweepsConfig:
     """Load and validate a sweeps file; ConfigError naming the file and the key."""
     p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"{p}: sweeps file not found")
-    try:
-        data = yaml.safe_load(p.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{p}: not valid YAML ({str(e).splitlines()[0]})") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{p}: expected a mapping with keys {sorted(TOP_KEYS)}")
+    data = read_yaml(p, "sweeps file")
     extra = set(data) - TOP_KEYS
     if extra:
         raise ConfigError(f"{p}: unknown key(s) {sorted(extra)} (allowed: {sorted(TOP_KEYS)})")
