@@ -5,6 +5,7 @@ results/reference/ when the report is rendered, and must agree with it as writte
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -32,38 +33,53 @@ def test_every_marked_number_agrees_with_its_file():
     assert not bad, "hand-written numbers disagree with results/reference/:\n" + "\n".join(bad)
 
 
+E_SPEC = "metrics.json methods.indirect.E_final_m *1000"
+
+
 def test_the_check_catches_a_planted_wrong_number():
     text = FINDINGS.read_text()
-    ref = next(r for r in findings.parse(text) if r.kind == "ref" and r.written == "22.5")
-    planted = text[:ref.start] + "23.5" + text[ref.start + len(ref.written):]
+    ref = next(r for r in findings.parse(text) if r.kind == "ref" and r.spec == E_SPEC)
+    value = findings.Reference(REFERENCE).value(ref)
+    wrong = findings.fmt(value + 1.0, ref.written)
+    planted = text[:ref.start] + wrong + text[ref.start + len(ref.written):]
     bad = findings.mismatches(planted, REFERENCE, "docs/findings.md", ROOT)
     assert len(bad) == 1, bad
     msg = bad[0]
-    assert msg.startswith(f"docs/findings.md:{ref.line}: 23.5 is written, the reference gives 22.5")
-    assert ref.comment() in msg and "0.0224905" not in msg and "22.4905" in msg  # the value, scaled
+    assert msg.startswith(f"docs/findings.md:{ref.line}: {wrong} is written, the reference gives {ref.written}")
+    assert ref.comment() in msg and f"{value:.6g}" in msg  # the value, scaled
     src = next(r for r in findings.parse(text) if r.kind == "src")
-    planted = text[:src.start] + "9.9" + text[src.start + len(src.written):]
+    other = findings.fmt(findings.Reference(ROOT).value(src) + 1.0, src.written)
+    planted = text[:src.start] + other + text[src.start + len(src.written):]
     bad = findings.mismatches(planted, REFERENCE, "docs/findings.md", ROOT)
-    assert len(bad) == 1 and f":{src.line}: 9.9 is written, the file gives {src.written}" in bad[0]
+    assert len(bad) == 1 and f":{src.line}: {other} is written, the file gives {src.written}" in bad[0]
+
+
+SAMPLE = (
+    "E 22.5<!--ref metrics.json methods.indirect.E_final_m *1000--> mm against "
+    "62.7<!--ref metrics.json methods.direct.T_10mm--> steps/m, ratio "
+    "4.4<!--ref metrics.json methods.direct.T_10mm / methods.indirect.T_10mm-->; at beta 0.8 "
+    "7.0<!--ref sweeps/beta_summary.csv [value=0.8, method=indirect, metric=E_m] mean *1000--> mm; "
+    "a study's 5.1<!--src benchmarks/study_uniform_init/metrics.json methods.indirect.E_final_m *1000--> mm"
+    "<!-- a note to the writer -->\n")
 
 
 def test_rendering_fills_the_numbers_in_from_the_reference(tmp_path):
-    """Against the committed reference the rendered numbers are the written ones; against
-    another reference they are that reference's, in the same format; no comment is left."""
+    """Against the committed reference the rendered findings are the written ones without
+    their comments; against another reference the numbers are that reference's, in the
+    format they are written with; a study's number stays as written."""
     text = FINDINGS.read_text()
     same = findings.render(text, REFERENCE)
-    assert "<!--" not in same and "22.5 mm against 5.6 m" in same
+    assert "<!--" not in same
+    assert same == findings._drop_comments(re.sub(r"<!--(?:ref|src)\b.*?-->", "", text, flags=re.S))
     ref = tmp_path / "ref"
-    shutil.copytree(REFERENCE, ref, ignore=shutil.ignore_patterns("*.png", "REPORT.md"))
-    m = json.loads((ref / "metrics.json").read_text())
-    m["methods"]["indirect"]["E_final_m"] = 0.00514  # a new run: 5.1 mm
-    m["methods"]["direct"]["T_10mm"] = 1234.5678  # written "62.7": one decimal
-    (ref / "metrics.json").write_text(json.dumps(m))
-    new = findings.render(text, ref)
-    assert "(E 5.1 mm against 5.6 m" in new and "14.1 against 1234.6 steps/m" in new
-    assert "ratio 87.3" in new  # 1234.5678 / 14.1417, to the written 4.4's one decimal
-    assert "22.5 mm" in new  # the sweeps' own points are read from sweeps/, unchanged here
-    assert "<!--" not in new
+    (ref / "sweeps").mkdir(parents=True)
+    (ref / "metrics.json").write_text(json.dumps(
+        {"methods": {"indirect": {"E_final_m": 0.00514, "T_10mm": 14.1417}, "direct": {"T_10mm": 1234.5678}}}))
+    (ref / "sweeps" / "beta_summary.csv").write_text(
+        "value,method,metric,mean\n0.8,indirect,E_m,0.0123\n0.8,direct,E_m,0.5\n0.5,indirect,E_m,0.9\n")
+    new = findings.render(SAMPLE, ref, "sample.md")
+    assert new == ("E 5.1 mm against 1234.6 steps/m, ratio 87.3; at beta 0.8 12.3 mm; "
+                   "a study's 5.1 mm\n")  # 1234.5678 / 14.1417 to the written 4.4's one decimal
 
 
 @pytest.mark.parametrize("x, like, rounding, want", [
@@ -85,8 +101,13 @@ def test_format_follows_the_written_number(x, like, rounding, want):
 
 
 def _one(text: str, tmp_path: Path) -> str:
+    ref = tmp_path / "ref"  # the committed reference's files, and a table with an empty cell
+    ref.mkdir()
+    (ref / "metrics.json").symlink_to(REFERENCE / "metrics.json")
+    (ref / "aggregate").symlink_to(REFERENCE / "aggregate")
+    (ref / "nan.csv").write_text("method,seed,E_stopped_mm\ndirect,1,\ndirect,2,3.5\n")
     with pytest.raises(DataError) as e:
-        findings.render(text, REFERENCE, "notes.md")
+        findings.render(text, ref, "notes.md")
     msg = str(e.value)
     assert "\n" not in msg
     return msg
@@ -98,9 +119,7 @@ def _one(text: str, tmp_path: Path) -> str:
     ("E 1.0<!--ref aggregate/E.csv [method=indirect] E_m-->", "notes.md:1:", "holds 55 rows, not 1"),
     ("E 1.0<!--ref aggregate/E.csv [method=nobody] mean(E_m)-->", "notes.md:1:", "holds no row"),
     ("E 1.0<!--ref aggregate/E.csv [method=indirect] mean(E_mx)-->", "notes.md:1:", "no column 'E_mx'"),
-    ("E 1.0<!--ref sensitivity_motor.csv [method=direct, seed=1, "
-     """overrides='{"robot_overrides.motor_time_constant_s": 0.0}'] E_stopped_mm-->""", "notes.md:1:",
-     "not a finite number"),
+    ("E 1.0<!--ref nan.csv [method=direct, seed=1] E_stopped_mm-->", "notes.md:1:", "not a finite number"),
     ("E x<!--ref metrics.json methods.indirect.E_final_m-->", "notes.md:1:", "no number right before"),
     ("E 1.0<!--ref metrics.json methods.indirect.E_final_m *k-->", "notes.md:1:", "after '*'"),
     ("E 1.0<!--ref metrics.json-->", "notes.md:1:", "expected 'FILE EXPR"),
@@ -122,15 +141,15 @@ def test_report_command_fills_in_the_findings_and_names_a_bad_reference(tmp_path
     assert main(["check", "--metrics", str(agg / "metrics.json"), "--write", str(tmp_path / "check.json")]) in (0, 1)
     capsys.readouterr()
     notes = tmp_path / "notes.md"
-    notes.write_text("## Notes\n\nE 22.5<!--ref metrics.json methods.indirect.E_final_m *1000--> mm\n")
+    notes.write_text(f"## Notes\n\nE 1.0<!--ref {E_SPEC}--> mm\n")
+    e_mm = json.loads((REFERENCE / "metrics.json").read_text())["methods"]["indirect"]["E_final_m"] * 1000
     args = ["report", "--aggregate", str(agg), "--figures", str(REFERENCE / "figures"), "--check",
             str(tmp_path / "check.json"), "--benchmarks", str(tmp_path / "none"), "--notes", str(notes),
             "--out", str(tmp_path / "REPORT.md")]
     assert main(args) == 0
     text = (tmp_path / "REPORT.md").read_text()
-    assert "E 22.5 mm" in text and "<!--ref" not in text
+    assert f"E {findings.fmt(e_mm, '1.0')} mm" in text and "<!--ref" not in text
     assert text.index("## Scorecard") < text.index("## Notes") < text.index("## The checks")
-    notes.write_text("## Notes\n\nE 22.5<!--ref metrics.json methods.indirect.E_final_m *1000--> mm\n")
     other = tmp_path / "other_ref"
     other.mkdir()
     assert main(args + ["--notes-reference", str(other)]) == 2
