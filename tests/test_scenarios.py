@@ -249,24 +249,26 @@ def paper_indirect(tmp_path_factory):
     return EKM.load(paths[-1])[0]
 
 
-# With the checkpoints where avoidance falls silent (issue 21: one before and one after each
-# doorway), the seed-0 map circles about 0.12 m from the first one, before the left doorway
-# (bearing 0.75 rad from the start), never nearer, until the mission gives it up after 10 s
-# without progress; it then passes the doorways within 3-13 mm but circles the goal 60-70 mm
-# away until the time limit: the stopping problem (docs/findings.md, the fidelity issue).
-# In changed_environment it now takes the upper doorway after the door closes (1.5 mm and
-# 15 mm from its checkpoints; before issue 21 an untrained side-bearing neuron backed it
-# into the wall there). Strict: the marker comes off when the map gets through.
-CIRCLES_FAR_FROM_CHECKPOINTS = pytest.mark.xfail(
-    strict=True, reason="seed-0 map: circles 0.12 m from the checkpoint before the left doorway "
-    "and 60-70 mm from the goal (the stopping problem); see docs/findings.md")
+# The shipped seed-0 map (configs/paper.yaml) in the nominal runs (the DAG's
+# results/scenarios/indirect/*/summary.json, failure_causes): at the first checkpoint, before
+# the left doorway, it stalls 19 mm away with the checkpoint abeam (the map's c_p there,
+# (0.9, 0.0) units, is so small that avoidance's c_o, (-4.4, 0.1), cancels it in Eq. 10:
+# trajectory.parquet at t = 4.4-6.1 s), the mission gives that checkpoint up, and the robot
+# passes the doorways within 5 mm. In static_obstacle it stops 4.3 mm from the goal; in
+# moving_obstacle and changed_environment it gives up the fourth checkpoint, beyond the
+# second doorway, 0.12 m away (no progress, or stalled), and still stops within 1.3 mm of
+# the goal.
+# Strict: a marker comes off when the map gets through.
+GIVES_UP_THE_FOURTH_CHECKPOINT = pytest.mark.xfail(
+    strict=True, reason="seed-0 map: gives up the fourth checkpoint 0.12 m away (and the first "
+    "19 mm away); see docs/findings.md")
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [
-    pytest.param("static_obstacle", marks=CIRCLES_FAR_FROM_CHECKPOINTS),
-    pytest.param("moving_obstacle", marks=CIRCLES_FAR_FROM_CHECKPOINTS),
-    pytest.param("changed_environment", marks=CIRCLES_FAR_FROM_CHECKPOINTS),
+    "static_obstacle",
+    pytest.param("moving_obstacle", marks=GIVES_UP_THE_FOURTH_CHECKPOINT),
+    pytest.param("changed_environment", marks=GIVES_UP_THE_FOURTH_CHECKPOINT),
 ])
 def test_trained_indirect_map_gets_through_the_rooms(cfg, paper_indirect, name, tmp_path):
     """Paper-scale indirect map: through both doorways to within 5 cm of the goal (an
@@ -279,8 +281,8 @@ def test_trained_indirect_map_gets_through_the_rooms(cfg, paper_indirect, name, 
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="the paper's claim, not yet reproduced: the seed-0 map "
-                   "touches an obstacle, stops short of the goal or passes a checkpoint outside "
-                   "5 mm (0 of 20 variants succeed); see docs/findings.md. "
+                   "stalls 19 mm from its first checkpoint, which the mission gives up, in every "
+                   "scenario (avoidance cancels its small command); see docs/findings.md. "
                    "strict: this test fails once the scenario succeeds, so the marker comes off")
 @pytest.mark.parametrize("name", THREE)
 def test_trained_indirect_map_completes_scenario(cfg, paper_indirect, name, tmp_path):
