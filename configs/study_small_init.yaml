@@ -4,7 +4,7 @@
 # (benchmarks/tune_ekm_results.md, "The selection rule") it loses by 2.9 mm of validation E. It
 # is the condition under which the paper's orderings appear: small initial commands confine the
 # direct map to their hull (docs/findings.md). Its full run's tables are in
-# benchmarks/study_small_init/. Rerun (overwrites results/):
+# benchmarks/study_small_init/. Rerun (overwrites results/ but results/reference/):
 #   snakemake -j2 --configfile configs/study_small_init.yaml
 robot: robots/khepera.yaml
 train_world: worlds/free.yaml

@@ -1,9 +1,10 @@
 # A study, not the reproduction: configs/paper.yaml with the map outputs initialised uniform
 # over the realisable range (init_output_dist: uniform, +-25 units = c*/beta) and zero steps
 # executed and trained (zero_step: execute), search phase I. On the validation targets it gave
-# the indirect map its lowest E (4.7 mm), but the direct map nearly as good, so the paper's
-# orderings (strict bands of configs/paper_targets.yaml) fail; its full run's numbers are in
-# benchmarks/study_uniform_init/ (docs/findings.md). Rerun (overwrites results/):
+# the indirect map its lowest E (4.7 mm) before phase Q, but the direct map nearly as good, so
+# the paper's orderings of E, P and T all fail (reported by hybridnav check, never a gate);
+# its full run's tables are in benchmarks/study_uniform_init/ (docs/findings.md, item 4).
+# Rerun (overwrites results/ but results/reference/):
 #   snakemake -j2 --configfile configs/study_uniform_init.yaml
 robot: robots/khepera.yaml
 train_world: worlds/free.yaml
