@@ -6,7 +6,8 @@
 # the robot file swapped for the position-mode ramp (configs/robots/khepera_position_mode.yaml,
 # 0.2 m/s², the project's first motor). The final maps are evaluated on the fixed test set
 # (nothing is chosen from these numbers). The `overrides` column tells the robots apart.
-# Output: results/reference/sensitivity_motor.csv (~25 min on 2 cores).
+# Output: results/reference/sensitivity_motor.csv (88 s wall on 2 cores with the numba
+# kernels of issue 19; ~25 min before them).
 set -euo pipefail
 out=results/reference/sensitivity_motor.csv
 tmp="$out.tmp"
