@@ -44,7 +44,9 @@ ENABLE = "HYBRIDNAV_SLURM_TEST"
 CONFIG = "configs/ci_small.yaml"
 TARGETS = ["all"]
 SLURM_ARGS = ["--workflow-profile", "workflow/profiles/slurm", "--slurm-init-seconds-before-status-checks", "2"]
-LOCAL_RULES = {"report_md"}  # the DAG's rules that workflow/rules/report.smk marks localrules
+# report_md is in report.smk's localrules; the target rule all has no command, so snakemake
+# runs it in place
+LOCAL_RULES = {"report_md", "all"}
 RUN_TIMEOUT_S = 420  # a hang fails the test instead of stalling CI
 FAIL_WITHIN_S = 60
 
@@ -85,9 +87,11 @@ def _script(cmd: str, timeout: float = 300) -> subprocess.CompletedProcess:
 
 
 def _copy_workflow(dest: Path) -> Path:
+    """What a clone holds that the DAG reads: the workflow, configs, docs (the report's
+    findings) and the committed results/reference/ (the findings' numbers and the check)."""
     dest.mkdir()
     shutil.copy(ROOT / "Snakefile", dest / "Snakefile")
-    for d in ("workflow", "configs", "docs"):
+    for d in ("workflow", "configs", "docs", "results/reference"):
         shutil.copytree(ROOT / d, dest / d)
     return dest
 
