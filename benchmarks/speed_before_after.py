@@ -22,9 +22,12 @@ this interpreter (it needs nothing that this checkout does not). Figures, each t
 - with ``--trial``: ``trial_s``, a whole ``hybridnav train`` of 100,000 steps with its log
   (one run per side).
 
-``--check-bytes`` first trains both sides for 3000 steps (configs/ci_small.yaml, logged)
-and tests one snapshot, and compares the snapshots, the test table and the decoded MCAP
-messages byte for byte.
+``--check-bytes`` first trains both sides for 3000 steps (logged) with the same config, the
+old revision's configs/ci_small.yaml, and tests one snapshot (this side with ``--full-log``,
+as the old code logged), and compares the snapshots, the test table and the decoded MCAP
+messages byte for byte (a snapshot: its arrays' bytes, and its header on the old header's
+keys: the header records the resolved config, which has gained sections since, such as
+``holdout``, with defaults that change no number).
 """
 
 from __future__ import annotations
@@ -38,6 +41,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 BEFORE = "4d9d10b"
@@ -88,23 +93,38 @@ def last_json(out: str) -> dict:
 
 
 def check_bytes(trees: dict[str, Path], tmp: Path) -> dict:
-    """Both sides train 3000 steps (ci_small, logged) and test the last snapshot: are the
-    snapshots, the test table and the logs' messages the same bytes?"""
+    """Both sides train 3000 steps and test the last snapshot, with the same config (the old
+    revision's configs/ci_small.yaml and its robot and world files: the configs have changed
+    since, by choice), and the test's full log on this side (`--full-log`: the old code
+    logged every module; obstacle-free tests now log the target-reaching ticks only): are
+    the snapshots, the test table and the logs' messages the same bytes?"""
     from mcap.reader import make_reader
 
     out = {}
+    cfg = str(trees["before"] / "configs" / "ci_small.yaml")
     for side, tree in trees.items():
         d = tmp / f"bytes_{side}"
-        cfg = str(tree / "configs" / "ci_small.yaml")
         run(tree, ["train", "--config", cfg, "--method", "indirect", "--seed", "0", "--out",
                    str(d / "train")])
         run(tree, ["evaluate", "--config", cfg, "--snapshot", str(d / "train" / "snap_003000.npz"),
-                   "--out", str(d / "eval.parquet"), "--mcap", str(d / "eval.mcap")])
+                   "--out", str(d / "eval.parquet"), "--mcap", str(d / "eval.mcap")]
+            + (["--full-log"] if side == "after" else []))
         out[side] = d
 
     def messages(path: Path) -> list:
         with open(path, "rb") as f:
             return [(c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages()]
+
+    def snapshot(path: Path, keys_of: dict | None = None) -> dict:
+        """A snapshot's arrays as bytes, its JSON header as data; with ``keys_of``, the
+        header's config only on the keys of that header (a config section added since,
+        e.g. ``holdout``, is recorded with its defaults and changes no number)."""
+        z = np.load(path)
+        arrays = {k: (z[k].dtype.str, z[k].shape, z[k].tobytes()) for k in z.files if k != "header"}
+        header = json.loads(z["header"].tobytes()) if "header" in z.files else {}
+        if keys_of is not None:
+            header = _restrict(header, keys_of)
+        return {"arrays": arrays, "header": header}
 
     a, b = out["before"], out["after"]
     files = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
@@ -112,9 +132,19 @@ def check_bytes(trees: dict[str, Path], tmp: Path) -> dict:
     for rel in files:
         if rel.suffix == ".mcap":
             same[str(rel)] = messages(a / rel) == messages(b / rel)
+        elif rel.suffix == ".npz":
+            before = snapshot(a / rel)
+            same[str(rel)] = before == snapshot(b / rel, keys_of=before["header"])
         else:
             same[str(rel)] = (a / rel).read_bytes() == (b / rel).read_bytes()
     return same
+
+
+def _restrict(d, like):
+    """``d`` with only the keys that ``like`` has, at every depth of nested mappings."""
+    if not isinstance(d, dict) or not isinstance(like, dict):
+        return d
+    return {k: _restrict(v, like[k]) for k, v in d.items() if k in like}
 
 
 def main(argv=None) -> int:
