@@ -10,14 +10,17 @@ import math
 import sys
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from hybridnav.architecture import Architecture, TargetSequence
 from hybridnav.control.ekm import EKM
 from hybridnav.experiments.config import ExperimentConfig, TestConfig
 from hybridnav.sim import Simulation
+
+if TYPE_CHECKING:  # pandas costs ~0.3 s of import: a training job never needs it
+    import pandas as pd
 
 # Sub-streams of one seed: each purpose gets its own generator, so that changing how
 # much noise one consumes does not shift another (numpy SeedSequence spawning).
@@ -194,6 +197,8 @@ def records_frame(records) -> pd.DataFrame:
         }
         for r in records
     ]
+    import pandas as pd
+
     return pd.DataFrame(rows)
 
 
