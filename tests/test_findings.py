@@ -172,3 +172,22 @@ def test_the_report_rule_reads_the_files_the_findings_quote(tmp_path):
     for f in findings.referenced_files(FINDINGS):
         assert f"results/reference/{f}" in block, f
     assert "--notes-reference results/reference" in out
+
+
+def test_report_without_the_reference_names_it_and_how_to_get_it_back(tmp_path, capsys):
+    """A results/ removed whole (the committed reference with it): one line that says so."""
+    from hybridnav.cli import main
+
+    agg = tmp_path / "aggregate"
+    shutil.copytree(REFERENCE / "aggregate", agg)
+    shutil.copy(REFERENCE / "metrics.json", agg / "metrics.json")
+    assert main(["check", "--metrics", str(agg / "metrics.json"), "--write", str(tmp_path / "check.json")]) in (0, 1)
+    capsys.readouterr()
+    gone = tmp_path / "results" / "reference"
+    args = ["report", "--aggregate", str(agg), "--figures", str(REFERENCE / "figures"), "--check",
+            str(tmp_path / "check.json"), "--notes", str(FINDINGS), "--notes-reference", str(gone),
+            "--out", str(tmp_path / "REPORT.md")]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(gone) in err and "git checkout -- results/reference" in err
+    assert not (tmp_path / "REPORT.md").exists()

@@ -418,6 +418,9 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
     if notes is not None:
         if not Path(notes).is_file():
             raise DataError(f"{notes}: notes file not found")
+        if not Path(notes_reference).is_dir():
+            raise DataError(f"{notes} quotes the reference run, but {notes_reference} is not there "
+                            f"(results/reference/ is committed: git checkout -- results/reference)")
         notes_text = findings.render(Path(notes).read_text(), notes_reference, str(notes))
     extras = []
     if baselines is not None:
