@@ -132,7 +132,8 @@ def test_a_bad_reference_is_a_one_line_data_error(tmp_path, text, where, what):
     assert msg.startswith(where) and what in msg, msg
 
 
-def test_report_command_fills_in_the_findings_and_names_a_bad_reference(tmp_path, capsys):
+def _report_args(tmp_path, capsys, *extra: str) -> list[str]:
+    """`hybridnav report` on a copy of the reference's tables and a check of them."""
     from hybridnav.cli import main
 
     agg = tmp_path / "aggregate"
@@ -140,12 +141,17 @@ def test_report_command_fills_in_the_findings_and_names_a_bad_reference(tmp_path
     shutil.copy(REFERENCE / "metrics.json", agg / "metrics.json")
     assert main(["check", "--metrics", str(agg / "metrics.json"), "--write", str(tmp_path / "check.json")]) in (0, 1)
     capsys.readouterr()
+    return ["report", "--aggregate", str(agg), "--figures", str(REFERENCE / "figures"), "--check",
+            str(tmp_path / "check.json"), *extra, "--out", str(tmp_path / "REPORT.md")]
+
+
+def test_report_command_fills_in_the_findings_and_names_a_bad_reference(tmp_path, capsys):
+    from hybridnav.cli import main
+
     notes = tmp_path / "notes.md"
     notes.write_text(f"## Notes\n\nE 1.0<!--ref {E_SPEC}--> mm\n")
     e_mm = json.loads((REFERENCE / "metrics.json").read_text())["methods"]["indirect"]["E_final_m"] * 1000
-    args = ["report", "--aggregate", str(agg), "--figures", str(REFERENCE / "figures"), "--check",
-            str(tmp_path / "check.json"), "--benchmarks", str(tmp_path / "none"), "--notes", str(notes),
-            "--out", str(tmp_path / "REPORT.md")]
+    args = _report_args(tmp_path, capsys, "--benchmarks", str(tmp_path / "none"), "--notes", str(notes))
     assert main(args) == 0
     text = (tmp_path / "REPORT.md").read_text()
     assert f"E {findings.fmt(e_mm, '1.0')} mm" in text and "<!--ref" not in text
@@ -178,15 +184,8 @@ def test_report_without_the_reference_names_it_and_how_to_get_it_back(tmp_path, 
     """A results/ removed whole (the committed reference with it): one line that says so."""
     from hybridnav.cli import main
 
-    agg = tmp_path / "aggregate"
-    shutil.copytree(REFERENCE / "aggregate", agg)
-    shutil.copy(REFERENCE / "metrics.json", agg / "metrics.json")
-    assert main(["check", "--metrics", str(agg / "metrics.json"), "--write", str(tmp_path / "check.json")]) in (0, 1)
-    capsys.readouterr()
     gone = tmp_path / "results" / "reference"
-    args = ["report", "--aggregate", str(agg), "--figures", str(REFERENCE / "figures"), "--check",
-            str(tmp_path / "check.json"), "--notes", str(FINDINGS), "--notes-reference", str(gone),
-            "--out", str(tmp_path / "REPORT.md")]
+    args = _report_args(tmp_path, capsys, "--notes", str(FINDINGS), "--notes-reference", str(gone))
     assert main(args) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(gone) in err and "git checkout -- results/reference" in err
