@@ -63,7 +63,7 @@ from hybridnav.control.motion_model import MotionModel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from failure_modes import segments  # noqa: E402
-from studies import fmt, run_cli  # noqa: E402
+from studies import add_fit_options, check_fit_options, fmt, run_cli  # noqa: E402
 
 FAR_M = 0.16  # [m] "far": beyond one step's reach straight ahead (c* for 1.024 s)
 BANDS = (("far", FAR_M, math.inf), ("mid", 0.025, FAR_M), ("near", 0.010, 0.025))  # [m]
@@ -252,15 +252,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--compare-learned", action="store_true", help="also evaluate the snapshot itself")
     ap.add_argument("--oracle", action="store_true", help="also evaluate the kinematic oracle")
     ap.add_argument("--sets", nargs="+", default=["test", "validation"], choices=["test", "validation"])
-    ap.add_argument("--bandwidth", type=float, default=0.025, help="the fit's window h (scaled input units)")
-    ap.add_argument("--command-step", type=float, default=0.25, help="command grid of the samples [units]")
+    add_fit_options(ap)
     ap.add_argument("--seed", type=int, default=None, help="noise seed (default: the snapshot's seed, else 0)")
     ap.add_argument("--out", default=None, help="keep the maps, tables and logs here (default: a temp dir)")
     ap.add_argument("--json", default=None, help="write the numbers to this file")
     a = ap.parse_args(argv)
-    for opt, v in (("--bandwidth", a.bandwidth), ("--command-step", a.command_step)):
-        if not v > 0:
-            ap.error(f"{opt}: {v} must be > 0")
+    check_fit_options(ap, a)
     if a.compare_learned and a.snapshot is None:
         ap.error("--compare-learned needs --snapshot")
     if a.zero_below_m is not None and not a.zero_row:

@@ -71,7 +71,7 @@ from hybridnav.core.kinematics import quantize_command
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ideal_map import motion  # noqa: E402
-from studies import fmt, run_cli  # noqa: E402
+from studies import add_fit_options, check_fit_options, fmt, run_cli  # noqa: E402
 
 SMALL_D_M = 0.004  # [m] "small-d" neurons
 
@@ -214,14 +214,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="the config it was trained with (checked against the snapshot's header)")
     ap.add_argument("--late", type=float, default=0.5, help="late samples: step >= this x the snapshot's step")
     ap.add_argument("--few", type=int, default=10, help="neurons with fewer late samples are counted apart")
-    ap.add_argument("--bandwidth", type=float, default=0.025, help="the exact fit's window (ideal_map.py)")
-    ap.add_argument("--command-step", type=float, default=0.25, help="the exact fit's command grid [units]")
+    add_fit_options(ap)
     ap.add_argument("--neurons", default=None, help="write the per-neuron table to this .csv")
     ap.add_argument("--json", default=None, help="write the region table to this file")
     a = ap.parse_args(argv)
-    for opt, v in (("--bandwidth", a.bandwidth), ("--command-step", a.command_step)):
-        if not v > 0:
-            ap.error(f"{opt}: {v} must be > 0")
+    check_fit_options(ap, a)
     from hybridnav.experiments.config import load_experiment
 
     snap = Path(a.snapshot)

@@ -63,3 +63,20 @@ def run_cli(main: Callable[[list[str] | None], int], name: str, argv: list[str] 
     except UserError as e:
         print(f"{name}: error: {e}", file=sys.stderr)
         return e.exit_code
+
+
+def add_fit_options(ap) -> None:
+    """The exact fit's options (hybridnav/control/ideal.py), shared by ideal_map.py and
+    neuron_diagnostic.py; check them with check_fit_options."""
+    from hybridnav.control import ideal
+
+    ap.add_argument("--bandwidth", type=float, default=ideal.BANDWIDTH,
+                    help="the exact fit's window h (scaled input units)")
+    ap.add_argument("--command-step", type=float, default=ideal.COMMAND_STEP,
+                    help="the exact fit's command grid [units]")
+
+
+def check_fit_options(ap, a) -> None:
+    for opt, v in (("--bandwidth", a.bandwidth), ("--command-step", a.command_step)):
+        if not v > 0:
+            ap.error(f"{opt}: {v} must be > 0")

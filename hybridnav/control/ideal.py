@@ -62,6 +62,9 @@ import numpy as np
 from hybridnav.control.ekm import EKM
 from hybridnav.control.motion_model import MotionModel
 
+BANDWIDTH = 0.025  # the fit's window h, in scaled input units (module docstring)
+COMMAND_STEP = 0.25  # [speed units] the grid of commands rolled out for the samples
+
 
 @dataclass(frozen=True)
 class ExactSamples:
@@ -86,7 +89,7 @@ class Fit:
 
 
 def exact_samples(model: MotionModel, period_steps: int, beta: float,
-                  command_step: float = 0.25) -> ExactSamples:
+                  command_step: float = COMMAND_STEP) -> ExactSamples:
     """The exact one-period moves of the module docstring.
 
     Args:
@@ -164,7 +167,7 @@ def lstsq_M(u: np.ndarray, c_p: np.ndarray, weights: np.ndarray | None = None) -
     return np.linalg.solve(A, B).T  # M A = sum w c_p uᵀ, A symmetric
 
 
-def fit_M(w: np.ndarray, scale: np.ndarray, samples: ExactSamples, bandwidth: float = 0.025) -> Fit:
+def fit_M(w: np.ndarray, scale: np.ndarray, samples: ExactSamples, bandwidth: float = BANDWIDTH) -> Fit:
     """The windowed least-squares fit of every neuron (module docstring).
 
     Args:
@@ -192,7 +195,7 @@ def fit_M(w: np.ndarray, scale: np.ndarray, samples: ExactSamples, bandwidth: fl
 
 
 def ideal_map(template: EKM, model: MotionModel, period_steps: int, beta: float, *,
-              bandwidth: float = 0.025, command_step: float = 0.25) -> tuple[EKM, Fit]:
+              bandwidth: float = BANDWIDTH, command_step: float = COMMAND_STEP) -> tuple[EKM, Fit]:
     """A new indirect EKM with ``template``'s settings, c* and w_i, and every M_i the
     exact fit at w_i (:func:`fit_M`); its step count is 0 (it is not trained)."""
     ekm = EKM(template.config, "indirect", template.c_star, np.random.default_rng(0))
