@@ -443,7 +443,7 @@ def plan(
     clear = _Clearance(obs, free) if clearance_m > 0 else None
     short: dict[XY, str] = {}  # checkpoints placed without the clearance -> what they are
 
-    def warn(p: XY, c: float, what: str) -> None:
+    def warn(p: XY, what: str) -> None:
         short[(float(p[0]), float(p[1]))] = what
 
     def beside(i: int) -> list[XY]:
@@ -458,38 +458,33 @@ def plan(
         if centre and clear.of([centre])[0] >= clearance_m:
             return [centre]  # a doorway wide enough: its centre, as the paper draws it
         u = _unit(a, b) if a and b else None
-        out = []
         reach = SEARCH_REACH * clearance_m
-        where = _doorway_name(cell, world, clear)
-        if a is not None:  # before the doorway, on its centre line
+
+        def place(o: XY, d: XY, portal, room: Cell, other: XY, what: str) -> list[XY]:
+            """The checkpoint on the line from crossing ``o`` along ``d`` (away from the
+            doorway) into ``room``, or beside that line; none if ``other`` (the start before
+            the doorway, the goal after it) already lies between it and the doorway."""
+            p, _, ok = _along(o, d, clear, clearance_m, reach, robot_radius_m, room.polygon)
+            if not ok:
+                side = _beside_line(o, d, 0.5 * portal.length - robot_radius_m, clear, clearance_m,
+                                    reach, robot_radius_m, room.polygon)
+                if side is not None:
+                    p, _, ok = side
+            ahead = (other[0] - o[0]) * d[0] + (other[1] - o[1]) * d[1]
+            off = abs((other[0] - o[0]) * d[1] - (other[1] - o[1]) * d[0])
+            if 0.0 <= ahead <= math.dist(o, p) and off <= 0.5 * portal.length:
+                return []  # a replan at the doorway: the robot is already past that point
+            if not ok:
+                warn(p, f"checkpoint {what} {_doorway_name(cell, world, clear)}")
+            return [p]
+
+        out = []
+        if a is not None:
             ui = u or _into(portals[i], cell)
-            p, c, ok = _along(a, (-ui[0], -ui[1]), clear, clearance_m, reach, robot_radius_m,
-                              by_id[cell_path[i]].polygon)
-            if not ok:
-                side = _beside_line(a, (-ui[0], -ui[1]), 0.5 * portals[i].length - robot_radius_m,
-                                    clear, clearance_m, reach, robot_radius_m, by_id[cell_path[i]].polygon)
-                p, c, ok = side if side is not None else (p, c, ok)
-            # already between that point and the doorway (a replan at the doorway): skip it
-            ahead = (start[0] - a[0]) * -ui[0] + (start[1] - a[1]) * -ui[1]
-            side = abs((start[0] - a[0]) * -ui[1] + (start[1] - a[1]) * ui[0])
-            if not (0.0 <= ahead <= math.dist(a, p) and side <= 0.5 * portals[i].length):
-                out.append(p)
-                if not ok:
-                    warn(p, c, f"checkpoint before {where}")
-        if b is not None:  # after the doorway
+            out += place(a, (-ui[0], -ui[1]), portals[i], by_id[cell_path[i]], start, "before")
+        if b is not None:
             uo = u or _into(portals[i + 1], by_id[cell_path[i + 2]])
-            p, c, ok = _along(b, uo, clear, clearance_m, reach, robot_radius_m,
-                              by_id[cell_path[i + 2]].polygon)
-            if not ok:
-                side = _beside_line(b, uo, 0.5 * portals[i + 1].length - robot_radius_m, clear,
-                                    clearance_m, reach, robot_radius_m, by_id[cell_path[i + 2]].polygon)
-                p, c, ok = side if side is not None else (p, c, ok)
-            past = (goal[0] - b[0]) * uo[0] + (goal[1] - b[1]) * uo[1]
-            side = abs((goal[0] - b[0]) * uo[1] - (goal[1] - b[1]) * uo[0])
-            if not (0.0 <= past <= math.dist(b, p) and side <= 0.5 * portals[i + 1].length):
-                out.append(p)
-                if not ok:
-                    warn(p, c, f"checkpoint after {where}")
+            out += place(b, uo, portals[i + 1], by_id[cell_path[i + 2]], goal, "after")
         return out
 
     cps: list[XY] = []
@@ -517,9 +512,9 @@ def plan(
             continue
         c = crossings[i]
         if clear is not None:
-            c, cl, ok = _on_portal(portals[i], clear, clearance_m)
+            c, _, ok = _on_portal(portals[i], clear, clearance_m)
             if not ok:
-                warn(c, cl, "checkpoint between two cells")
+                warn(c, "checkpoint between two cells")
         cps.append(c)
         doorway.append(False)
         i += 1
