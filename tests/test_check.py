@@ -223,12 +223,12 @@ def test_check_of_the_committed_reference(capsys):
     rc = main(["check", "--metrics", "results/reference/metrics.json", "--json"])
     checks = json.loads(capsys.readouterr().out)
     reg = [c for c in checks if c["name"].startswith("regression:")]
-    assert rc == 0
-    assert len(reg) >= 20 and all(c["pass"] for c in reg)
-    assert by_name(checks)["metric:all"]["pass"]
     assert ref["meta"]["config_fingerprint"] == paper_fingerprint(), (
         "results/reference/ was made with another config than configs/paper.yaml: it is stale "
         "(snakemake -j2 baselines sweeps reference after a full run)")
+    assert rc == 0
+    assert len(reg) >= 20 and all(c["pass"] for c in reg)
+    assert by_name(checks)["metric:all"]["pass"]
 
 
 def test_intervals_of_the_bands_and_claims(tmp_path, capsys):

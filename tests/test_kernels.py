@@ -158,6 +158,7 @@ def test_ekm_kernel_outside_c_star_takes_the_fallback():
         c_fast, k = fast.control(float(alpha), 0.1)
         assert c_fast.tolist() == ref._control_numpy(float(alpha), 0.1)[0].tolist()
         assert k >= 0
+        assert np.any(np.abs(ref.M[k] @ (np.array([alpha, 0.1]) * ref._scale)) > ref.c_star)  # Eq. 5 fell back
 
 
 @pytest.mark.parametrize("a_set", ["count", "tolerance"])

@@ -246,7 +246,7 @@ def evaluation_logger_factory(path, cfg, header, snapshot, live=None, full: bool
         meta = _metadata(cfg, run="evaluate", snapshot=str(snapshot),
                          method=header.get("method"), seed=header.get("meta", {}).get("seed"),
                          snapshot_step=header.get("step"))
-        every_tick = (sim.arena.has_obstacles or bool(sim.arena.movers)) if full is None else full
+        every_tick = sim.arena.has_obstacles if full is None else full  # movers included
         return RunLogger(Recorder(path, meta, live=live), sim, every=1, full=every_tick)
 
     return make
