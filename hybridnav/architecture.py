@@ -502,6 +502,7 @@ class Architecture:
             self._clock = Clock(sim.steps, sim.steps,
                                 sim.steps + self.plan_period if self.plan_period else None)
         clock = self._clock
+        end = None if limit is None else start + limit  # the physics step of the time limit
         while True:
             now = sim.steps
             self.world_tick(now)  # the environment: doors due now
@@ -520,7 +521,6 @@ class Architecture:
             if limit is not None and now - start >= limit:
                 return "time_limit"
             # homeostatic control: the motor model, every physics step until the next tick
-            end = None if limit is None else start + limit
             if not self._free_stretch(clock, now, end, stop_when_done):
                 sim.step(max(1, self._next_tick(clock, end) - now))
 
@@ -551,7 +551,7 @@ class Architecture:
         (``Simulation.advance_free``); False (and nothing done) where it does not apply."""
         sim, per = self.sim, self.av_period
         if not (self._silent_in_free_space and clock.avoidance == now + per
-                and not any(self.c_o) and not (stop_when_done and self.mission.done)):
+                and not (self.c_o[0] or self.c_o[1]) and not (stop_when_done and self.mission.done)):
             return False
         world = self._next_world_event(clock)
         other = clock.target_reaching if end is None else min(clock.target_reaching, end)
@@ -567,9 +567,8 @@ class Architecture:
         self.av_ticks += k
         self.av_tick_log += [(now + (i + 1) * per) * sim.dt for i in range(n_log)]  # sim.t then
         if self._log_avoidance is not None:
-            for i in range(k):
-                self._log_avoidance((now + (i + 1) * per) * sim.dt, self, readings[i].tolist(),
-                                    tuple(poses[i].tolist()))
+            for i, (r, pose) in enumerate(zip(readings.tolist(), poses.tolist(), strict=True)):
+                self._log_avoidance((now + (i + 1) * per) * sim.dt, self, r, tuple(pose))
         clock.avoidance += k * per
         return True
 
@@ -641,8 +640,9 @@ class Architecture:
         # In free space c_o is 0 at most ticks. When it was 0 before as well, the fused
         # command is unchanged, and so is the motor command unless sending one draws noise
         # (motion_noise_per: command): skip the resend (a third of a trial's time).
-        # (builtin any over the two values: a numpy reduction costs 5x more)
-        if sim.command_draws_noise or any(c_o) or any(self.c_o):
+        # (the two values' truth tested one by one, as any() would: 0.1 us against any()'s
+        # 0.6 over a numpy pair and a numpy reduction's 3)
+        if sim.command_draws_noise or c_o[0] or c_o[1] or self.c_o[0] or self.c_o[1]:
             self.c_o = c_o
             self.send(self.motor.update_o(c_o))
         self.av_ticks += 1
