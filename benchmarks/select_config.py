@@ -65,8 +65,12 @@ def resolve(phase: str, overrides: str) -> dict:
     """The row's values of every key that has varied, as one dict."""
     base = BASES.get(phase, LATER_BASE)
     full = {**base, **json.loads(overrides)}
-    for k in ("training.steps", "training.snapshot_every", "ekm.schedule_steps"):
+    for k in ("training.steps", "training.snapshot_every"):
         full.pop(k, None)
+    # tune_ekm.py decays eta and sigma over the trial's steps unless a row sets its own
+    # schedule: only a schedule other than the row's 100,000 steps is a setting of its own
+    if float(full.get("ekm.schedule_steps", STEPS)) == STEPS:
+        full.pop("ekm.schedule_steps", None)
     if full["ekm.init_output_dist"] == "uniform":  # the unused width of the other draw
         full.pop("ekm.init_output_std")
     else:
