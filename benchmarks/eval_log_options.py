@@ -51,8 +51,7 @@ class _Lean(RunLogger):
         self.rec.frame_transform_and_pose(t, x, y, yaw, pose=self.pose)
         if self.background or max(readings) > sim.robot.ir.background_max:
             ir = sim.robot.ir  # (the test's free world has no moving obstacles to log)
-            ranges = [ir.range_m * (1.0 - (r / ir.max_reading) ** (1.0 / ir.response_exponent))
-                      if r > ir.background_max else math.inf for r in readings]
+            ranges = [ir.distance_m(r) if r > ir.background_max else math.inf for r in readings]
             self.rec.laser_scan(t, ranges, self.angles, readings)
 
 

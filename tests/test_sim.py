@@ -258,6 +258,9 @@ def test_ir_response_curve_shape(quiet):
         ds = np.linspace(0.0, ir.range_m, 20)
         vals = [s.ir_response(d) for d in ds]
         assert all(a > b for a, b in zip(vals, vals[1:], strict=False))
+        # IRConfig.distance_m is its inverse (the DWA's obstacle points, the logged ranges)
+        assert [ir.distance_m(v) for v in vals] == pytest.approx(list(ds), abs=1e-12)
+        assert ir.distance_m(2 * ir.max_reading) == 0.0 and ir.distance_m(-1.0) == ir.range_m
 
 
 def test_ir_nothing_in_range_reads_background(robot, free):

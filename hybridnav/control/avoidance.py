@@ -40,14 +40,10 @@ def silent_range_m(ir: IRConfig, threshold: float | None = None) -> float:
     """[m] The sensor-to-surface distance beyond which every reading stays within the
     dead-band (``threshold``, default ``ir.background_max``) even at its +noise extreme:
     ``max_reading (1 - x / range)^exponent (1 + noise) = threshold`` solved for x (the IR
-    response of the robot file). The full ``range_m`` without a dead-band."""
+    response of the robot file, :meth:`IRConfig.distance_m`). The full ``range_m`` without
+    a dead-band."""
     thr = ir.background_max if threshold is None else float(threshold)
-    peak = ir.max_reading * (1.0 + ir.noise)
-    if thr <= 0.0:
-        return float(ir.range_m)
-    if thr >= peak:
-        return 0.0
-    return float(ir.range_m * (1.0 - (thr / peak) ** (1.0 / ir.response_exponent)))
+    return float(ir.distance_m(thr, noise=ir.noise))
 
 
 def quiet_clearance_m(robot: RobotConfig) -> float:

@@ -286,8 +286,7 @@ class DynamicWindow:
         for (px, py, da), r in zip(self._sensors, readings, strict=True):
             if r <= ir.background_max:
                 continue
-            x = ir.range_m * (1.0 - (min(r, ir.max_reading) / ir.max_reading) ** (1.0 / ir.response_exponent))
-            dist = 5e-4 + x  # the rays start 0.5 mm outside the body (hybridnav.sim)
+            dist = 5e-4 + ir.distance_m(r)  # the rays start 0.5 mm outside the body (hybridnav.sim)
             for o in self._fan:
                 pts.append((px + dist * math.cos(da + o), py + dist * math.sin(da + o)))
         return np.array(pts, dtype=float).reshape(-1, 2)

@@ -52,6 +52,17 @@ class IRConfig:
         if not self.directions_deg:
             raise ConfigError(f"{where}.directions_deg: needs at least 1 sensor")
 
+    def distance_m(self, reading: float, noise: float = 0.0) -> float:
+        """[m] The inverse of the sensor's response (``Simulation.ir_response`` in
+        :mod:`hybridnav.sim.robot`): the sensor-to-surface distance x at which
+        ``max_reading (1 - x / range_m)^exponent (1 + noise) = reading``. ``noise`` 0: the
+        noise-free response; ``self.noise``: its +noise extreme, the farthest surface that
+        can give ``reading``. A reading at or below 0 gives ``range_m``, one at or above
+        the peak ``max_reading (1 + noise)`` gives 0."""
+        peak = self.max_reading * (1.0 + noise)
+        r = max(0.0, min(reading, peak))
+        return self.range_m * (1.0 - (r / peak) ** (1.0 / self.response_exponent))
+
 
 @dataclass(frozen=True)
 class WheelsConfig:

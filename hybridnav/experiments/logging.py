@@ -162,11 +162,7 @@ class RunLogger:
             return
         self._pose(t, pose)
         ir = sim.robot.ir
-        ranges = [
-            ir.range_m * (1.0 - (r / ir.max_reading) ** (1.0 / ir.response_exponent))
-            if r > ir.background_max else math.inf
-            for r in readings
-        ]
+        ranges = [ir.distance_m(r) if r > ir.background_max else math.inf for r in readings]
         self.rec.laser_scan(t, ranges, self.angles, readings)
         if sim.arena.movers:
             from hybridnav.sim.world import mover_state
