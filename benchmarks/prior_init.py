@@ -40,7 +40,7 @@ def fitted_map(cfg, seed: int):
     from hybridnav.experiments import protocols
 
     ekm = protocols.new_ekm(cfg, "indirect", seed)
-    ctrl = Proportional(c_max=1e9)
+    ctrl = Proportional(c_max=1e9, beta=cfg.architecture.beta)
     rng = np.random.default_rng(0)
     sa, sd = 1.0 / cfg.ekm.alpha_scale_rad, 1.0 / cfg.ekm.d_scale_m
     for i, (a0, d0) in enumerate(ekm.w):

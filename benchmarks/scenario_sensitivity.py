@@ -76,7 +76,7 @@ def train(args) -> str:
     return str(paths[-1])
 
 
-def controller(kind: str, model: str):
+def controller(kind: str, model: str, cfg):
     if kind == "ekm":
         from hybridnav.control.ekm import EKM
 
@@ -86,7 +86,7 @@ def controller(kind: str, model: str):
     sys.path.insert(0, str(ROOT / "examples"))
     from proportional_controller import Proportional
 
-    return Proportional()
+    return Proportional(beta=cfg.architecture.beta)
 
 
 def scenario(args) -> dict:
@@ -98,7 +98,7 @@ def scenario(args) -> dict:
 
     cfg = config(ROBOTS[robot])
     avoid = Avoidance.from_robot(cfg.load_robot(), negative_scale=z_scale)
-    res = S.run_variants(cfg, name, controller(kind, model), n, seed=0, avoidance=avoid,
+    res = S.run_variants(cfg, name, controller(kind, model, cfg), n, seed=0, avoidance=avoid,
                          out_dir=Path(tmp) / "runs" / f"{kind}_{robot}_z{z_scale:g}_{name}")
     runs = res["variants"]
     bodies: Counter = Counter()

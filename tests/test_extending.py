@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from hybridnav.analysis import metrics
+from hybridnav.architecture import ArchitectureConfig
 from hybridnav.experiments import protocols
 from hybridnav.experiments import scenarios as S
 from hybridnav.experiments.config import load_experiment
@@ -31,14 +32,14 @@ def test_proportional_controller_passes_the_test_protocol(cfg):
     """The paper's test and metrics accept any TargetReaching module. This one reaches
     every one of 10 test targets within 10 mm and stops (the EKM does not: findings)."""
     test = dataclasses.replace(cfg.test, n_targets=10)
-    df = protocols.evaluate(cfg, Proportional(), test)
+    df = protocols.evaluate(cfg, Proportional(beta=cfg.architecture.beta), test)
     s = metrics.summary(df, [0.01])
     assert len(df) == 10 and df.stopped.all()
     assert s["P_10mm"] == 1.0 and s["E_m"] < 0.005, s
 
 
-def test_controller_turns_toward_the_target_and_stops_inside_stop_m():
-    p = Proportional()
+def test_controller_turns_toward_the_target_and_stops_inside_stop_m(cfg):
+    p = Proportional(beta=cfg.architecture.beta)
     left, right = p.control(0.5, 0.2)[0]  # ahead on the left: right wheel faster, forward
     assert right > left and left + right > 0
     left, right = p.control(-0.5, 0.2)[0]
@@ -58,7 +59,8 @@ def test_custom_modules_run_a_scenario_and_are_named_in_the_summary(cfg, tmp_pat
         return avoid(readings)
 
     world = S.scenario_world(cfg, "static_obstacle")
-    s = S.run_scenario(cfg, world, Proportional(), seed=0, out_dir=tmp_path, avoidance=counting)
+    s = S.run_scenario(cfg, world, Proportional(beta=cfg.architecture.beta), seed=0, out_dir=tmp_path,
+                       avoidance=counting)
     assert s["model"] == {"method": "proportional", "step": 0}
     assert json.loads((tmp_path / "summary.json").read_text())["success"] == s["success"]
     assert (tmp_path / "run.mcap").stat().st_size > 0
@@ -114,9 +116,49 @@ def test_controller_file_may_use_dataclasses_and_its_neighbours(tmp_path):
         "    def control(self, alpha, d):\n"
         "        return np.array([self.gain * d, self.gain * d]), -1\n"
         "ready = Mine(gain=2.0)\n")
-    assert load_controller(f"{tmp_path / 'mine.py'}:Mine").gain == 40.0
-    assert load_controller(f"{tmp_path / 'mine.py'}:ready").gain == 2.0
+    arch = ArchitectureConfig()
+    assert load_controller(f"{tmp_path / 'mine.py'}:Mine", arch).gain == 40.0
+    assert load_controller(f"{tmp_path / 'mine.py'}:ready", arch).gain == 2.0
     assert not (tmp_path / "__pycache__").exists()
+
+
+def test_a_controller_gets_the_configs_beta(tmp_path):
+    """The Eq. 10 weight is the config's, wherever a Proportional is built: `--controller`
+    hands ``architecture.beta`` to a NAME with a ``beta`` parameter (the example's class
+    has no default of its own), through hybridnav evaluate and hybridnav scenario alike."""
+    import pandas as pd
+    import yaml
+
+    from hybridnav.cli import main
+    from hybridnav.commands.common import load_controller
+
+    example = f"{ROOT / 'examples' / 'proportional_controller.py'}:Proportional"
+    for beta in (0.6, 0.8):
+        assert load_controller(example, ArchitectureConfig(beta=beta)).beta == beta
+    with pytest.raises(TypeError, match="beta"):
+        Proportional()  # no β of its own to fall back on
+    (tmp_path / "mine.py").write_text(
+        "from hybridnav.control.baselines import Proportional\n"
+        "class Mine(Proportional):\n"
+        "    def __init__(self, beta):\n"
+        "        super().__init__(beta=beta)\n"
+        "        self.method = f'proportional_beta{beta:g}'\n")
+    raw = yaml.safe_load((ROOT / "configs" / "ci_small.yaml").read_text())
+    raw["architecture"]["beta"] = 0.6
+    raw["test"]["n_targets"] = 2
+    for k in ("robot", "train_world", "scenario_world"):
+        raw[k] = str(ROOT / "configs" / raw[k])
+    config = tmp_path / "beta06.yaml"
+    config.write_text(yaml.safe_dump(raw))
+    spec = f"{tmp_path / 'mine.py'}:Mine"
+    out = tmp_path / "p.parquet"
+    assert main(["evaluate", "--config", str(config), "--controller", spec, "--out", str(out),
+                 "--no-mcap"]) == 0
+    assert set(pd.read_parquet(out).method) == {"proportional_beta0.6"}
+    assert main(["scenario", "static_obstacle", "--config", str(config), "--controller", spec,
+                 "--out", str(tmp_path / "s")]) == 0
+    s = json.loads((tmp_path / "s" / "summary.json").read_text())
+    assert s["model"]["method"] == "proportional_beta0.6"
 
 
 def test_a_failed_run_leaves_its_log_partial(cfg, tmp_path):
@@ -152,7 +194,7 @@ def test_a_winner_index_without_neurons_is_logged_without_them(cfg, tmp_path):
     test = dataclasses.replace(cfg.test, n_targets=2)
     log = tmp_path / "ev.mcap"
     header = {"method": "indexed", "step": None, "meta": {}}
-    protocols.evaluate(cfg, Indexed(), test, logger_factory=evaluation_logger_factory(log, cfg, header, "x"))
+    protocols.evaluate(cfg, Indexed(beta=cfg.architecture.beta), test, logger_factory=evaluation_logger_factory(log, cfg, header, "x"))
     df = read_topic(log, "/controller")
     winners = df["winner"].dropna()  # none once the last target has ended
     assert len(winners) > 10 and (winners == 7).all()

@@ -68,12 +68,26 @@ def existing_file(path: str, what: str) -> Path:
     return p
 
 
-def load_controller(spec: str):
+def _takes_keyword(fn, name: str) -> bool:
+    """Whether ``fn`` (a class: its constructor) has a parameter ``name`` passable by keyword."""
+    import inspect
+
+    try:
+        p = inspect.signature(fn).parameters.get(name)
+    except (TypeError, ValueError):  # no signature to read (some builtins)
+        return False
+    return p is not None and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+
+
+def load_controller(spec: str, architecture):
     """A target-reaching module of one's own from ``FILE.py:NAME`` or ``package.module:NAME``
     (importable from the current directory or an installed package). NAME is a class or
-    factory called without arguments, or a ready object; either way the result must have
-    ``control(alpha, d)`` returning a (left, right) command and a winner index
-    (hybridnav.architecture.TargetReaching; docs/extending.md). A FILE.py can import
+    factory, or a ready object; either way the result must have ``control(alpha, d)``
+    returning a (left, right) command and a winner index
+    (hybridnav.architecture.TargetReaching; docs/extending.md). A class or factory is
+    called without arguments, except that a ``beta`` parameter gets ``architecture.beta``
+    (``architecture``: the run's :class:`~hybridnav.architecture.ArchitectureConfig`), the
+    Eq. 10 weight the run fuses with; a ready object is used as it is. A FILE.py can import
     modules beside it. Any failure is a one-line UserError naming the spec."""
     import hashlib
     import importlib
@@ -126,8 +140,9 @@ def load_controller(spec: str):
     if callable(getattr(factory, "control", None)) and not isinstance(factory, type):
         obj = factory  # a ready object
     else:
+        kwargs = {"beta": architecture.beta} if _takes_keyword(factory, "beta") else {}
         try:
-            obj = factory()
+            obj = factory(**kwargs)
         except (Exception, SystemExit) as e:  # the user's factory failed
             raise failed(f"{name}() failed", e) from None
     if not callable(getattr(obj, "control", None)):

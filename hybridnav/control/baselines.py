@@ -41,14 +41,16 @@ class Proportional:
     given up 6 mm short). Within half the distance that smallest command covers in a step
     (4.1 mm for 1 unit) it stops instead, as that move would end no nearer (scaled up
     there, it circles the goal); 0 turns both off. The defaults were picked on validation
-    variants (docs/extending.md). ``unit_m_s`` [m/s] is one speed unit."""
+    variants (docs/extending.md). ``unit_m_s`` [m/s] is one speed unit. ``beta`` has no
+    default: it is the run's (``architecture.beta`` of the config), which the baseline
+    registry and ``--controller`` hand it (hybridnav.commands.common.load_controller)."""
 
     method = "proportional"  # names the module in summaries and logs
     step = 0
 
     def __init__(self, speed_gain: float = 0.9, turn_gain: float = 6.0, stop_m: float = 0.003,
                  period_s: float = 1.024, unit_m_s: float = 0.008, c_max: float = 12.0,
-                 min_units: float = 1.0, beta: float = 0.8):
+                 min_units: float = 1.0, *, beta: float):
         if not 0.0 < beta <= 1.0:
             raise ValueError(f"beta must be in (0, 1], got {beta!r}")
         self.speed_gain, self.turn_gain, self.stop_m = speed_gain, turn_gain, stop_m
