@@ -169,12 +169,20 @@ def free_space(
 
     Not the configuration space: obstacles are *not* inflated by the robot radius.
     """
+    return free_space_around(world, obstacle_union(obstacles(world, closed_doors, include_unknown, open_doors)))
+
+
+def obstacle_union(obs: list[tuple[str, Polygon]]):
+    """The union of the polygons of :func:`obstacles`' list (None when it is empty)."""
+    return shapely.union_all([p for _, p in obs]) if obs else None
+
+
+def free_space_around(world: WorldConfig, blocked) -> Polygon | MultiPolygon:
+    """:func:`free_space` from the obstacles' union ``blocked`` (:func:`obstacle_union`)."""
     bounds = box(*world.bounds)
-    obs = [p for _, p in obstacles(world, closed_doors, include_unknown, open_doors)]
-    if not obs:
+    if blocked is None:
         return bounds
-    free = bounds.difference(shapely.union_all(obs))
-    return _polygonal(free)
+    return _polygonal(bounds.difference(blocked))
 
 
 def _polygonal(g) -> Polygon | MultiPolygon:

@@ -69,8 +69,9 @@ from hybridnav.planning.cells import (
     _segment_rect,
     adjacency,
     decompose,
-    free_space,
+    free_space_around,
     locate,
+    obstacle_union,
     obstacles,
 )
 
@@ -150,8 +151,10 @@ def _in_wall_line(cell: Cell, world: WorldConfig) -> bool:
     return False
 
 
-def _prune(start: XY, cps: list[XY], keep: list[bool], obs: list, r: float) -> list[XY]:
-    blocked = shapely.union_all([p for _, p in obs]) if obs else None
+def _prune(start: XY, cps: list[XY], keep: list[bool], blocked, r: float) -> list[XY]:
+    """The checkpoints ``cps`` without each one not marked in ``keep`` where the straight
+    line from the previous kept point to the next checkpoint keeps ``r`` [m] from
+    ``blocked`` (the obstacles' union; None: no obstacle)."""
 
     def clear(a: XY, b: XY) -> bool:
         return blocked is None or LineString([a, b]).distance(blocked) >= r
@@ -282,17 +285,17 @@ def _on_portal(seg, clear: _Clearance, need: float):
 DETOUR_GRID_M = 0.01
 
 
-def _detours(start: XY, cps: list[XY], clear: _Clearance, need_leg: float, need_point: float,
-             robot_radius_m: float) -> list[XY]:
+def _detours(start: XY, cps: list[XY], clear: _Clearance, blocked, need_leg: float,
+             need_point: float, robot_radius_m: float) -> list[XY]:
     """Insert a checkpoint where a leg (start -> first checkpoint, or between two) passes
     nearer than ``need_leg`` to an obstacle, as two crossings on one straight wall do (the
     leg runs along the wall between them): of the free points within ``2 need_point`` of
     the leg's box with at least ``need_point`` clearance (or the most there is), the one
     whose two legs keep the most clearance, up to ``need_leg``, and of those the shortest
-    detour; only when that beats the direct leg. Once per leg."""
-    if not len(clear.polys):
+    detour; only when that beats the direct leg. Once per leg. ``blocked``: the union of
+    ``clear``'s obstacles (None: no obstacle)."""
+    if blocked is None:
         return cps
-    blocked = shapely.union_all(list(clear.polys))
     out: list[XY] = []
     prev = start
     for c in cps:
@@ -389,7 +392,8 @@ def plan(
     _check_point("start", start, world, obs, robot_radius_m, clearance_tol_m)
     _check_point("goal", goal, world, obs, robot_radius_m, clearance_tol_m)
 
-    free = free_space(world, closed, include_unknown, open_doors)
+    blocked = obstacle_union(obs)  # once per plan: the free space, prune and detours use it
+    free = free_space_around(world, blocked)
     cells = decompose(free)
     graph = adjacency(cells)
     diameter = 2.0 * robot_radius_m
@@ -534,13 +538,13 @@ def plan(
         # keeps the clearance too, less the reach (skip_tol_m): avoidance stays silent for a
         # robot on that line. A line that grazes a known obstacle is one avoidance deflects
         # the robot from, into whatever lies beside it.
-        out = _prune(start, out, kinds, obs, max(robot_radius_m, clearance_m - skip_tol_m))
+        out = _prune(start, out, kinds, blocked, max(robot_radius_m, clearance_m - skip_tol_m))
     if clear is not None:
         # a leg nearer an obstacle than midway between touching it (the robot radius) and
         # silence (the clearance less the reach) gets a detour: the robot following it would
         # be pushed off it all along, or scrape the obstacle
         graze = 0.5 * (robot_radius_m + clearance_m - skip_tol_m)
-        out = _detours(start, out, clear, graze, clearance_m, robot_radius_m)
+        out = _detours(start, out, clear, blocked, graze, clearance_m, robot_radius_m)
     clearances = [float(v) for v in (clear or _Clearance(obs, free)).of(out)]
     warnings: list[str] = []
     for p, c in zip(out[:-1], clearances[:-1], strict=True):  # those that survived pruning
