@@ -452,6 +452,36 @@ def _travel(traj, t: float) -> str:
     return "turning" if cl != cr else "standing"
 
 
+def _track(traj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The trajectory table's t_s [s], x, y [m] columns (empty without a trajectory)."""
+    if traj is None or not len(traj):
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    return traj["t_s"].to_numpy(float), traj["x"].to_numpy(float), traj["y"].to_numpy(float)
+
+
+def _position_at(track, t: float) -> tuple[float | None, float | None]:
+    """The robot's (x, y) [m] at time t [s], interpolated linearly in ``track``
+    (:func:`_track`); (None, None) without samples."""
+    ts, x, y = track
+    if not ts.size:
+        return None, None
+    return float(np.interp(t, ts, x)), float(np.interp(t, ts, y))
+
+
+def contact_positions(summary: dict, traj) -> list[dict]:
+    """The run's contacts (``contact_events`` of its summary), each ``{"t_s", "body",
+    "x", "y"}``: the time [s], the body touched and where the robot was [m], interpolated
+    in the trajectory table (t_s, x, y) at that time; x, y None without a trajectory.
+    :func:`failure_analysis` and the scenario plot both place the contacts so."""
+    track = _track(traj)
+    out = []
+    for c in summary.get("contact_events") or []:
+        tc = float(c.get("t_s", 0.0))
+        px, py = _position_at(track, tc)
+        out.append({"t_s": tc, "body": c.get("body"), "x": px, "y": py})
+    return out
+
+
 def failure_analysis(summary: dict, events: list[dict], traj) -> dict[str, Any]:
     """Why a run failed: ``{"failure": the first cause in time or None, "failure_causes":
     [one dict per cause, in time order]}``, from a run's summary (its ``checkpoints``,
@@ -480,27 +510,17 @@ def failure_analysis(summary: dict, events: list[dict], traj) -> dict[str, Any]:
     A successful run has none.
     """
     causes: list[dict] = []
-    t = traj["t_s"].to_numpy(float) if traj is not None and len(traj) else np.zeros(0)
-    x = traj["x"].to_numpy(float) if t.size else np.zeros(0)
-    y = traj["y"].to_numpy(float) if t.size else np.zeros(0)
-
-    def at(tc: float) -> tuple[float | None, float | None]:
-        if not t.size:
-            return None, None
-        return float(np.interp(tc, t, x)), float(np.interp(tc, t, y))
-
-    for c in summary.get("contact_events") or []:
-        tc = float(c.get("t_s", 0.0))
-        px, py = at(tc)
-        causes.append({"kind": "contact", "t_s": tc, "body": c.get("body"), "x": px, "y": py,
-                       "travel": _travel(traj, tc)})
+    track = _track(traj)
+    t, x, y = track
+    for c in contact_positions(summary, traj):
+        causes.append({"kind": "contact", **c, "travel": _travel(traj, c["t_s"])})
     cps = summary.get("checkpoints") or []
     dists = summary.get("checkpoint_distances_m") or []
     for e in events:
         if e.get("kind") == "checkpoint_given_up":
             i = int(e.get("index", -1))
             te = float(e.get("t_s", 0.0))
-            px, py = at(te)
+            px, py = _position_at(track, te)
             by = summary.get("checkpoint_ended_by") or []
             causes.append({"kind": "gave_up_checkpoint", "t_s": te, "index": i,
                            "checkpoint": [e.get("x"), e.get("y")],
@@ -521,7 +541,8 @@ def failure_analysis(summary: dict, events: list[dict], traj) -> dict[str, Any]:
         w = t >= t_end - END_WINDOW_S
         moved = (float(np.hypot(np.diff(x[w]), np.diff(y[w])).sum()) if w.sum() > 1 else 0.0)
         if moved < STUCK_PATH_M:
-            causes.append({"kind": "stuck", "t_s": t_end, "x": at(t_end)[0], "y": at(t_end)[1],
+            px, py = _position_at(track, t_end)
+            causes.append({"kind": "stuck", "t_s": t_end, "x": px, "y": py,
                            "pursuing": "goal" if pursuing_goal else f"checkpoint {ended}",
                            "moved_m": moved})
         else:

@@ -150,17 +150,11 @@ def _mover_track(traj, m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def contact_points(traj, summary: dict) -> list[dict]:
     """Where the robot was at each contact of the run (its position interpolated in the
-    trajectory at the contact's time), with the body touched."""
-    t = traj["t_s"].to_numpy(float)
-    if not t.size:
-        return []
-    x, y = traj["x"].to_numpy(float), traj["y"].to_numpy(float)
-    out = []
-    for c in summary.get("contact_events") or []:
-        tc = float(c.get("t_s", 0.0))
-        out.append({"t_s": tc, "body": c.get("body"), "x": float(np.interp(tc, t, x)),
-                    "y": float(np.interp(tc, t, y))})
-    return out
+    trajectory at the contact's time), with the body touched
+    (:func:`hybridnav.experiments.scenarios.contact_positions`); none without a trajectory."""
+    from hybridnav.experiments.scenarios import contact_positions
+
+    return contact_positions(summary, traj) if len(traj) else []
 
 
 FAIL_RED = "#d62728"
