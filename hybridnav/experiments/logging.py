@@ -14,10 +14,11 @@ test in the free world: there every avoidance tick reads background noise and em
 c_o = 0, so its pose and IR scan would only repeat the arc of the tick's command at
 8 times the rate and triple the job's cost); ``full=True`` (``hybridnav evaluate
 --full-log``) logs every avoidance tick, as scenario logs always do. A scenario's seeded
-*variants* each get a lean log (:func:`variant_logger_factory`): ``/tf``, ``/sensors/ir``
-and the moving obstacles every second avoidance tick (0.256 s), no ``/robot/pose`` (``/tf``
-places the robot), and every ``/log`` event, ``/controller`` step and ``/scene`` change, so
-that any failed variant can be opened in Foxglove without rerunning it.
+*variants* each get a lean log (:func:`scenario_logger_factory` with ``variant``): ``/tf``,
+``/sensors/ir`` and the moving obstacles every second avoidance tick (0.256 s), no
+``/robot/pose`` (``/tf`` places the robot), and every ``/log`` event, ``/controller`` step
+and ``/scene`` change, so that any failed variant can be opened in Foxglove without
+rerunning it.
 """
 
 from __future__ import annotations
@@ -264,28 +265,23 @@ def read_poses(path):
     return out.reset_index(drop=True)
 
 
-def scenario_logger_factory(path, cfg, world, name, seed, live=None):
-    def make(sim):
-        return RunLogger(Recorder(path, _metadata(cfg, run="scenario", scenario=name, seed=seed,
-                                                  world=world.name), live=live),
-                         sim, every=1, full=True)
-
-    return make
-
-
 #: a variant's log keeps every this-many avoidance ticks of pose, IR and movers (0.256 s)
 VARIANT_AVOIDANCE_EVERY = 2
 
 
-def variant_logger_factory(path, cfg, world, name, seed, variant=None):
-    """The lean log of one scenario variant (see the module docstring). Measured: 35 kB
-    for a 20 s run of the three-room world (48 kB at most over 60 variants; 11 kB of any
-    file are the message schemas), against 49 kB for the nominal run's full log; it adds
-    about 7 % to a variant's CPU time (docs/foxglove.md)."""
+def scenario_logger_factory(path, cfg, world, name, seed, live=None, *, variant: int | None = None):
+    """The log of a scenario run: the full log of the nominal run, or with ``variant`` (its
+    index) the lean log of one seeded variant (see the module docstring). Measured: a
+    variant's is 35 kB for a 20 s run of the three-room world (48 kB at most over 60
+    variants; 11 kB of any file are the message schemas), against 49 kB for the nominal
+    run's full log; it adds about 7 % to a variant's CPU time (docs/foxglove.md)."""
+    lean = variant is not None
+    extra = {"variant": variant} if lean else {}
+
     def make(sim):
-        meta = _metadata(cfg, run="scenario_variant", scenario=name, seed=seed, world=world.name,
-                         variant=variant)
-        return RunLogger(Recorder(path, meta), sim, every=1, full=True,
-                         avoidance_every=VARIANT_AVOIDANCE_EVERY, pose_topic=False)
+        meta = _metadata(cfg, run="scenario_variant" if lean else "scenario", scenario=name,
+                         seed=seed, world=world.name, **extra)
+        return RunLogger(Recorder(path, meta, live=live), sim, every=1, full=True,
+                         avoidance_every=VARIANT_AVOIDANCE_EVERY if lean else 1, pose_topic=not lean)
 
     return make

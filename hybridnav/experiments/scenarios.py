@@ -667,8 +667,8 @@ def run_variants(cfg: ExperimentConfig, name: str, ekm: EKM | TargetReaching, n:
 
     Each runs into ``out_dir/variant_<i>/`` (summary.json with its ``failure``,
     trajectory.parquet, events.json and, with ``mcap``, a lean ``run.mcap``:
-    :func:`hybridnav.experiments.logging.variant_logger_factory`, about 35 kB for a 20 s
-    run); ``out_dir/variants.json`` gets ``success_rate``, ``n``, ``ranges``, the
+    :func:`hybridnav.experiments.logging.scenario_logger_factory` with ``variant``, about
+    35 kB for a 20 s run); ``out_dir/variants.json`` gets ``success_rate``, ``n``, ``ranges``, the
     ``failures`` counted by cause and one summary per variant (with its ``params`` and
     noise seed).
     """
@@ -688,10 +688,10 @@ def run_variants(cfg: ExperimentConfig, name: str, ekm: EKM | TargetReaching, n:
         vdir = out / f"variant_{i:03d}"
         factory = None
         if mcap:
-            from hybridnav.experiments.logging import variant_logger_factory
+            from hybridnav.experiments.logging import scenario_logger_factory
 
             vdir.mkdir(parents=True, exist_ok=True)
-            factory = variant_logger_factory(vdir / "run.mcap", cfg, w, name, noise_seed, i)
+            factory = scenario_logger_factory(vdir / "run.mcap", cfg, w, name, noise_seed, variant=i)
         s = run_scenario(cfg, w, ekm, seed=noise_seed, out_dir=vdir, name=name, mcap=mcap,
                          avoidance=avoidance, logger_factory=factory)
         s = {"variant": i, "params": params, **s}
