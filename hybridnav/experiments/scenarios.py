@@ -686,13 +686,13 @@ def run_variants(cfg: ExperimentConfig, name: str, ekm: EKM | TargetReaching, n:
     summaries = []
     for i, (w, params, noise_seed) in enumerate(variant_worlds(world, sampler, n, seed)):
         vdir = out / f"variant_{i:03d}"
-        factory = None
+        factory = None  # the variant's lean log, or none: never run_scenario's full one
         if mcap:
             from hybridnav.experiments.logging import scenario_logger_factory
 
             vdir.mkdir(parents=True, exist_ok=True)
             factory = scenario_logger_factory(vdir / "run.mcap", cfg, w, name, noise_seed, variant=i)
-        s = run_scenario(cfg, w, ekm, seed=noise_seed, out_dir=vdir, name=name, mcap=mcap,
+        s = run_scenario(cfg, w, ekm, seed=noise_seed, out_dir=vdir, name=name, mcap=False,
                          avoidance=avoidance, logger_factory=factory)
         s = {"variant": i, "params": params, **s}
         summaries.append(s)
