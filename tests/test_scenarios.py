@@ -350,3 +350,15 @@ def test_every_variant_writes_a_lean_log(cfg, ik, tmp_path):
     assert main(["inspect", str(log)]) == 0
     assert main(["plot", str(d)]) == 0
     assert json.loads((d / "plot.json").read_text())["failure"] == s["failure"]
+    meta = summarize(log)["metadata"]["hybridnav"]
+    assert (meta["run"], meta["variant"], meta["scenario"]) == ("scenario_variant", 0, "static_obstacle")
+
+
+def test_variants_without_mcap_write_no_log(cfg, ik, tmp_path):
+    """mcap=False: no variant gets a log, neither its lean one nor run_scenario's full one."""
+    import dataclasses
+
+    world = dataclasses.replace(S.scenario_world(cfg, "static_obstacle"), time_limit_s=2.0)
+    S.run_variants(cfg, "static_obstacle", ik, 1, seed=3, out_dir=tmp_path, world=world, mcap=False)
+    d = tmp_path / "variant_000"
+    assert (d / "summary.json").is_file() and not list(d.glob("*.mcap*"))
