@@ -1,5 +1,31 @@
-"""pytest set-up: headless matplotlib (no display in CI)."""
+"""pytest set-up: headless matplotlib (no display in CI), and the workflow copy that the
+DAG tests run Snakemake in (``from conftest import copy_workflow``)."""
 
 import os
+import shutil
+from pathlib import Path
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+ROOT = Path(__file__).resolve().parents[1]
+#: what a clone holds that the DAG reads: the Snakefile's includes, the configs and docs
+#: (the report's findings)
+WORKFLOW_TREE = ("workflow", "configs", "docs")
+
+
+def copy_workflow(dest: Path, *, reference: bool = False, profiles: bool = False) -> Path:
+    """The workflow in ``dest`` (made if need be): the Snakefile and :data:`WORKFLOW_TREE`;
+    with ``reference`` also the committed results/reference/ (the findings' numbers and the
+    check's reference), with ``profiles`` the top-level ``profiles`` link through which
+    Snakemake finds the default profile (a link stays a link)."""
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy(ROOT / "Snakefile", dest / "Snakefile")
+    for d in (*WORKFLOW_TREE, *(("results/reference",) if reference else ())):
+        shutil.copytree(ROOT / d, dest / d)
+    if profiles:
+        link = ROOT / "profiles"
+        if link.is_symlink():
+            os.symlink(os.readlink(link), dest / "profiles")
+        else:
+            shutil.copytree(link, dest / "profiles")
+    return dest

@@ -11,6 +11,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from conftest import copy_workflow
 
 from hybridnav.analysis import findings
 from hybridnav.core.errors import DataError
@@ -166,9 +167,7 @@ def test_report_command_fills_in_the_findings_and_names_a_bad_reference(tmp_path
 def test_the_report_rule_reads_the_files_the_findings_quote(tmp_path):
     """The Snakefile declares every file the findings quote as an input of report_md (so
     a refreshed reference renders REPORT.md again), and passes --notes-reference."""
-    for d in ("workflow", "configs", "docs", "results/reference"):
-        shutil.copytree(ROOT / d, tmp_path / d)
-    shutil.copy(ROOT / "Snakefile", tmp_path / "Snakefile")
+    copy_workflow(tmp_path, reference=True)
     r = subprocess.run(["snakemake", "-n", "-p", "results/REPORT.md", "--configfile", "configs/ci_small.yaml"],
                        cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-3000:]

@@ -19,7 +19,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -30,6 +29,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from conftest import copy_workflow
 
 from hybridnav.recording import iter_messages
 
@@ -56,22 +56,6 @@ def hybridnav(*args: str, cwd: Path) -> subprocess.CompletedProcess:
                        text=True, timeout=300)
     assert r.returncode == 0, f"hybridnav {' '.join(args)}:\n{r.stderr[-3000:]}"
     return r
-
-
-def copy_tree(dst: Path) -> Path:
-    """The workflow in a fresh directory, as tests/test_workflow.py copies it (plus the
-    top-level ``profiles`` link through which Snakemake finds the default profile)."""
-    dst.mkdir(parents=True, exist_ok=True)
-    shutil.copy(ROOT / "Snakefile", dst / "Snakefile")
-    for d in ("workflow", "configs", "docs"):
-        if (ROOT / d).is_dir():
-            shutil.copytree(ROOT / d, dst / d)
-    link = ROOT / "profiles"
-    if link.is_symlink():
-        os.symlink(os.readlink(link), dst / "profiles")
-    elif link.is_dir():
-        shutil.copytree(link, dst / "profiles")
-    return dst
 
 
 def messages(path: Path) -> list:
@@ -154,7 +138,7 @@ def job_counts(out: str) -> dict[str, int]:
 
 
 def test_sigkill_halfway_through_training_then_resume(tmp_path):
-    tree = copy_tree(tmp_path / "tree")
+    tree = copy_workflow(tmp_path / "tree", profiles=True)
     cfg = crash_config(tree)
     targets = crash_targets()
     train = tree / "results" / "train" / "indirect"

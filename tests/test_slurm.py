@@ -29,7 +29,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import threading
@@ -37,6 +36,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import copy_workflow
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "workflow" / "slurm_local.sh"
@@ -86,16 +86,6 @@ def _script(cmd: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run(["bash", str(SCRIPT), cmd], capture_output=True, text=True, timeout=timeout)
 
 
-def _copy_workflow(dest: Path) -> Path:
-    """What a clone holds that the DAG reads: the workflow, configs, docs (the report's
-    findings) and the committed results/reference/ (the findings' numbers and the check)."""
-    dest.mkdir()
-    shutil.copy(ROOT / "Snakefile", dest / "Snakefile")
-    for d in ("workflow", "configs", "docs", "results/reference"):
-        shutil.copytree(ROOT / d, dest / d)
-    return dest
-
-
 def _snakemake(cwd: Path, *args: str, timeout: float = RUN_TIMEOUT_S) -> tuple[subprocess.CompletedProcess, float]:
     t0 = time.monotonic()
     r = subprocess.run([sys.executable, "-m", "snakemake", *args], cwd=cwd, env=_env(),
@@ -139,7 +129,7 @@ def cluster(tmp_path_factory):
     try:
         starter = subprocess.Popen(["bash", str(SCRIPT), "start"], stdout=subprocess.PIPE,
                                    stderr=subprocess.STDOUT, text=True)
-        local = _copy_workflow(base / "local")
+        local = copy_workflow(base / "local", reference=True)
         r_local, t_local = _snakemake(local, "-j2", *TARGETS, "--configfile", CONFIG)
         started = starter.communicate(timeout=300)[0]
         assert starter.returncode == 0, f"slurm_local.sh start failed:\n{started}"
@@ -161,7 +151,7 @@ def cluster(tmp_path_factory):
 @pytest.fixture(scope="module")
 def runs(cluster):
     """The SLURM run of the DAG the local reference run built."""
-    slurm = _copy_workflow(cluster["base"] / "slurm")
+    slurm = copy_workflow(cluster["base"] / "slurm", reference=True)
     r_slurm, t_slurm = _snakemake(slurm, *SLURM_ARGS, *TARGETS, "--configfile", CONFIG)
     jobs = _jobs()  # read at once: slurmctld forgets a job MinJobAge after its end
     assert r_slurm.returncode == 0, f"SLURM run failed:\n{r_slurm.stdout[-3000:]}\n{r_slurm.stderr[-6000:]}"
@@ -253,7 +243,7 @@ def test_the_slurm_run_gives_the_local_runs_results(runs):
 
 @needs_cluster
 def test_a_rule_that_fails_under_slurm_is_reported_within_a_minute(cluster):
-    wd = _copy_workflow(cluster["base"] / "fail")
+    wd = copy_workflow(cluster["base"] / "fail", reference=True)
     # a value only the job's own config check rejects: the DAG builds, the train job fails
     cmd = [sys.executable, "-m", "snakemake", *SLURM_ARGS, "--retries", "0",
            "results/train/indirect/seed0/train.mcap", "--configfile", CONFIG,

@@ -9,6 +9,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
+from conftest import copy_workflow
 
 from hybridnav.core.errors import ConfigError
 from hybridnav.experiments.sweeps import load_sweeps, own_overrides, point_id, points
@@ -119,19 +120,10 @@ def test_sweep_results_write_the_table_the_summary_and_the_figure(tmp_path):
     assert missing.returncode == 2 and "no point given" in missing.stderr
 
 
-def _workflow_copy(tmp_path: Path) -> Path:
-    import shutil
-
-    shutil.copy(ROOT / "Snakefile", tmp_path / "Snakefile")
-    for d in ("workflow", "configs", "docs"):
-        shutil.copytree(ROOT / d, tmp_path / d)
-    return tmp_path
-
-
 def test_the_sweeps_and_baselines_targets_plan_on_the_ci_config(tmp_path):
     """A dry run: the named targets exist, reach REPORT.md, and the paper DAG is unchanged
     by them (its own dry run lists no baseline or sweep job)."""
-    d = _workflow_copy(tmp_path)
+    d = copy_workflow(tmp_path)
     r = subprocess.run(["snakemake", "-n", "-p", "sweeps", "baselines", "--configfile", "configs/ci_small.yaml"],
                        cwd=d, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-3000:]

@@ -5,12 +5,12 @@ in the same run: this is their reduced run in CI (.ci/run runs pytest)."""
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 from pathlib import Path
 
 import pandas as pd
 import pytest
+from conftest import copy_workflow
 
 from hybridnav.analysis import aggregate, check
 
@@ -27,10 +27,7 @@ def run_dir(tmp_path_factory):
     missing = [c for c in ("scenario", "figures") if _not_ready(c)]
     if missing:
         pytest.skip(f"'hybridnav {' / '.join(missing)}' not implemented yet: the DAG cannot finish")
-    tmp = tmp_path_factory.mktemp("dag")
-    shutil.copy(ROOT / "Snakefile", tmp / "Snakefile")
-    for d in ("workflow", "configs", "docs", "results/reference"):
-        shutil.copytree(ROOT / d, tmp / d)
+    tmp = copy_workflow(tmp_path_factory.mktemp("dag"), reference=True)
     r = subprocess.run(["snakemake", "-j2", "all", "baselines", "sweeps", "--configfile", "configs/ci_small.yaml"],
                        cwd=tmp, capture_output=True, text=True)
     # The whole DAG completes: the paper's bands and claims never fail the check, and the
