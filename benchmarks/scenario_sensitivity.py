@@ -86,7 +86,8 @@ def controller(kind: str, model: str, cfg):
     sys.path.insert(0, str(ROOT / "examples"))
     from proportional_controller import Proportional
 
-    return Proportional(beta=cfg.architecture.beta)
+    return Proportional(beta=cfg.architecture.beta, period_s=cfg.architecture.target_reaching_period_s,
+                        unit_m_s=cfg.load_robot().speed_unit_m_s)
 
 
 def scenario(args) -> dict:

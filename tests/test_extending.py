@@ -122,10 +122,14 @@ def test_controller_file_may_use_dataclasses_and_its_neighbours(tmp_path):
     assert not (tmp_path / "__pycache__").exists()
 
 
-def test_a_controller_gets_the_configs_beta(tmp_path):
-    """The Eq. 10 weight is the config's, wherever a Proportional is built: `--controller`
-    hands ``architecture.beta`` to a NAME with a ``beta`` parameter (the example's class
-    has no default of its own), through hybridnav evaluate and hybridnav scenario alike."""
+def test_a_controller_gets_the_runs_parameters(tmp_path):
+    """The Eq. 10 weight, the target-reaching period and the speed unit are the run's,
+    wherever a Proportional is built: `--controller` hands ``architecture.beta``,
+    ``architecture.target_reaching_period_s`` and the robot's ``speed_unit_m_s`` to a NAME
+    with parameters of those names (the example's class has no default β of its own),
+    through hybridnav evaluate and hybridnav scenario alike."""
+    from types import SimpleNamespace
+
     import pandas as pd
     import yaml
 
@@ -135,16 +139,21 @@ def test_a_controller_gets_the_configs_beta(tmp_path):
     example = f"{ROOT / 'examples' / 'proportional_controller.py'}:Proportional"
     for beta in (0.6, 0.8):
         assert load_controller(example, ArchitectureConfig(beta=beta)).beta == beta
+    c = load_controller(example, ArchitectureConfig(target_reaching_period_s=0.512),
+                        SimpleNamespace(speed_unit_m_s=0.004))
+    assert (c.period_s, c.unit_m_s) == (0.512, 0.004)
+    assert load_controller(example, ArchitectureConfig()).unit_m_s == 0.008  # no robot: its own
     with pytest.raises(TypeError, match="beta"):
         Proportional()  # no β of its own to fall back on
     (tmp_path / "mine.py").write_text(
         "from hybridnav.control.baselines import Proportional\n"
         "class Mine(Proportional):\n"
-        "    def __init__(self, beta):\n"
-        "        super().__init__(beta=beta)\n"
-        "        self.method = f'proportional_beta{beta:g}'\n")
+        "    def __init__(self, beta, period_s):\n"
+        "        super().__init__(beta=beta, period_s=period_s)\n"
+        "        self.method = f'proportional_beta{beta:g}_period{period_s:g}'\n")
     raw = yaml.safe_load((ROOT / "configs" / "ci_small.yaml").read_text())
     raw["architecture"]["beta"] = 0.6
+    raw["architecture"]["target_reaching_period_s"] = 0.512
     raw["test"]["n_targets"] = 2
     for k in ("robot", "train_world", "scenario_world"):
         raw[k] = str(ROOT / "configs" / raw[k])
@@ -154,11 +163,11 @@ def test_a_controller_gets_the_configs_beta(tmp_path):
     out = tmp_path / "p.parquet"
     assert main(["evaluate", "--config", str(config), "--controller", spec, "--out", str(out),
                  "--no-mcap"]) == 0
-    assert set(pd.read_parquet(out).method) == {"proportional_beta0.6"}
+    assert set(pd.read_parquet(out).method) == {"proportional_beta0.6_period0.512"}
     assert main(["scenario", "static_obstacle", "--config", str(config), "--controller", spec,
                  "--out", str(tmp_path / "s")]) == 0
     s = json.loads((tmp_path / "s" / "summary.json").read_text())
-    assert s["model"]["method"] == "proportional_beta0.6"
+    assert s["model"]["method"] == "proportional_beta0.6_period0.512"
 
 
 def test_a_failed_run_leaves_its_log_partial(cfg, tmp_path):

@@ -79,15 +79,29 @@ def _takes_keyword(fn, name: str) -> bool:
     return p is not None and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
 
 
-def load_controller(spec: str, architecture):
+def run_parameters(architecture, robot=None) -> dict[str, float]:
+    """The run's values that a controller of one's own may ask for by parameter name:
+    ``beta`` (Eq. 10's weight, ``architecture.beta``), ``period_s`` (the target-reaching
+    period, ``architecture.target_reaching_period_s``) and, given the robot file,
+    ``unit_m_s`` (one speed unit in m/s, ``robot.speed_unit_m_s``)."""
+    params = {"beta": float(architecture.beta),
+              "period_s": float(architecture.target_reaching_period_s)}
+    if robot is not None:
+        params["unit_m_s"] = float(robot.speed_unit_m_s)
+    return params
+
+
+def load_controller(spec: str, architecture, robot=None):
     """A target-reaching module of one's own from ``FILE.py:NAME`` or ``package.module:NAME``
     (importable from the current directory or an installed package). NAME is a class or
     factory, or a ready object; either way the result must have ``control(alpha, d)``
     returning a (left, right) command and a winner index
     (hybridnav.architecture.TargetReaching; docs/extending.md). A class or factory is
-    called without arguments, except that a ``beta`` parameter gets ``architecture.beta``
-    (``architecture``: the run's :class:`~hybridnav.architecture.ArchitectureConfig`), the
-    Eq. 10 weight the run fuses with; a ready object is used as it is. A FILE.py can import
+    called without arguments, except that a ``beta``, ``period_s`` or ``unit_m_s``
+    parameter gets the run's value (:func:`run_parameters`: ``architecture`` is the run's
+    :class:`~hybridnav.architecture.ArchitectureConfig`, ``robot`` its robot file), so that
+    it fuses, times and scales its commands as the run does; a ready object is used as it
+    is. A FILE.py can import
     modules beside it. Any failure is a one-line UserError naming the spec."""
     import hashlib
     import importlib
@@ -140,7 +154,8 @@ def load_controller(spec: str, architecture):
     if callable(getattr(factory, "control", None)) and not isinstance(factory, type):
         obj = factory  # a ready object
     else:
-        kwargs = {"beta": architecture.beta} if _takes_keyword(factory, "beta") else {}
+        kwargs = {k: v for k, v in run_parameters(architecture, robot).items()
+                  if _takes_keyword(factory, k)}
         try:
             obj = factory(**kwargs)
         except (Exception, SystemExit) as e:  # the user's factory failed

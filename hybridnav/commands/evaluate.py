@@ -89,7 +89,7 @@ def _module(args, cfg):
             f"baseline {args.baseline}"
     from hybridnav.experiments.scenarios import model_info
 
-    ekm = load_controller(args.controller, cfg.architecture)
+    ekm = load_controller(args.controller, cfg.architecture, cfg.load_robot())
     info = model_info(ekm)
     return ekm, {"method": info["method"], "step": info["step"], "meta": {}}, None, args.controller
 

@@ -89,7 +89,7 @@ def run(args) -> int:
 
         ekm, avoidance = make_baseline(cfg, args.baseline)
     elif args.controller is not None:
-        ekm = load_controller(args.controller, cfg.architecture)
+        ekm = load_controller(args.controller, cfg.architecture, cfg.load_robot())
     else:
         ekm, _header = EKM.load(existing_file(args.model, "snapshot"))
     if args.world is not None:
