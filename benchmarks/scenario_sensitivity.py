@@ -31,7 +31,10 @@ counted once per run it occurs in, contacts by direction of travel, and contacts
 on the body they happened (``contacts_by_bearing``: the touched point's bearing from the
 heading, |b| < 60 front, 60-120 side, 120-150 the rear quarter that no IR cone covers,
 150-180 rear; from the variant's world, the touched body's nearest point or the moving
-obstacle's centre at the contact's time).
+obstacle's centre at the contact's time), and contacts by who closed the gap
+(``contacts_by_closer``, :func:`contact_closer`: the robot, or a moving obstacle that
+closed faster than the robot did); ``failed_only_by_obstacles_closing`` counts
+the runs that failed by contacts alone, each of them a moving obstacle's.
 """
 
 from __future__ import annotations
@@ -150,6 +153,35 @@ def contact_zone(world: dict, cause: dict, theta: float) -> str:
     return "front" if b < 60 else "side" if b <= 120 else "rear_quarter" if b < 150 else "rear"
 
 
+def contact_closer(traj, t_s: float, body: str, movers: set[str]) -> str:
+    """Who closed the gap at a contact at ``t_s`` with ``body``: over the last trajectory
+    sample interval that ends at or before the contact, ``"robot"`` if the robot's speed
+    toward the touched body was at least the moving obstacle's speed toward the robot,
+    ``"obstacle"`` if the obstacle closed faster (it drove into a robot that stood, moved
+    away or crept). Every contact with a wall, box or door is the robot's (only the robot
+    moves). ``traj``: the run's trajectory (``t_s``, ``x``, ``y``, ``<mover>_x``,
+    ``<mover>_y``); ``"?"`` without the samples to tell."""
+    import math
+
+    if body not in movers:
+        return "robot"
+    cols = (f"{body}_x", f"{body}_y")
+    if traj is None or not set(cols) <= set(traj.columns):
+        return "?"
+    before = (traj["t_s"] <= t_s + 1e-9).to_numpy().nonzero()[0]
+    if len(before) < 2:
+        return "?"
+    a, b = traj.iloc[before[-1] - 1], traj.iloc[before[-1]]
+    dt = float(b["t_s"] - a["t_s"])
+    gx, gy = float(a[cols[0]] - a["x"]), float(a[cols[1]] - a["y"])  # robot -> obstacle
+    g = math.hypot(gx, gy)
+    if dt <= 0.0 or g == 0.0:
+        return "?"
+    robot = (float(b["x"] - a["x"]) * gx + float(b["y"] - a["y"]) * gy) / (g * dt)
+    obstacle = -(float(b[cols[0]] - a[cols[0]]) * gx + float(b[cols[1]] - a[cols[1]]) * gy) / (g * dt)
+    return "robot" if robot >= obstacle else "obstacle"
+
+
 def count(dirs: list[str]) -> list[dict]:
     """Failure counts of every variants.json under ``dirs`` (see the module docstring)."""
     import pandas as pd
@@ -164,6 +196,8 @@ def count(dirs: list[str]) -> list[dict]:
             anywhere: Counter = Counter()
             travel: Counter = Counter()
             zones: Counter = Counter()
+            closers: Counter = Counter()
+            only_obstacles = 0  # failed by contact alone, every contact an obstacle's doing
             for v in res["variants"]:
                 if "failure_causes" in v:
                     fa = {"failure": v["failure"], "failure_causes": v["failure_causes"]}
@@ -180,10 +214,17 @@ def count(dirs: list[str]) -> list[dict]:
                 world = (v.get("run_setup") or {}).get("world")
                 hits = [c for c in fa["failure_causes"] if c["kind"] == "contact" and "x" in c]
                 if hits and world and (d / "trajectory.parquet").is_file():
-                    traj = pd.read_parquet(d / "trajectory.parquet", columns=["t_s", "theta"])
+                    traj = pd.read_parquet(d / "trajectory.parquet")
+                    movers = {m["name"] for m in world.get("moving_obstacles", [])}
+                    who = []
                     for c in hits:
                         k = int((traj["t_s"] - c["t_s"]).abs().idxmin())
                         zones[contact_zone(world, c, float(traj["theta"][k]))] += 1
+                        who.append(contact_closer(traj, c["t_s"], c.get("body"), movers))
+                    closers.update(who)
+                    kinds = {c["kind"] for c in fa["failure_causes"]}
+                    if kinds == {"contact"} and set(who) == {"obstacle"}:
+                        only_obstacles += 1
             method = (res["variants"][0].get("model") or {}).get("method", "?") if res["variants"] else "?"
             rows.append({"dir": str(f.parent), "controller": method, "scenario": res["scenario"],
                          "variants": res["n"], "success": sum(v["success"] for v in res["variants"]),
@@ -191,7 +232,9 @@ def count(dirs: list[str]) -> list[dict]:
                          "first_cause": json.dumps(dict(sorted(first.items()))),
                          "runs_with_cause": json.dumps(dict(sorted(anywhere.items()))),
                          "contacts_by_travel": json.dumps(dict(sorted(travel.items()))),
-                         "contacts_by_bearing": json.dumps(dict(sorted(zones.items())))})
+                         "contacts_by_bearing": json.dumps(dict(sorted(zones.items()))),
+                         "contacts_by_closer": json.dumps(dict(sorted(closers.items()))),
+                         "failed_only_by_obstacles_closing": only_obstacles})
     return rows
 
 

@@ -42,3 +42,40 @@ def test_a_moving_obstacle_is_placed_where_it_was_and_an_unknown_body_is_not_pla
     assert zone(WORLD, at, math.radians(90.0)) == "front"
     assert zone(WORLD, at, 0.0) == "side"
     assert zone(WORLD, {**at, "body": "nothing"}, 0.0) == "?"
+
+
+@pytest.fixture(scope="module")
+def closer():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        return importlib.import_module("scenario_sensitivity").contact_closer
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+
+
+def _track(robot_x, mover_x):
+    import pandas as pd
+
+    n = len(robot_x)
+    return pd.DataFrame({"t_s": [0.128 * i for i in range(n)], "x": robot_x, "y": [0.0] * n,
+                         "mover_x": mover_x, "mover_y": [0.0] * n})
+
+
+def test_who_closed_the_gap_at_a_contact(closer):
+    movers = {"mover"}
+    # the robot stands, the mover drives into it: the obstacle's doing
+    t = _track([0.0, 0.0, 0.0], [0.10, 0.08, 0.055])
+    assert closer(t, 0.256, "mover", movers) == "obstacle"
+    # the robot drives into a mover that stands or backs off: the robot's
+    t = _track([0.0, 0.02, 0.045], [0.10, 0.10, 0.101])
+    assert closer(t, 0.256, "mover", movers) == "robot"
+    # both close: whoever was faster (the robot, 20 mm per sample against 5)
+    t = _track([0.0, 0.02, 0.04], [0.10, 0.10, 0.095])
+    assert closer(t, 0.256, "mover", movers) == "robot"
+    # the interval ending at or before the contact counts, not the one after it
+    t = _track([0.0, 0.0, 0.0, 0.05], [0.10, 0.08, 0.055, 0.055])
+    assert closer(t, 0.256, "mover", movers) == "obstacle"
+    # only the robot moves a wall; no samples before the contact or no mover columns: "?"
+    assert closer(t, 0.256, "south", movers) == "robot"
+    assert closer(t, 0.0, "mover", movers) == "?"
+    assert closer(t.drop(columns=["mover_x"]), 0.256, "mover", movers) == "?"
