@@ -21,12 +21,23 @@ WORLD = {
 
 
 @pytest.fixture(scope="module")
-def zone():
+def study():
+    """benchmarks/scenario_sensitivity.py as a module."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
     try:
-        return importlib.import_module("scenario_sensitivity").contact_zone
+        return importlib.import_module("scenario_sensitivity")
     finally:
         sys.path.remove(str(ROOT / "benchmarks"))
+
+
+@pytest.fixture(scope="module")
+def zone(study):
+    return study.contact_zone
+
+
+@pytest.fixture(scope="module")
+def closer(study):
+    return study.contact_closer
 
 
 @pytest.mark.parametrize("heading_deg, expected", [
@@ -42,15 +53,6 @@ def test_a_moving_obstacle_is_placed_where_it_was_and_an_unknown_body_is_not_pla
     assert zone(WORLD, at, math.radians(90.0)) == "front"
     assert zone(WORLD, at, 0.0) == "side"
     assert zone(WORLD, {**at, "body": "nothing"}, 0.0) == "?"
-
-
-@pytest.fixture(scope="module")
-def closer():
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    try:
-        return importlib.import_module("scenario_sensitivity").contact_closer
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
 
 
 def _track(robot_x, mover_x):
