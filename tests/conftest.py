@@ -1,8 +1,11 @@
-"""pytest set-up: headless matplotlib (no display in CI), and the workflow copy that the
-DAG tests run Snakemake in (``from conftest import copy_workflow``)."""
+"""pytest set-up: headless matplotlib (no display in CI), the workflow copy that the
+DAG tests run Snakemake in (``from conftest import copy_workflow``), and the import of a
+script of benchmarks/ that a test checks (``from conftest import benchmark_module``)."""
 
+import importlib
 import os
 import shutil
+import sys
 from pathlib import Path
 
 os.environ.setdefault("MPLBACKEND", "Agg")
@@ -11,6 +14,16 @@ ROOT = Path(__file__).resolve().parents[1]
 #: what a clone holds that the DAG reads: the Snakefile's includes, the configs and docs
 #: (the report's findings)
 WORKFLOW_TREE = ("workflow", "configs", "docs")
+
+
+def benchmark_module(name: str):
+    """benchmarks/<name>.py imported as a module (benchmarks/ is on the path only meanwhile)."""
+    folder = str(ROOT / "benchmarks")
+    sys.path.insert(0, folder)
+    try:
+        return importlib.import_module(name)
+    finally:
+        sys.path.remove(folder)
 
 
 def copy_workflow(dest: Path, *, reference: bool = False, profiles: bool = False) -> Path:

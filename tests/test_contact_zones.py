@@ -3,14 +3,10 @@ bearing zones of the touched point: front, side, the blind rear quarter, rear)."
 
 from __future__ import annotations
 
-import importlib
 import math
-import sys
-from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import benchmark_module
 
 WORLD = {
     "name": "zones", "bounds": [-0.5, -0.5, 0.5, 0.5],
@@ -23,11 +19,7 @@ WORLD = {
 @pytest.fixture(scope="module")
 def study():
     """benchmarks/scenario_sensitivity.py as a module."""
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    try:
-        return importlib.import_module("scenario_sensitivity")
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
+    return benchmark_module("scenario_sensitivity")
 
 
 @pytest.fixture(scope="module")

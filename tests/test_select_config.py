@@ -5,23 +5,16 @@ must never be merged into another setting (it would replace that setting's seeds
 from __future__ import annotations
 
 import csv
-import importlib
 import json
-import sys
 from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import benchmark_module
 
 
 @pytest.fixture(scope="module")
 def sc():
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    try:
-        return importlib.import_module("select_config")
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
+    return benchmark_module("select_config")
 
 
 def _rows(path: Path, settings: dict[str, tuple[str, dict, float]]) -> None:
