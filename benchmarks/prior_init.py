@@ -37,12 +37,11 @@ def fitted_map(cfg, seed: int):
     controller at 40 points within ±0.15 rad, ±10 mm of w_i (uncapped commands)."""
     from proportional_controller import Proportional
 
+    from hybridnav.architecture import run_parameters
     from hybridnav.experiments import protocols
 
     ekm = protocols.new_ekm(cfg, "indirect", seed)
-    ctrl = Proportional(c_max=1e9, beta=cfg.architecture.beta,
-                        period_s=cfg.architecture.target_reaching_period_s,
-                        unit_m_s=cfg.load_robot().speed_unit_m_s)
+    ctrl = Proportional(c_max=1e9, **run_parameters(cfg.architecture, cfg.load_robot()))
     rng = np.random.default_rng(0)
     sa, sd = 1.0 / cfg.ekm.alpha_scale_rad, 1.0 / cfg.ekm.d_scale_m
     for i, (a0, d0) in enumerate(ekm.w):

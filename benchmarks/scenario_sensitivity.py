@@ -89,8 +89,9 @@ def controller(kind: str, model: str, cfg):
     sys.path.insert(0, str(ROOT / "examples"))
     from proportional_controller import Proportional
 
-    return Proportional(beta=cfg.architecture.beta, period_s=cfg.architecture.target_reaching_period_s,
-                        unit_m_s=cfg.load_robot().speed_unit_m_s)
+    from hybridnav.architecture import run_parameters
+
+    return Proportional(**run_parameters(cfg.architecture, cfg.load_robot()))
 
 
 def scenario(args) -> dict:

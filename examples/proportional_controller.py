@@ -35,14 +35,14 @@ def scaled_avoidance(robot, scale: float = 0.5):
 
 def main() -> None:
     from hybridnav.analysis import metrics
+    from hybridnav.architecture import run_parameters
     from hybridnav.experiments import protocols
     from hybridnav.experiments import scenarios as S
     from hybridnav.experiments.config import load_experiment
 
     cfg = load_experiment(ROOT / "configs" / "paper.yaml")
     # the run's Eq. 10 weight, target-reaching period and speed unit (as --controller hands them)
-    ctrl = Proportional(beta=cfg.architecture.beta, period_s=cfg.architecture.target_reaching_period_s,
-                        unit_m_s=cfg.load_robot().speed_unit_m_s)
+    ctrl = Proportional(**run_parameters(cfg.architecture, cfg.load_robot()))
     s = metrics.summary(protocols.evaluate(cfg, ctrl), [0.005, 0.01, 0.025])
     print(f"50-target test: E {s['E_m'] * 1000:.1f} mm, P(10 mm) {s['P_10mm']:.2f}, "
           f"T(10 mm) {s['T_10mm']:.1f} steps/m")

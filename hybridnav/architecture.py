@@ -47,6 +47,19 @@ class ArchitectureConfig:
     checkpoint_reach_m: float = field(default=0.005, metadata=rng(gt=0))  # §3.2: within 5 mm
 
 
+def run_parameters(architecture: ArchitectureConfig, robot=None) -> dict[str, float]:
+    """The run's values that a target-reaching module may take by parameter name: ``beta``
+    (Eq. 10's weight, ``architecture.beta``), ``period_s`` (the target-reaching period,
+    ``architecture.target_reaching_period_s``) and, given the robot file, ``unit_m_s`` (one
+    speed unit in m/s, ``robot.speed_unit_m_s``). ``Proportional(**run_parameters(...))``
+    builds the baseline as the run fuses, times and scales; ``--controller`` hands them to a
+    controller of one's own (hybridnav.commands.common.load_controller)."""
+    params = {"beta": float(architecture.beta),
+              "period_s": float(architecture.target_reaching_period_s)}
+    if robot is not None:
+        params["unit_m_s"] = float(robot.speed_unit_m_s)
+    return params
+
 
 def period_steps(period_s: float, dt: float) -> int:
     n = round(period_s / dt)

@@ -143,6 +143,13 @@ def test_a_controller_gets_the_runs_parameters(tmp_path):
                         SimpleNamespace(speed_unit_m_s=0.004))
     assert (c.period_s, c.unit_m_s) == (0.512, 0.004)
     assert load_controller(example, ArchitectureConfig()).unit_m_s == 0.008  # no robot: its own
+    (tmp_path / "kw.py").write_text(
+        "from hybridnav.control.baselines import Proportional\n"
+        "class Kw(Proportional):\n"
+        "    def __init__(self, **kw):\n"
+        "        super().__init__(**kw)\n")
+    c = load_controller(f"{tmp_path / 'kw.py'}:Kw", ArchitectureConfig(beta=0.6), SimpleNamespace(speed_unit_m_s=0.004))
+    assert (c.beta, c.period_s, c.unit_m_s) == (0.6, 1.024, 0.004)  # **kwargs: all three
     with pytest.raises(TypeError, match="beta"):
         Proportional()  # no β of its own to fall back on
     (tmp_path / "mine.py").write_text(

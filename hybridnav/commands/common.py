@@ -68,27 +68,19 @@ def existing_file(path: str, what: str) -> Path:
     return p
 
 
-def _takes_keyword(fn, name: str) -> bool:
-    """Whether ``fn`` (a class: its constructor) has a parameter ``name`` passable by keyword."""
+def _keywords_taken(fn, names) -> list[str]:
+    """Which of ``names`` ``fn`` (a class: its constructor) takes by keyword: each that is a
+    named parameter, or all of them when it takes ``**kwargs``."""
     import inspect
 
     try:
-        p = inspect.signature(fn).parameters.get(name)
+        params = inspect.signature(fn).parameters
     except (TypeError, ValueError):  # no signature to read (some builtins)
-        return False
-    return p is not None and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
-
-
-def run_parameters(architecture, robot=None) -> dict[str, float]:
-    """The run's values that a controller of one's own may ask for by parameter name:
-    ``beta`` (Eq. 10's weight, ``architecture.beta``), ``period_s`` (the target-reaching
-    period, ``architecture.target_reaching_period_s``) and, given the robot file,
-    ``unit_m_s`` (one speed unit in m/s, ``robot.speed_unit_m_s``)."""
-    params = {"beta": float(architecture.beta),
-              "period_s": float(architecture.target_reaching_period_s)}
-    if robot is not None:
-        params["unit_m_s"] = float(robot.speed_unit_m_s)
-    return params
+        return []
+    if any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        return list(names)
+    return [n for n in names if n in params
+            and params[n].kind in (params[n].POSITIONAL_OR_KEYWORD, params[n].KEYWORD_ONLY)]
 
 
 def load_controller(spec: str, architecture, robot=None):
@@ -98,7 +90,8 @@ def load_controller(spec: str, architecture, robot=None):
     returning a (left, right) command and a winner index
     (hybridnav.architecture.TargetReaching; docs/extending.md). A class or factory is
     called without arguments, except that a ``beta``, ``period_s`` or ``unit_m_s``
-    parameter gets the run's value (:func:`run_parameters`: ``architecture`` is the run's
+    parameter (or ``**kwargs``: all three) gets the run's value
+    (:func:`hybridnav.architecture.run_parameters`: ``architecture`` is the run's
     :class:`~hybridnav.architecture.ArchitectureConfig`, ``robot`` its robot file), so that
     it fuses, times and scales its commands as the run does; a ready object is used as it
     is. A FILE.py can import
@@ -154,8 +147,10 @@ def load_controller(spec: str, architecture, robot=None):
     if callable(getattr(factory, "control", None)) and not isinstance(factory, type):
         obj = factory  # a ready object
     else:
-        kwargs = {k: v for k, v in run_parameters(architecture, robot).items()
-                  if _takes_keyword(factory, k)}
+        from hybridnav.architecture import run_parameters
+
+        params = run_parameters(architecture, robot)
+        kwargs = {k: params[k] for k in _keywords_taken(factory, params)}
         try:
             obj = factory(**kwargs)
         except (Exception, SystemExit) as e:  # the user's factory failed

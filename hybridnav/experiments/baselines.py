@@ -70,11 +70,10 @@ def _steps(period_s: float, dt: float) -> int:
 @baseline("proportional")
 def _proportional(cfg):
     """The proportional controller (docs/extending.md) with the robot's Braitenberg avoidance."""
+    from hybridnav.architecture import run_parameters
     from hybridnav.control.baselines import Proportional
 
-    robot = cfg.load_robot()
-    return Proportional(period_s=cfg.architecture.target_reaching_period_s,
-                        unit_m_s=robot.speed_unit_m_s, beta=cfg.architecture.beta), None
+    return Proportional(**run_parameters(cfg.architecture, cfg.load_robot())), None
 
 
 def _oracle(cfg, lookahead: int):
