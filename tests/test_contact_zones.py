@@ -66,10 +66,21 @@ def test_who_closed_the_gap_at_a_contact(closer):
     # both close: whoever was faster (the robot, 20 mm per sample against 5)
     t = _track([0.0, 0.02, 0.04], [0.10, 0.10, 0.095])
     assert closer(t, 0.256, "mover", movers) == "robot"
-    # the interval ending at or before the contact counts, not the one after it
-    t = _track([0.0, 0.0, 0.0, 0.05], [0.10, 0.08, 0.055, 0.055])
+    # the 0.128 s just before the contact count, not an earlier or a later interval: the
+    # mover drove in over [0.128, 0.256] after the robot had driven at it over [0, 0.128],
+    # and the robot backs off after the contact
+    t = _track([0.0, 0.03, 0.03, -0.05], [0.10, 0.10, 0.06, 0.06])
     assert closer(t, 0.256, "mover", movers) == "obstacle"
-    # only the robot moves a wall; no samples before the contact or no mover columns: "?"
+    t = _track([0.0, 0.0, 0.04, 0.04], [0.10, 0.10, 0.09, 0.09])
+    assert closer(t, 0.256, "mover", movers) == "robot"
+    # a contact between samples: positions interpolated at t and t - 0.128 s (the mover
+    # closes over [0.128, 0.256] only, the robot, faster, over [0.256, 0.384] only)
+    t = _track([0.0, 0.0, 0.0, 0.04], [0.10, 0.10, 0.07, 0.07])
+    assert closer(t, 0.192, "mover", movers) == "obstacle"
+    assert closer(t, 0.320, "mover", movers) == "robot"
+    # only the robot moves a wall; an unnamed body, no window before the contact, no mover
+    # columns: "?"
     assert closer(t, 0.256, "south", movers) == "robot"
-    assert closer(t, 0.0, "mover", movers) == "?"
+    assert closer(t, 0.256, None, movers) == "?"
+    assert closer(t, 0.1, "mover", movers) == "?"
     assert closer(t.drop(columns=["mover_x"]), 0.256, "mover", movers) == "?"
