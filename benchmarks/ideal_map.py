@@ -313,7 +313,5 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-
-
 if __name__ == "__main__":
     sys.exit(run_cli(main, "ideal_map"))

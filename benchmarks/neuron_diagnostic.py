@@ -192,7 +192,6 @@ def summarise(ekm: EKM, df: pd.DataFrame, few: int) -> list[dict]:
     return out
 
 
-
 def show(rows: list[dict]) -> None:
     print(f"{'region':<17} {'n':>3} {'won':>6} {'late':>6} {'med':>5} {'sd_a':>5} {'sd_d':>5} {'bias':>5} "
           f"{'c_err':>5} {'rnd':>5} {'c_rms':>5} {'L-E':>5} {'L-W':>5} {'W-X':>5} {'X-E':>5}  {'biased':>6} "
@@ -266,8 +265,6 @@ def main(argv: list[str] | None = None) -> int:
         Path(a.json).write_text(json.dumps({"snapshot": str(snap), "config": a.config, "seed": seed,
                                             "late_from": late_from, "rows": rows}, indent=1, default=float))
     return 0
-
-
 
 
 if __name__ == "__main__":
