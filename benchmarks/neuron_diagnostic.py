@@ -152,6 +152,29 @@ def per_neuron(ekm: EKM, exact: ideal.Fit, rec: pd.DataFrame, late_from: int, mi
     return pd.DataFrame(rows)
 
 
+def write_own_fit(ekm: EKM, header: dict, rec: pd.DataFrame, late_from: int, few: int, out: Path) -> None:
+    """The map with each M_i replaced by M_W, the least-squares fit c_p = M u of the late
+    samples neuron i won (M_L kept where it won fewer than ``few`` or the fit is
+    singular); the w_i unchanged. Chooses nothing: the ceiling of a learning rule that
+    converges to each neuron's own samples (a per-neuron rate, a normalised Eq. 8)."""
+    scale = ideal.input_scale(ekm)
+    u_all = rec[["v_alpha", "v_d"]].to_numpy() * scale
+    c_all = rec[["c_p0", "c_p1"]].to_numpy()
+    sel_late = rec["step"].to_numpy() >= late_from
+    k = rec["k"].to_numpy()
+    replaced = 0
+    for i in range(len(ekm.w)):
+        sel = sel_late & (k == i)
+        if sel.sum() < max(few, 2):
+            continue
+        M_W = ideal.lstsq_M(u_all[sel], c_all[sel])
+        if np.all(np.isfinite(M_W)):
+            ekm.M[i] = M_W
+            replaced += 1
+    ekm.save(out, meta={**header.get("meta", {}), "own_fit_of": header.get("step"), "replaced": replaced})
+    print(f"{out}: M_i replaced by the fit of their own late samples in {replaced} of {len(ekm.w)} neurons")
+
+
 def regions(ekm: EKM, df: pd.DataFrame) -> dict[str, np.ndarray]:
     a = np.abs(df["alpha_i"].to_numpy())
     small = df["d_i_mm"].to_numpy() < SMALL_D_M * 1e3
@@ -216,6 +239,10 @@ def main(argv: list[str] | None = None) -> int:
     add_fit_options(ap)
     ap.add_argument("--neurons", default=None, help="write the per-neuron table to this .csv")
     ap.add_argument("--json", default=None, help="write the region table to this file")
+    ap.add_argument("--own-fit-out", default=None, metavar="FILE.npz",
+                    help="write a snapshot whose M_i are M_W (the least-squares fit of each neuron's "
+                         "own late samples; M_L kept where it won fewer than --few): what a rule that "
+                         "converges to its samples could do. Evaluate it with hybridnav evaluate")
     a = ap.parse_args(argv)
     check_fit_options(ap, a)
     from hybridnav.experiments.config import load_experiment
@@ -261,6 +288,8 @@ def main(argv: list[str] | None = None) -> int:
     show(rows)
     if a.neurons:
         df.to_csv(a.neurons, index=False)
+    if a.own_fit_out:
+        write_own_fit(ekm, header, rec, late_from, a.few, Path(a.own_fit_out))
     if a.json:
         Path(a.json).write_text(json.dumps({"snapshot": str(snap), "config": a.config, "seed": seed,
                                             "late_from": late_from, "rows": rows}, indent=1, default=float))
