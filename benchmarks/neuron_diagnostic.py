@@ -162,6 +162,7 @@ def write_own_fit(ekm: EKM, header: dict, rec: pd.DataFrame, late_from: int, few
     c_all = rec[["c_p0", "c_p1"]].to_numpy()
     sel_late = rec["step"].to_numpy() >= late_from
     k = rec["k"].to_numpy()
+    M_L = ekm.M.copy()  # the learned map is given back unchanged
     replaced = 0
     for i in range(len(ekm.w)):
         sel = sel_late & (k == i)
@@ -172,6 +173,7 @@ def write_own_fit(ekm: EKM, header: dict, rec: pd.DataFrame, late_from: int, few
             ekm.M[i] = M_W
             replaced += 1
     ekm.save(out, meta={**header.get("meta", {}), "own_fit_of": header.get("step"), "replaced": replaced})
+    ekm.M = M_L
     print(f"{out}: M_i replaced by the fit of their own late samples in {replaced} of {len(ekm.w)} neurons")
 
 
