@@ -35,3 +35,37 @@ def test_own_fit_replaces_only_the_neurons_with_enough_late_samples(tmp_path):
     assert np.array_equal(own.w, ekm.w)
     assert header["meta"]["replaced"] == 1 and header["meta"]["seed"] == 3
     assert np.array_equal(ekm.M, before)  # the learned map itself is left as it was
+
+
+def test_the_diagnostic_reruns_the_training_and_reports(tmp_path, capsys):
+    """End to end on a short run: the training is re-run byte for byte, the per-neuron table
+    and the own-fit map are written; a snapshot of another config is refused."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    cfg = root / "configs" / "ci_small.yaml"
+    out = tmp_path / "t"
+    subprocess.run([sys.executable, "-m", "hybridnav", "train", "--config", str(cfg), "--method", "indirect",
+                    "--seed", "0", "--out", str(out), "--no-mcap"], check=True, capture_output=True)
+    snap = out / "snap_003000.npz"
+    nd = benchmark_module("neuron_diagnostic")
+    args = ["--snapshot", str(snap), "--config", str(cfg), "--neurons", str(tmp_path / "n.csv"),
+            "--json", str(tmp_path / "r.json"), "--own-fit-out", str(tmp_path / "own.npz"), "--few", "3"]
+    assert nd.main(args) == 0
+    text = capsys.readouterr().out
+    assert "is the snapshot's bytes" in text
+    table = pd.read_csv(tmp_path / "n.csv")
+    assert len(table) == 225 and table["won_all"].sum() == 2999
+    assert json.loads((tmp_path / "r.json").read_text())["seed"] == 0
+    own, header = EKM.load(tmp_path / "own.npz")
+    learned, _ = EKM.load(snap)
+    assert header["meta"]["replaced"] > 0 and np.array_equal(own.w, learned.w)
+    try:
+        nd.main(["--snapshot", str(snap)])  # configs/paper.yaml: not what it was trained with
+    except SystemExit as e:
+        assert "another config" in str(e)
+    else:
+        raise AssertionError("a snapshot of another config was accepted")
