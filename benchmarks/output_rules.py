@@ -177,12 +177,21 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--p0 and --eps must be > 0")
     if a.steps < 1:
         ap.error(f"--steps must be >= 1, got {a.steps}")
+    from tune_ekm import load_with
+
+    from hybridnav.core.errors import UserError
+
+    try:  # a bad config fails here, in one line, before any training
+        load_with(a.config, {})
+    except (UserError, OSError) as e:
+        ap.error(f"--config: {e}")
     par = {"lam": a.lam, "p0": a.p0} if a.rule == "rls" else {"eps": a.eps}
     jobs = [(a.config, a.rule, par, a.steps, s) for s in a.seeds]
+    rows = []
     with ProcessPoolExecutor(a.jobs) as ex:
-        rows = list(append_rows(ex.map(one, jobs), a.out))
-    for r in rows:
-        show(r)
+        for r in append_rows(ex.map(one, jobs), a.out):  # each row as it is written
+            show(r)
+            rows.append(r)
     E = [r["E_mm"] for r in rows]
     print(f"{a.rule} {json.dumps(par)}: mean validation E {statistics.mean(E):.2f} mm, stopped "
           f"{statistics.mean(r['stopped'] for r in rows):.3f}, T(10 mm) "
