@@ -125,23 +125,24 @@ def scenario(args) -> dict:
     }
 
 
-def contact_zone(world: dict, cause: dict, theta: float) -> str:
+def contact_zone(world: dict, cause: dict, theta: float, traj=None) -> str:
     """Where on the robot a contact cause happened: the bearing zone (module docstring) of
-    the touched point from the robot's heading ``theta`` [rad] at the contact."""
+    the touched point from the robot's heading ``theta`` [rad] at the contact (``traj``, the
+    run's trajectory, places a yielding mover)."""
     import math
 
     from shapely.geometry import Point
 
     from hybridnav.core.config import from_dict
     from hybridnav.core.world import WorldConfig
-    from hybridnav.figures.common import mover_xy
+    from hybridnav.figures.common import mover_xy_at
     from hybridnav.planning.cells import obstacles
 
     w = from_dict(WorldConfig, world, "run_setup.world: ")
     x, y, body = cause["x"], cause["y"], cause.get("body")
     movers = {m.name: m for m in w.moving_obstacles}
     if body in movers:
-        px, py = mover_xy(movers[body], cause["t_s"])
+        px, py = mover_xy_at(movers[body], cause["t_s"], traj)
     else:
         polys = dict(obstacles(w, closed_doors=[d.name for d in w.doors], include_unknown=True))
         if body not in polys:
@@ -234,7 +235,7 @@ def count(dirs: list[str]) -> list[dict]:
                     who = []
                     for c in hits:
                         k = int((traj["t_s"] - c["t_s"]).abs().idxmin())
-                        zones[contact_zone(world, c, float(traj["theta"][k]))] += 1
+                        zones[contact_zone(world, c, float(traj["theta"][k]), traj)] += 1
                         who.append(contact_closer(traj, c["t_s"], c.get("body"), movers))
                     closers.update(who)
                     kinds = {c["kind"] for c in fa["failure_causes"]}

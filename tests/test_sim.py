@@ -452,3 +452,23 @@ def test_wheels_straight_run_and_ir(quiet):
         assert abs(s.x) < 1e-3 and abs(s.theta) < 1e-2
         assert s.read_ir()[2] == pytest.approx(s.ir_response(gap), rel=0.1)
         assert s.contacts == 0
+
+
+def test_a_mover_is_placed_at_the_current_step_inside_one_long_call(robot):
+    """Inside one step(n) call the clearance between free stretches is measured with the
+    movers where they are at that step, not where they were when the call began: a robot
+    standing in a mover's way is touched however the steps are split into calls."""
+    from hybridnav.core.world import MovingObstacle
+
+    m = MovingObstacle(name="m", center=(0.0, 0.0), radius_m=0.1, speed_m_s=0.05)
+    world = WorldConfig(name="mover", bounds=(-1.0, -1.0, 1.0, 1.0), moving_obstacles=[m])
+    pose = (0.1 * math.cos(0.7), 0.1 * math.sin(0.7), 0.0)
+    events = []
+    for per in (188, 8, 1):
+        sim = sim_of(world, robot, pose=pose)
+        sim.command(0, 0)
+        for _ in range(188 // per):
+            sim.step(per)
+        sim.step(188 % per)
+        events.append(sim.contact_events)
+    assert events[0] == events[1] == events[2] and len(events[0]) == 1

@@ -40,9 +40,16 @@ def rng(
     lt: float | None = None,
     min_len: int | None = None,
     doc: str = "",
+    omit_default: bool = False,
 ) -> dict[str, Any]:
-    """Field metadata: inclusive ``min``/``max``, exclusive ``gt``/``lt``, list ``min_len``."""
-    return {"min": min, "max": max, "gt": gt, "lt": lt, "min_len": min_len, "doc": doc}
+    """Field metadata: inclusive ``min``/``max``, exclusive ``gt``/``lt``, list ``min_len``.
+
+    ``omit_default``: :func:`to_dict` leaves the field out while it holds its default. For
+    a key added after results were recorded: a config that does not use it keeps the
+    fingerprint, the snapshot headers and the summaries it had (reading fills the default
+    in again)."""
+    return {"min": min, "max": max, "gt": gt, "lt": lt, "min_len": min_len, "doc": doc,
+            "omit_default": omit_default}
 
 
 def _allowed(meta: dict[str, Any]) -> str:
@@ -233,7 +240,8 @@ def load_yaml(cls: type[T], path: str | Path, overrides: dict[str, Any] | None =
 def to_dict(obj: Any) -> Any:
     """Plain-Python (YAML/JSON-able) form of a config dataclass."""
     if dataclasses.is_dataclass(obj):
-        return {f.name.rstrip("_"): to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+        return {f.name.rstrip("_"): to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+                if not (f.metadata.get("omit_default") and getattr(obj, f.name) == f.default)}
     if isinstance(obj, (list, tuple)):
         return [to_dict(v) for v in obj]
     if isinstance(obj, dict):

@@ -86,7 +86,12 @@ class Door:
 @dataclass(frozen=True)
 class MovingObstacle:
     """A second Khepera driving a circle of ``radius_m`` around ``center`` at
-    ``speed_m_s``, anticlockwise (``ccw``) or clockwise; starts at angle ``phase_deg``."""
+    ``speed_m_s``, anticlockwise (``ccw``) or clockwise; starts at angle ``phase_deg``.
+
+    ``yield_m`` 0 (the default): it never yields, as the paper's Fig. 8 obstacle follows
+    its circle. ``yield_m`` > 0: a non-adversarial mover (§2.5): it waits on its circle
+    while the robot's body is nearer its own than ``yield_m`` and ahead of it (in the
+    half-plane its velocity points into), and drives on once the robot has moved off."""
 
     name: str
     center: XY
@@ -96,6 +101,7 @@ class MovingObstacle:
     phase_deg: float = 0.0
     body_radius_m: float = field(default=0.0275, metadata=rng(gt=0, max=1.0))
     optional: bool = False
+    yield_m: float = field(default=0.0, metadata=rng(min=0, max=1.0, omit_default=True))  # [m]
 
 
 @dataclass(frozen=True)

@@ -166,11 +166,9 @@ class RunLogger:
         ranges = [ir.distance_m(r) if r > ir.background_max else math.inf for r in readings]
         self.rec.laser_scan(t, ranges, self.angles, readings)
         if sim.arena.movers:
-            from hybridnav.sim.world import mover_state
-
             ents = []
             for m in sim.arena.movers:
-                mx, my, myaw, _, _ = mover_state(m.spec, t)
+                mx, my, myaw, _, _ = sim.arena.mover_pose(m, t)
                 d = 2 * m.spec.body_radius_m
                 ents.append({"id": f"mover/{m.spec.name}", "kind": "cylinder", "x": mx, "y": my,
                              "yaw": myaw, "size": [d, d, 0.03], "color": MOVER_RGBA})

@@ -249,8 +249,6 @@ class _Probe:
         self.mover_names = [m.spec.name for m in sim.arena.movers]
 
     def sample(self, t: float, arch) -> None:
-        from hybridnav.sim.world import mover_state
-
         sim = self.sim
         d = sim.clearance()
         self.min_clearance = min(self.min_clearance, d)
@@ -262,7 +260,7 @@ class _Probe:
             "contacts": sim.contacts, "clearance_m": d,
         }
         for m in sim.arena.movers:
-            mx, my, *_ = mover_state(m.spec, t)
+            mx, my, *_ = sim.arena.mover_pose(m, t)
             row[f"{m.spec.name}_x"], row[f"{m.spec.name}_y"] = mx, my
         self.rows.append(row)
 

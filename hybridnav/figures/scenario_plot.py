@@ -28,6 +28,7 @@ from hybridnav.figures.common import (
     draw_world,
     figure,
     mover_xy,
+    mover_xy_at,
     need,
     sample_times,
     savefig,
@@ -160,7 +161,7 @@ def contact_points(traj, summary: dict) -> list[dict]:
 FAIL_RED = "#d62728"
 
 
-def _surface_point(world, body: str | None, t: float, xy: tuple[float, float]):
+def _surface_point(world, body: str | None, t: float, xy: tuple[float, float], traj=None):
     """The point of the touched body's surface nearest the robot centre ``xy`` at time t
     (walls together as ``walls``; a box, cylinder or door by name; a moving obstacle at
     its place at t), or None for a body the world does not name."""
@@ -174,7 +175,7 @@ def _surface_point(world, body: str | None, t: float, xy: tuple[float, float]):
         return None
     for m in world.moving_obstacles:
         if m.name == body:
-            shape = Point(mover_xy(m, t)).buffer(m.body_radius_m, 32)
+            shape = Point(mover_xy_at(m, t, traj)).buffer(m.body_radius_m, 32)
             break
     else:
         doors = [d.name for d in world.doors]
@@ -202,7 +203,7 @@ def failure_marks(world, traj, summary: dict, events: list[dict]) -> dict:
     for c in fa["failure_causes"]:
         c = dict(c)
         if c["kind"] == "contact" and c.get("x") is not None:
-            c["surface"] = _surface_point(world, c.get("body"), float(c["t_s"]), (c["x"], c["y"]))
+            c["surface"] = _surface_point(world, c.get("body"), float(c["t_s"]), (c["x"], c["y"]), traj)
         causes.append(c)
     return {"failure": fa["failure"], "failure_causes": causes,
             "outcome": outcome_line({**summary, **fa, "success": summary.get("success")})}

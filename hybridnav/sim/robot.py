@@ -346,6 +346,7 @@ class Simulation:
             if phys <= 0:
                 self.x, self.y, self.theta = x, y, th
                 self._free_steps, self._phys_steps = free, phys
+                self.t = self.steps * dt  # the movers are placed at this step, not at the call's start
                 self._refresh_clearance()
                 free, phys, synced = self._free_steps, self._phys_steps, self._synced
             if free > 0:  # the clearance allows free steps from this one on
@@ -435,7 +436,8 @@ class Simulation:
         self.arena.place_movers(self.t)
         d = self.arena.clearance(self.body, CLEARANCE_HORIZON_M)
         self._clear_lb = d
-        k = int((d - CONTACT_MARGIN_M) / self._step_max)
+        # a yielding mover decides at physics steps only: none is granted within its yield_m
+        k = int((d - CONTACT_MARGIN_M - self.arena.yield_max_m) / self._step_max)
         if k >= 2:
             self._free_steps = k
             self._touching = set()
@@ -445,9 +447,11 @@ class Simulation:
     def _physics_step(self, x, y, th, v, w):
         c = self.client
         self._sync()
+        if self.arena.yielding:
+            self.arena.yield_movers(x, y, self.robot.body_radius_m, self.t, self.dt)
         for m in self.arena.movers:
-            # movers follow their circle: placed at t each step
-            mx, my, myaw, vx, vy = mover_state(m.spec, self.t)
+            # movers follow their circle: placed at t (on their own clocks) each step
+            mx, my, myaw, vx, vy = mover_state(m.spec, m.clock(self.t))
             pb.resetBasePositionAndOrientation(m.body, (mx, my, 0.015), yaw_quat(myaw), physicsClientId=c)
         x2, y2, th2 = arc_step(x, y, th, v, w, self.dt)
         pb.resetBaseVelocity(

@@ -164,6 +164,8 @@ def step_wheels(sim, n: int = 1) -> None:
         al, ar = vl * nl, vr * nr
         sim.t = sim.steps * dt
         if movers:
+            if sim.arena.yielding:
+                sim.arena.yield_movers(x, y, sim.robot.body_radius_m, sim.t, dt)
             sim.arena.place_movers(sim.t)
         pb.setJointMotorControlArray(
             body, joints, pb.VELOCITY_CONTROL, targetVelocities=[-al * inv_r, -ar * inv_r],

@@ -3,7 +3,9 @@
 All static geometry (walls, boxes, cylinders) is one multi-shape body, so a clearance
 query against it is one call. Each door is its own body, parked far away while open.
 Each moving obstacle is a Khepera-sized cylinder whose pose is a closed-form function of
-simulated time (a circle of given centre, radius, speed and direction).
+its own clock (a circle of given centre, radius, speed and direction): simulated time less
+the time it has waited. Only a yielding mover (``yield_m`` > 0) ever waits
+(:meth:`Arena.yield_movers`); every other mover's clock is simulated time.
 """
 
 from __future__ import annotations
@@ -58,6 +60,11 @@ class DoorBody:
 class MoverBody:
     spec: MovingObstacle
     body: int
+    waited_s: float = 0.0  # [s] time spent yielding: the mover's clock is t - waited_s
+
+    def clock(self, t: float) -> float:
+        """[s] The time on the mover's circle at simulated time t."""
+        return t - self.waited_s
 
 
 class Arena:
@@ -106,6 +113,8 @@ class Arena:
             body = pb.createMultiBody(0.0, shape, basePosition=PARKED, physicsClientId=c)
             self.movers.append(MoverBody(m, body))
         self.mover_speed_max = max((m.spec.speed_m_s for m in self.movers), default=0.0)
+        self.yielding = [m for m in self.movers if m.spec.yield_m > 0]
+        self.yield_max_m = max((m.spec.yield_m for m in self.yielding), default=0.0)
         self.place_movers(0.0)
 
     def _static(self, parts) -> int | None:
@@ -138,9 +147,26 @@ class Arena:
         pos = PARKED if open_ else d.pos
         pb.resetBasePositionAndOrientation(d.body, pos, d.quat, physicsClientId=self.client)
 
+    def mover_pose(self, m: MoverBody, t: float) -> tuple[float, float, float, float, float]:
+        """(x, y, yaw, vx, vy) of mover ``m`` at simulated time t (on its own clock; the
+        velocity is 0 while it yields)."""
+        return mover_state(m.spec, m.clock(t))
+
+    def yield_movers(self, x: float, y: float, robot_radius_m: float, t: float, dt: float) -> None:
+        """Before the physics step from t: each yielding mover whose way the robot (centre
+        (x, y)) blocks waits this step (its clock stands still): the bodies' surfaces
+        nearer than its ``yield_m`` and the robot in the half-plane its velocity points
+        into. The others drive on."""
+        for m in self.yielding:
+            mx, my, _, vx, vy = mover_state(m.spec, m.clock(t))
+            dx, dy = x - mx, y - my
+            gap = math.hypot(dx, dy) - robot_radius_m - m.spec.body_radius_m
+            if gap < m.spec.yield_m and dx * vx + dy * vy > 0.0:
+                m.waited_s += dt
+
     def place_movers(self, t: float) -> None:
         for m in self.movers:
-            x, y, yaw, vx, vy = mover_state(m.spec, t)
+            x, y, yaw, vx, vy = mover_state(m.spec, m.clock(t))
             pb.resetBasePositionAndOrientation(
                 m.body, (x, y, 0.015), yaw_quat(yaw), physicsClientId=self.client
             )
