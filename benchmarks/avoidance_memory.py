@@ -28,15 +28,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from tempfile import TemporaryDirectory
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from studies import append_rows, show  # noqa: E402
+from studies import run_rows, variant_counts  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ("static_obstacle", "moving_obstacle", "changed_environment")
@@ -92,14 +89,9 @@ def one(job) -> dict:
                          avoidance=memory_avoidance(cfg.load_robot(), hold, strong),
                          world=world, mcap=False,
                          out_dir=Path(tmp) / f"{controller}_h{hold}_{Path(name).stem}")
-    runs = res["variants"]
-    causes = Counter(r["failure"] for r in runs if not r["success"])
     return {"hold_ticks": hold, "strong_units": strong, "controller": controller,
             "scenario": Path(name).stem, "variant_seed": variant_seed, "variants": n,
-            "success_rate": res["success_rate"], "contact_free": sum(r["contacts"] == 0 for r in runs),
-            "failures": ";".join(f"{k}:{v}" for k, v in sorted(causes.items())),
-            "failed": " ".join(str(i) for i, r in enumerate(runs) if not r["success"]),
-            "cpu_s": round(time.process_time() - t0, 1)}
+            **variant_counts(res), "cpu_s": round(time.process_time() - t0, 1)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -119,9 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(a.config, c, s, h, a.strong, a.variants, a.variant_seed)
             for h in a.hold for c, s in [(c, s) for c in ("proportional", "oracle") for s in SCENARIOS]
             + [("proportional", str(w)) for w in WORLDS]]
-    with TemporaryDirectory() as tmp, ProcessPoolExecutor(a.jobs) as ex:
-        for row in append_rows(ex.map(one, [(*j, tmp) for j in jobs]), a.out):
-            show(row)
+    run_rows(one, jobs, a.out, a.jobs)
     return 0
 
 

@@ -47,6 +47,30 @@ def append_rows(rows: Iterable[dict], path: str | Path) -> Iterator[dict]:
             yield row
 
 
+def run_rows(one: Callable[[tuple], dict], jobs: list[tuple], out: str | Path, n_jobs: int) -> None:
+    """``one((*job, tmp))`` for every job in a pool of ``n_jobs`` processes, with one scratch
+    directory ``tmp`` for all; each row shown and appended to ``out`` as it arrives."""
+    from concurrent.futures import ProcessPoolExecutor
+    from tempfile import TemporaryDirectory
+
+    with TemporaryDirectory() as tmp, ProcessPoolExecutor(n_jobs) as ex:
+        for row in append_rows(ex.map(one, [(*j, tmp) for j in jobs]), out):
+            show(row)
+
+
+def variant_counts(res: dict) -> dict:
+    """The counts a study reports of ``scenarios.run_variants``' result: the success rate,
+    the contact-free runs, the failures by cause ("cause:count;...") and the failed
+    variants' indices."""
+    from collections import Counter
+
+    runs = res["variants"]
+    causes = Counter(r["failure"] for r in runs if not r["success"])
+    return {"success_rate": res["success_rate"], "contact_free": sum(r["contacts"] == 0 for r in runs),
+            "failures": ";".join(f"{k}:{v}" for k, v in sorted(causes.items())),
+            "failed": " ".join(str(i) for i, r in enumerate(runs) if not r["success"])}
+
+
 def fmt(v, spec: str) -> str:
     """``format(v, spec)``, or "-" in the same width for a missing or non-finite v."""
     if v is None or (isinstance(v, float) and not math.isfinite(v)):

@@ -27,12 +27,10 @@ import dataclasses
 import sys
 import time
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from tempfile import TemporaryDirectory
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from studies import append_rows, show  # noqa: E402
+from studies import run_rows, variant_counts  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = [ROOT / "results" / "train" / m / "seed0" / "snap_100000.npz" for m in ("indirect", "direct")]
@@ -67,15 +65,13 @@ def one(job) -> dict:
     res = S.run_variants(cfg, "moving_obstacle", module, n, seed=variant_seed,
                          world=yielding_world(cfg, yield_m), mcap=False,
                          out_dir=Path(tmp) / f"{label}_{yield_m:g}")
-    runs = res["variants"]
-    causes = Counter(r["failure"] for r in runs if not r["success"])
-    bodies = Counter(b for r in runs for b, k in (r["contacts_by_body"] or {}).items() for _ in range(k))
+    counts = variant_counts(res)
+    bodies = Counter(b for r in res["variants"] for b, k in (r["contacts_by_body"] or {}).items()
+                     for _ in range(k))
     return {"controller": label, "yield_m": round(yield_m, 4), "variant_seed": variant_seed,
-            "variants": n, "success_rate": res["success_rate"],
-            "contact_free": sum(r["contacts"] == 0 for r in runs),
+            "variants": n, "success_rate": counts["success_rate"], "contact_free": counts["contact_free"],
             "contacts_by_body": ";".join(f"{k}:{v}" for k, v in sorted(bodies.items())),
-            "failures": ";".join(f"{k}:{v}" for k, v in sorted(causes.items())),
-            "failed": " ".join(str(i) for i, r in enumerate(runs) if not r["success"]),
+            "failures": counts["failures"], "failed": counts["failed"],
             "cpu_s": round(time.process_time() - t0, 1)}
 
 
@@ -103,9 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         if not Path(m).is_file():
             ap.error(f"--models: {m}: not found")
     jobs = [(a.config, c, y, a.variants, a.variant_seed) for y in ys for c in [*a.baselines, *a.models]]
-    with TemporaryDirectory() as tmp, ProcessPoolExecutor(a.jobs) as ex:
-        for row in append_rows(ex.map(one, [(*j, tmp) for j in jobs]), a.out):
-            show(row)
+    run_rows(one, jobs, a.out, a.jobs)
     return 0
 
 
