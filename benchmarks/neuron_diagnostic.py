@@ -116,13 +116,16 @@ def rms_diff(A: np.ndarray, B: np.ndarray, u: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum((u @ (A - B).T) ** 2, axis=1))))
 
 
+def samples(ekm: EKM, rec: pd.DataFrame, late_from: int):
+    """The recorded updates as arrays: the scaled inputs u (Eq. 1), the commands c_p, which
+    are late (step >= ``late_from``) and the winner k of each."""
+    u = rec[["v_alpha", "v_d"]].to_numpy() * ideal.input_scale(ekm)
+    return u, rec[["c_p0", "c_p1"]].to_numpy(), rec["step"].to_numpy() >= late_from, rec["k"].to_numpy()
+
+
 def per_neuron(ekm: EKM, exact: ideal.Fit, rec: pd.DataFrame, late_from: int, miss: np.ndarray,
                executed: np.ndarray, c_exact: np.ndarray) -> pd.DataFrame:
-    scale = ideal.input_scale(ekm)
-    u_all = rec[["v_alpha", "v_d"]].to_numpy() * scale
-    c_all = rec[["c_p0", "c_p1"]].to_numpy()
-    late = rec["step"].to_numpy() >= late_from
-    k = rec["k"].to_numpy()
+    u_all, c_all, late, k = samples(ekm, rec, late_from)
     gain_s = ekm.config.alpha_scale_rad
     rows = []
     for i in range(len(ekm.w)):
@@ -131,7 +134,7 @@ def per_neuron(ekm: EKM, exact: ideal.Fit, rec: pd.DataFrame, late_from: int, mi
         M_L, M_E = ekm.M[i], exact.M[i]
         M_W = ideal.lstsq_M(u, c) if len(u) >= 2 else np.full((2, 2), np.nan)
         M_X = ideal.lstsq_M(u, c_exact[sel]) if len(u) >= 2 else np.full((2, 2), np.nan)
-        at = u if len(u) else (ekm.w[i] * scale)[None, :]
+        at = u if len(u) else (ekm.w[i] * ideal.input_scale(ekm))[None, :]
         v = rec.loc[sel, ["v_alpha", "v_d"]].to_numpy()
         turn = 0.5 * (c[:, 1] - c[:, 0])  # [c_p units]
         rows.append({
@@ -157,11 +160,7 @@ def write_own_fit(ekm: EKM, header: dict, rec: pd.DataFrame, late_from: int, few
     samples neuron i won (M_L kept where it won fewer than ``few`` or the fit is
     singular); the w_i unchanged. Chooses nothing: the ceiling of a learning rule that
     converges to each neuron's own samples (a per-neuron rate, a normalised Eq. 8)."""
-    scale = ideal.input_scale(ekm)
-    u_all = rec[["v_alpha", "v_d"]].to_numpy() * scale
-    c_all = rec[["c_p0", "c_p1"]].to_numpy()
-    sel_late = rec["step"].to_numpy() >= late_from
-    k = rec["k"].to_numpy()
+    u_all, c_all, sel_late, k = samples(ekm, rec, late_from)
     M_L = ekm.M.copy()  # the learned map is given back unchanged
     replaced = 0
     for i in range(len(ekm.w)):

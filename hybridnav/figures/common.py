@@ -205,19 +205,30 @@ def mover_xy(m, t: float) -> tuple[float, float]:
     return m.center[0] + m.radius_m * math.cos(phi), m.center[1] + m.radius_m * math.sin(phi)
 
 
+def mover_columns(traj, name: str) -> tuple[str, str] | None:
+    """The trajectory's columns of moving obstacle ``name``'s centre: ``<name>_x``/``_y``
+    (or the older ``mover_x``/``mover_y``), None without them."""
+    if traj is None:
+        return None
+    for cx, cy in ((f"{name}_x", f"{name}_y"), ("mover_x", "mover_y")):
+        if cx in traj.columns and cy in traj.columns:
+            return cx, cy
+    return None
+
+
 def mover_xy_at(m, t: float, traj=None) -> tuple[float, float]:
     """Centre [m] of moving obstacle ``m`` at time ``t`` [s]: :func:`mover_xy` for a mover
     that never yields; for a yielding one (``yield_m`` > 0), whose place depends on how
-    long it waited, interpolated in the run's trajectory (its ``<name>_x``/``_y``
-    columns, sampled every avoidance tick), and the closed form only without them."""
-    cols = (f"{m.name}_x", f"{m.name}_y")
-    if getattr(m, "yield_m", 0.0) > 0 and traj is not None and all(c in traj.columns for c in cols):
-        import numpy as np
+    long it waited, interpolated in the run's trajectory (:func:`mover_columns`, sampled
+    every avoidance tick), and the closed form only without them."""
+    cols = mover_columns(traj, m.name) if m.yield_m > 0 else None
+    if cols is None:
+        return mover_xy(m, t)
+    import numpy as np
 
-        ts = traj["t_s"].to_numpy(float)
-        return (float(np.interp(t, ts, traj[cols[0]].to_numpy(float))),
-                float(np.interp(t, ts, traj[cols[1]].to_numpy(float))))
-    return mover_xy(m, t)
+    ts = traj["t_s"].to_numpy(float)
+    return (float(np.interp(t, ts, traj[cols[0]].to_numpy(float))),
+            float(np.interp(t, ts, traj[cols[1]].to_numpy(float))))
 
 
 def draw_world(ax, world, *, closed_doors: Iterable[str] = (), show_movers_path: bool = True) -> dict:

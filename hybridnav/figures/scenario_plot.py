@@ -27,6 +27,7 @@ from hybridnav.figures.common import (
     draw_body,
     draw_world,
     figure,
+    mover_columns,
     mover_xy,
     mover_xy_at,
     need,
@@ -142,9 +143,9 @@ def _mover_track(traj, m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, x, y) of moving obstacle ``m``: from the trajectory's ``<name>_x``/``_y``
     (or ``mover_x``/``mover_y``) columns, else from its circle."""
     t = traj["t_s"].to_numpy(float)
-    for cx, cy in ((f"{m.name}_x", f"{m.name}_y"), ("mover_x", "mover_y")):
-        if cx in traj.columns and cy in traj.columns:
-            return t, traj[cx].to_numpy(float), traj[cy].to_numpy(float)
+    cols = mover_columns(traj, m.name)
+    if cols is not None:
+        return t, traj[cols[0]].to_numpy(float), traj[cols[1]].to_numpy(float)
     xy = np.array([mover_xy(m, float(ti)) for ti in t]).reshape(-1, 2)
     return t, xy[:, 0], xy[:, 1]
 

@@ -346,7 +346,6 @@ class Simulation:
             if phys <= 0:
                 self.x, self.y, self.theta = x, y, th
                 self._free_steps, self._phys_steps = free, phys
-                self.t = self.steps * dt  # the movers are placed at this step, not at the call's start
                 self._refresh_clearance()
                 free, phys, synced = self._free_steps, self._phys_steps, self._synced
             if free > 0:  # the clearance allows free steps from this one on
@@ -431,7 +430,10 @@ class Simulation:
         return self.arena.clearance(self.body, horizon_m)
 
     def _refresh_clearance(self) -> None:
-        """Measure clearance and grant the steps that cannot reach any obstacle."""
+        """Measure clearance and grant the steps that cannot reach any obstacle. Called
+        inside a step(n) call: the clock is set to this step first, so that the movers
+        stand where they are now, not where they were when the call began."""
+        self.t = self.steps * self.dt
         self._sync()
         self.arena.place_movers(self.t)
         d = self.arena.clearance(self.body, CLEARANCE_HORIZON_M)

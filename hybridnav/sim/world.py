@@ -148,8 +148,8 @@ class Arena:
         pb.resetBasePositionAndOrientation(d.body, pos, d.quat, physicsClientId=self.client)
 
     def mover_pose(self, m: MoverBody, t: float) -> tuple[float, float, float, float, float]:
-        """(x, y, yaw, vx, vy) of mover ``m`` at simulated time t (on its own clock; the
-        velocity is 0 while it yields)."""
+        """(x, y, yaw, vx, vy) of mover ``m`` at simulated time t, on its own clock (the
+        velocity is its circle's, also while it waits: it is placed, not driven)."""
         return mover_state(m.spec, m.clock(t))
 
     def yield_movers(self, x: float, y: float, robot_radius_m: float, t: float, dt: float) -> None:
