@@ -17,7 +17,8 @@ Outputs in ``OUT/`` (written atomically; columns exactly in this order):
 - ``neurons.csv``: method, seed, neuron, row, col, alpha_rad, d_m (final map of every
   seed; neuron i sits at row i // cols, col i % cols of the lattice).
 - ``neurons_summary.csv``: method, seed, d_max_m.
-- ``scenarios.csv``: method, scenario, success, contacts, final_error_m, time_to_goal_s,
+- ``scenarios.csv``: method, scenario, success, contacts, contacts_at_fault (the contacts that fail
+  a run: :mod:`hybridnav.analysis.contacts`), final_error_m, time_to_goal_s,
   path_length_m, min_clearance_m, replans, n_checkpoints_reached, n_checkpoints,
   variants_success_rate, n_variants (empty when no variants.json), path_efficiency,
   smoothness_units (the single run's), variants_success_ci_low, variants_success_ci_high
@@ -66,7 +67,7 @@ PT_SUMMARY_COLUMNS = ["method", "eps_m", "P_mean", "P_std", "T_mean", "T_std",
 NEURON_COLUMNS = ["method", "seed", "neuron", "row", "col", "alpha_rad", "d_m"]
 NEURON_SUMMARY_COLUMNS = ["method", "seed", "d_max_m"]
 SCENARIO_COLUMNS = [
-    "method", "scenario", "success", "contacts", "final_error_m", "time_to_goal_s",
+    "method", "scenario", "success", "contacts", "contacts_at_fault", "final_error_m", "time_to_goal_s",
     "path_length_m", "min_clearance_m", "replans", "n_checkpoints_reached", "n_checkpoints",
     "variants_success_rate", "n_variants",
     "path_efficiency", "smoothness_units", "variants_success_ci_low", "variants_success_ci_high",
@@ -246,7 +247,9 @@ def scenario_table(scen: Path, methods: list[str], scenarios: list[str]) -> pd.D
                     lo, hi = ci["ci_low"], ci["ci_high"]
                     break
 
-            rows.append([m, name, bool(s.get("success", False)), _num(s, "contacts"), _num(s, "final_error_m"),
+            at_fault = s.get("contacts_at_fault", s.get("contacts"))  # before classes: all
+            rows.append([m, name, bool(s.get("success", False)), _num(s, "contacts"),
+                         math.nan if at_fault is None else float(at_fault), _num(s, "final_error_m"),
                          _num(s, "time_to_goal_s"), _num(s, "path_length_m"), _num(s, "min_clearance_m"),
                          _num(s, "replans"), int(sum(bool(r) for r in reached)), len(reached), rate, n_var,
                          _num(s, "path_efficiency"), _num(s, "smoothness_units"), lo, hi])

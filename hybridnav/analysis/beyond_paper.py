@@ -73,8 +73,8 @@ def baselines_section(aggregate: str | Path, figures: str | Path, out: str | Pat
          "target at the step cap counts with its distance there); Stopped is the fraction of targets "
          "at which it stopped.", "",
          "| Controller | E [mm] | Stopped | P(5 mm) | P(10 mm) | P(25 mm) | T(5 mm) | T(10 mm) | T(25 mm) | "
-         "Scenario success | Contacts per run | Path efficiency | Time to goal [s] |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "Scenario success | Contacts per run | At fault per run | Path efficiency | Time to goal [s] |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     order = [c for c in list(meta.get("ekms", [])) + list(meta.get("baselines", [])) if c in table]
     order += [c for c in table if c not in order]
     for c in order:
@@ -82,20 +82,21 @@ def baselines_section(aggregate: str | Path, figures: str | Path, out: str | Pat
         L.append(f"| {c} | {ci(d, 'E', 1000, unit_suffix='_m')} | {pct(d, 'stopped_frac')} | {ci(d, 'P_5mm')} | "
                  f"{ci(d, 'P_10mm')} | "
                  f"{ci(d, 'P_25mm')} | {ci(d, 'T_5mm')} | {ci(d, 'T_10mm')} | {ci(d, 'T_25mm')} | "
-                 f"{pct(d, 'success_rate')} | {ci(d, 'contacts')} | {ci(d, 'path_efficiency')} | "
-                 f"{ci(d, 'time_to_goal_s')} |")
+                 f"{pct(d, 'success_rate')} | {ci(d, 'contacts')} | {ci(d, 'contacts_at_fault')} | "
+                 f"{ci(d, 'path_efficiency')} | {ci(d, 'time_to_goal_s')} |")
     L.append("")
     per = m.get("scenarios", {})
     if per:
         L += ["Per scenario (navigation metrics of every run, `hybridnav/analysis/metrics.py`; smoothness: mean "
               "|Δ wheel command| per 0.128 s sample, speed units):", "",
-              "| Controller | Scenario | Runs | Success | Contacts | Path efficiency | Time to goal [s] | "
-              "Min clearance [mm] | Smoothness |", "|---|---|---|---|---|---|---|---|---|"]
+              "| Controller | Scenario | Runs | Success | Contacts | At fault | Path efficiency | "
+              "Time to goal [s] | Min clearance [mm] | Smoothness |", "|---|---|---|---|---|---|---|---|---|---|"]
         for c in [c for c in order if c in per]:
             for name in [n for n in meta.get("scenarios", []) if n in per[c]] or list(per[c]):
                 d = per[c][name]
                 L.append(f"| {c} | {name} | {int(_f(d.get('n_runs')) or 0)} | {pct(d, 'success_rate')} | "
-                         f"{ci(d, 'contacts')} | {ci(d, 'path_efficiency')} | {ci(d, 'time_to_goal_s')} | "
+                         f"{ci(d, 'contacts')} | {ci(d, 'contacts_at_fault')} | {ci(d, 'path_efficiency')} | "
+                         f"{ci(d, 'time_to_goal_s')} | "
                          f"{ci(d, 'min_clearance_m', 1000)} | {ci(d, 'smoothness_units')} |")
         L.append("")
     png = figures / "baselines_pt.png"

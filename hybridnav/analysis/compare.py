@@ -42,10 +42,11 @@ from hybridnav.analysis.intervals import mean_ci
 from hybridnav.core.errors import DataError
 
 HEADLINE_EPS_M = (0.005, 0.01, 0.025)
-RUN_COLUMNS = ["controller", "scenario", "variant", "success", "contacts", "contacts_by_body",
+RUN_COLUMNS = ["controller", "scenario", "variant", "success", "contacts", "contacts_at_fault",
+               "contacts_by_class", "contacts_by_body",
                "final_error_m", "path_length_m", "path_efficiency", "min_clearance_m",
                "time_to_goal_s", "smoothness_units"]
-NAV_METRICS = ("success", "contacts", "path_efficiency", "time_to_goal_s", "min_clearance_m",
+NAV_METRICS = ("success", "contacts", "contacts_at_fault", "path_efficiency", "time_to_goal_s", "min_clearance_m",
                "smoothness_units")
 
 
@@ -89,7 +90,10 @@ def scenario_runs(controller: str, base: Path, scenarios: list[str]) -> list[lis
             continue
         for i, s in runs:
             by = s.get("contacts_by_body") or {}
+            cls = s.get("contacts_by_class") or {}
             rows.append([controller, name, i, bool(s.get("success", False)), _n(s.get("contacts")),
+                         _n(s.get("contacts_at_fault", s.get("contacts"))),  # before classes: all
+                         " ".join(f"{k}:{v}" for k, v in cls.items()),
                          " ".join(f"{k}:{v}" for k, v in sorted(by.items())), _n(s.get("final_error_m")),
                          _n(s.get("path_length_m")), _n(s.get("path_efficiency")), _n(s.get("min_clearance_m")),
                          _n(s.get("time_to_goal_s")), _n(s.get("smoothness_units"))])

@@ -335,13 +335,13 @@ def render(metrics: dict, checks: list[dict], scenarios: list[dict], figures: Pa
         L += ["Path efficiency: the checkpoint polyline's length over the driven length; smoothness: "
               "mean |Δ wheel command| per 0.128 s sample [speed units] (`hybridnav/analysis/metrics.py`). The "
               "variants' success rate with its 95 % bootstrap interval over variants.", "",
-              "| Method | Scenario | Success | Checkpoints | Contacts | Final error [mm] | Time to goal [s] | "
+              "| Method | Scenario | Success | Checkpoints | Contacts (at fault) | Final error [mm] | Time to goal [s] | "
               "Path [m] | Path efficiency | Min clearance [m] | Smoothness | Replans | Variants success rate |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in scenarios:
             ok = str(r.get("success")).lower() in ("true", "1", "1.0")
             L.append(f"| {r['method']} | {r['scenario']} | {'yes' if ok else '**no**'} | "
-                     f"{r['n_checkpoints_reached']}/{r['n_checkpoints']} | {r['contacts'] or '–'} | "
+                     f"{r['n_checkpoints_reached']}/{r['n_checkpoints']} | {_contacts_cell(r)} | "
                      f"{_num(_f(r['final_error_m']), 1000)} | {_num(_f(r['time_to_goal_s']))} | "
                      f"{_num(_f(r['path_length_m']))} | {_num(_f(r.get('path_efficiency')))} | "
                      f"{_num(_f(r['min_clearance_m']))} | {_num(_f(r.get('smoothness_units')))} | "
@@ -375,6 +375,14 @@ def render(metrics: dict, checks: list[dict], scenarios: list[dict], figures: Pa
         L.append("- wall time: no benchmark files")
     L.append("")
     return "\n".join(L)
+
+
+def _contacts_cell(r: dict) -> str:
+    """A scenario row's contacts, with those at fault in brackets where some were not."""
+    n, k = _f(r.get("contacts")), _f(r.get("contacts_at_fault"))
+    if not n:
+        return "–"
+    return f"{n:g}" if k is None or k != k or k == n else f"{n:g} ({k:g} at fault)"
 
 
 def _interval(r: dict) -> str:

@@ -47,7 +47,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from hybridnav.analysis import metrics
+from hybridnav.analysis import contacts, metrics
 from hybridnav.control.ekm import EKM
 from hybridnav.core.config import to_dict
 from hybridnav.core.errors import UserError
@@ -72,7 +72,8 @@ Sampler = Callable[[WorldConfig, np.random.Generator], tuple[WorldConfig, dict[s
 SUMMARY_KEYS = (
     "scenario", "world", "seed", "enabled", "model", "first_plan", "checkpoints",
     "checkpoints_reached", "checkpoint_distances_m", "checkpoint_ended_by", "replaced_checkpoints",
-    "stopped_at_goal", "stopped_pursuing_goal", "final_error_m", "contacts", "contacts_by_body", "contact_events",
+    "stopped_at_goal", "stopped_pursuing_goal", "final_error_m", "contacts", "contacts_at_fault",
+    "contacts_by_class", "contacts_by_body", "contact_events",
     "time_to_goal_s", "path_length_m", "path_efficiency", "min_clearance_m", "smoothness_units",
     "replans", "end_reason", "sim_time_s", "wall_time_s", "success", "failure", "failure_causes",
     "planner_warnings", "run_setup",
@@ -88,6 +89,9 @@ END_WINDOW_S = 10.0
 STUCK_PATH_M = 0.01
 #: [m] a robot that moved all through END_WINDOW_S within this of what it pursued circled it
 CIRCLING_RADIUS_M = 0.2
+#: [m/s] the stationary threshold for a summary written before contacts had classes (and
+#: so before ``run_setup`` named the robot's speed unit): the Khepera's one speed unit
+STATIONARY_M_S = 0.008
 
 
 # ---------------------------------------------------------------------- the registry
@@ -349,6 +353,9 @@ def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM | TargetReachin
             if inner is not None:  # the outcome in the log, for whoever opens it in Foxglove
                 for w in summary["planner_warnings"]:
                     inner.log_event(sim.t, "WARNING", "planner_warning", w)
+                for c in summary["contact_events"]:  # each contact's class and fault
+                    inner.log_event(sim.t, "WARNING" if c["at_fault"] else "INFO",
+                                    "contact_class", contacts.describe(c))
                 inner.log_event(sim.t, "INFO" if summary["success"] else "WARNING", "outcome",
                                 outcome_line(summary))
     return ScenarioRun(summary, traj, all_events)
@@ -367,9 +374,14 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
     ``stopped_at_goal``: the robot stopped while pursuing the goal and rests within
     ``checkpoint_reach_m`` of it (``stopped_pursuing_goal``: stopped, anywhere).
     ``success``: every checkpoint reached (within checkpoint_reach_m), stopped at the goal,
-    no contact with walls or obstacles. ``contacts_by_body`` counts contacts by what was
-    touched: ``walls`` (all walls together), and each box, cylinder, door and moving
-    obstacle by its name in the world file.
+    and no contact at fault. Every contact is counted and kept: ``contacts`` (all of them),
+    ``contacts_at_fault``, ``contacts_by_class`` (nuPlan's classes) and ``contact_events``
+    (each one's time, body, class, fault, who closed the gap and the speeds:
+    :mod:`hybridnav.analysis.contacts`). A contact with a wall, box or door is at fault; one
+    with a moving obstacle is not when the robot stood (below one speed unit over the 0.128 s
+    before) or the obstacle closed the gap faster. ``contacts_by_body`` counts contacts by
+    what was touched: ``walls`` (all walls together), and each box, cylinder, door and
+    moving obstacle by its name in the world file.
 
     Navigation metrics (defined in :mod:`hybridnav.analysis.metrics`): ``path_length_m`` (the
     driven path through the 0.128 s samples), ``path_efficiency`` (the start-to-goal
@@ -386,6 +398,10 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
     gx, gy = world.goal
     final_err = math.hypot(sim.x - gx, sim.y - gy)
     by_body = metrics.contacts_by_body(body for _, body in sim.contact_events)
+    classified = contacts.classify_events(
+        [{"t_s": round(t, 9), "body": b} for t, b in sim.contact_events], traj,
+        [m.name for m in world.moving_obstacles], float(sim.robot.speed_unit_m_s))
+    at_fault = sum(bool(c["at_fault"]) for c in classified)
     path_len = metrics.path_length(traj["x"], traj["y"]) if len(traj) else 0.0
     reached = [bool(c.reached) for c in executed]
     # stopped while pursuing the goal, and at rest within the reach criterion of it
@@ -415,7 +431,9 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
         "final_error_m": final_err,
         "contacts": int(sim.contacts),
         "contacts_by_body": by_body,
-        "contact_events": [{"t_s": round(t, 9), "body": b} for t, b in sim.contact_events],
+        "contacts_at_fault": int(at_fault),
+        "contacts_by_class": contacts.count_by_class(classified),
+        "contact_events": classified,
         "time_to_goal_s": metrics.time_to_goal(at_goal, sim.t),
         "path_length_m": path_len,
         "path_efficiency": efficiency,
@@ -425,11 +443,12 @@ def summarise(name, world, seed, ekm, first_plan, mission, arch, sim, traj, min_
         "end_reason": end_reason,
         "sim_time_s": round(sim.t, 9),
         "wall_time_s": round(wall_s, 3),
-        "success": bool(reached and all(reached) and stopped and sim.contacts == 0),
+        "success": bool(reached and all(reached) and stopped and at_fault == 0),
         "failure": None,
         "failure_causes": [],
         "planner_warnings": list(planner_warnings or []),
         "run_setup": {"world": to_dict(world), "robot_body_radius_m": float(sim.robot.body_radius_m),
+                      "speed_unit_m_s": float(sim.robot.speed_unit_m_s),
                       "target_reaching_period_s": float(arch.config.target_reaching_period_s)},
     }
     out.update(failure_analysis(out, list(events or []), traj))
@@ -457,27 +476,33 @@ def _track(traj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return traj["t_s"].to_numpy(float), traj["x"].to_numpy(float), traj["y"].to_numpy(float)
 
 
-def _position_at(track, t: float) -> tuple[float | None, float | None]:
-    """The robot's (x, y) [m] at time t [s], interpolated linearly in ``track``
-    (:func:`_track`); (None, None) without samples."""
-    ts, x, y = track
-    if not ts.size:
-        return None, None
-    return float(np.interp(t, ts, x)), float(np.interp(t, ts, y))
-
-
 def contact_positions(summary: dict, traj) -> list[dict]:
     """The run's contacts (``contact_events`` of its summary), each ``{"t_s", "body",
-    "x", "y"}``: the time [s], the body touched and where the robot was [m], interpolated
-    in the trajectory table (t_s, x, y) at that time; x, y None without a trajectory.
+    "x", "y", "class", "at_fault"}``: the time [s], the body touched, where the robot was [m],
+    interpolated in the trajectory table (t_s, x, y) at that time (x, y None without a
+    trajectory), and the contact's class and fault (:mod:`hybridnav.analysis.contacts`; a
+    summary written before contacts had classes: as :func:`classified_contacts` finds them).
     :func:`failure_analysis` and the scenario plot both place the contacts so."""
-    track = _track(traj)
     out = []
-    for c in summary.get("contact_events") or []:
+    for c in classified_contacts(summary, traj):
         tc = float(c.get("t_s", 0.0))
-        px, py = _position_at(track, tc)
-        out.append({"t_s": tc, "body": c.get("body"), "x": px, "y": py})
+        px, py = contacts.position_at(traj, tc)
+        out.append({"t_s": tc, "body": c.get("body"), "x": px, "y": py,
+                    "class": c.get("class"), "at_fault": bool(c.get("at_fault", True))})
     return out
+
+
+def classified_contacts(summary: dict, traj) -> list[dict]:
+    """The summary's ``contact_events`` with their class and fault: as written (a summary of
+    this version), or classified now from the trajectory and ``run_setup`` (an older run on
+    disk; its robot's speed unit taken as the Khepera's 8 mm/s)."""
+    events = list(summary.get("contact_events") or [])
+    if all("class" in c for c in events):
+        return events
+    world = (summary.get("run_setup") or {}).get("world") or {}
+    movers = [m.get("name") for m in world.get("moving_obstacles") or []]
+    unit = (summary.get("run_setup") or {}).get("speed_unit_m_s", STATIONARY_M_S)
+    return contacts.classify_events(events, traj, movers, unit)
 
 
 def failure_analysis(summary: dict, events: list[dict], traj) -> dict[str, Any]:
@@ -489,8 +514,9 @@ def failure_analysis(summary: dict, events: list[dict], traj) -> dict[str, Any]:
 
     Causes (``kind``; positions in m, times in simulated s):
 
-    - ``contact``: each contact, where the robot was (interpolated in the trajectory),
-      the body touched and the direction of travel (``forward``, ``backward``, ...);
+    - ``contact``: each contact at fault, where the robot was (interpolated in the
+      trajectory), the body touched, its class and the direction of travel (``forward``,
+      ``backward``, ...);
     - ``gave_up_checkpoint``: an intermediate checkpoint given up (its index in the
       executed order, its position, how close it came, ``why``: stopped, stalled or
       no_progress, where the robot was);
@@ -511,14 +537,15 @@ def failure_analysis(summary: dict, events: list[dict], traj) -> dict[str, Any]:
     track = _track(traj)
     t, x, y = track
     for c in contact_positions(summary, traj):
-        causes.append({"kind": "contact", **c, "travel": _travel(traj, c["t_s"])})
+        if c["at_fault"]:  # a contact not at fault is counted and kept, but fails no run
+            causes.append({"kind": "contact", **c, "travel": _travel(traj, c["t_s"])})
     cps = summary.get("checkpoints") or []
     dists = summary.get("checkpoint_distances_m") or []
     for e in events:
         if e.get("kind") == "checkpoint_given_up":
             i = int(e.get("index", -1))
             te = float(e.get("t_s", 0.0))
-            px, py = _position_at(track, te)
+            px, py = contacts.position_at(traj, te)
             by = summary.get("checkpoint_ended_by") or []
             causes.append({"kind": "gave_up_checkpoint", "t_s": te, "index": i,
                            "checkpoint": [e.get("x"), e.get("y")],
@@ -539,7 +566,7 @@ def failure_analysis(summary: dict, events: list[dict], traj) -> dict[str, Any]:
         w = t >= t_end - END_WINDOW_S
         moved = (float(np.hypot(np.diff(x[w]), np.diff(y[w])).sum()) if w.sum() > 1 else 0.0)
         if moved < STUCK_PATH_M:
-            px, py = _position_at(track, t_end)
+            px, py = contacts.position_at(traj, t_end)
             causes.append({"kind": "stuck", "t_s": t_end, "x": px, "y": py,
                            "pursuing": "goal" if pursuing_goal else f"checkpoint {ended}",
                            "moved_m": moved})

@@ -224,11 +224,9 @@ def mover_xy_at(m, t: float, traj=None) -> tuple[float, float]:
     cols = mover_columns(traj, m.name) if m.yield_m > 0 else None
     if cols is None:
         return mover_xy(m, t)
-    import numpy as np
+    from hybridnav.analysis.contacts import position_at
 
-    ts = traj["t_s"].to_numpy(float)
-    return (float(np.interp(t, ts, traj[cols[0]].to_numpy(float))),
-            float(np.interp(t, ts, traj[cols[1]].to_numpy(float))))
+    return position_at(traj, t, cols)
 
 
 def draw_world(ax, world, *, closed_doors: Iterable[str] = (), show_movers_path: bool = True) -> dict:

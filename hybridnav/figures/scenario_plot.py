@@ -160,6 +160,7 @@ def contact_points(traj, summary: dict) -> list[dict]:
 
 
 FAIL_RED = "#d62728"
+NO_FAULT = "#ff7f0e"  # a contact counted but not at fault (an obstacle closed on the robot)
 
 
 def _surface_point(world, body: str | None, t: float, xy: tuple[float, float], traj=None):
@@ -338,11 +339,20 @@ def draw_run(ax, world, run: dict, robot_radius_m: float, period_s: float, label
     marks = failure_marks(world, traj, summary, events)
     if marks["failure_causes"]:
         handles += draw_failure(ax, marks, traj, robot_radius_m)
-    elif contacts:  # (a success has none; a run of an older format may)
-        ax.plot([c["x"] for c in contacts], [c["y"] for c in contacts], linestyle="none", marker="x",
+    elif any(c["at_fault"] for c in contacts):  # (a success has none; an older run may)
+        hit = [c for c in contacts if c["at_fault"]]
+        ax.plot([c["x"] for c in hit], [c["y"] for c in hit], linestyle="none", marker="x",
                 markersize=5, markeredgewidth=1.0, color=FAIL_RED, zorder=9)
         handles.append(Line2D([], [], linestyle="none", marker="x", markersize=5, color=FAIL_RED,
-                              label=f"contact ({len(contacts)})"))
+                              label=f"contact ({len(hit)})"))
+    free = [c for c in contacts if not c["at_fault"] and c.get("x") is not None]
+    if free:  # counted and drawn, but failing no run (hybridnav.analysis.contacts)
+        ax.plot([c["x"] for c in free], [c["y"] for c in free], linestyle="none", marker="o",
+                markersize=6, markerfacecolor="none", markeredgecolor=NO_FAULT, markeredgewidth=1.0,
+                zorder=9)
+        kinds = ", ".join(sorted({str(c.get("class")).replace("_", " ") for c in free}))
+        handles.append(Line2D([], [], linestyle="none", marker="o", markersize=5, markerfacecolor="none",
+                              markeredgecolor=NO_FAULT, label=f"contact not at fault ({len(free)}: {kinds})"))
     for name, s in doors.items():
         d = next(dd for dd in world.doors if dd.name == name)
         mx_, my_ = 0.5 * (d.from_[0] + d.to[0]), 0.5 * (d.from_[1] + d.to[1])
