@@ -1,10 +1,10 @@
 # A study, not the reproduction: configs/paper.yaml as search phase N chose it (output weights
 # N(0, 5^2), a zero command replaced at once by the next checkpoint's). Phase N's rule kept only
 # trials that met the paper's orderings; under the rule written before the search
-# (benchmarks/tune_ekm_results.md, "The selection rule") it loses by 2.9 mm of validation E. It
+# (benchmarks/studies/ekm_search/tune_ekm_results.md, "The selection rule") it loses by 2.9 mm of validation E. It
 # is the condition under which the paper's orderings appear: small initial commands confine the
 # direct map to their hull (docs/findings.md). Its full run's tables are in
-# benchmarks/study_small_init/. Rerun (overwrites results/ but results/reference/):
+# benchmarks/studies/output_init/small_init/. Rerun (overwrites results/ but results/reference/):
 #   snakemake -j2 --configfile configs/study_small_init.yaml
 robot: robots/khepera.yaml
 train_world: worlds/free.yaml
@@ -26,8 +26,8 @@ architecture:
   checkpoint_reach_m: 0.005         # [m] §3.2
 
 # EKM hyper-parameters: not in the paper; the same for both methods. Chosen by the
-# recorded search in benchmarks/tune_ekm.py on the validation targets (seed below),
-# never on the test targets; result table in benchmarks/tune_ekm_results.csv.
+# recorded search in benchmarks/studies/ekm_search/tune_ekm.py on the validation targets (seed below),
+# never on the test targets; result table in benchmarks/studies/ekm_search/tune_ekm_results.csv.
 ekm:
   rows: 15                  # 15 x 15 neurons (§3.1)
   cols: 15
@@ -44,7 +44,7 @@ ekm:
   a_set_k: 8                # §10; phase H: better than "within 0.05 rad", which holds 1-2
   alpha_tolerance_rad: 0.05 # neurons where the map is sparse); tolerance used only by "tolerance"
   eta_start: 0.1            # learning rate, exponential decay to eta_end over schedule_steps;
-  eta_end: 0.01             # (search phases C-D, benchmarks/tune_ekm_results.md)
+  eta_end: 0.01             # (search phases C-D, benchmarks/studies/ekm_search/tune_ekm_results.md)
   sigma_start: 0.7          # Gaussian neighbourhood width [lattice units], same decay;
                             # wider starts collapse every d_i to small moves (DESIGN.md §9;
   sigma_end: 0.3            # phase J: sigma_start 2 leaves the direct map at d_max 4 mm)
@@ -70,7 +70,7 @@ training:
   attributable_within_units: 0.0  # not in the paper, which trains at every step: > 0 skips
                             # the moves whose wheels started further than this [speed
                             # units] from their command (coasting, reversing). Off; search
-                            # phase E in benchmarks/tune_ekm_results.md has it on.
+                            # phase E in benchmarks/studies/ekm_search/tune_ekm_results.md has it on.
   zero_step: next_checkpoint  # a command that rounds to zero ends the training checkpoint and
                             # the next one's command is sent in the same tick
   checkpoint_reach_m: 0.0   # [m] 0: a training checkpoint ends on a zero command or the step cap

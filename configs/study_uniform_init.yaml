@@ -3,7 +3,7 @@
 # executed and trained (zero_step: execute), search phase I. On the validation targets it gave
 # the indirect map its lowest E (4.7 mm) before phase Q, but the direct map nearly as good, so
 # the paper's orderings of E, P and T all fail (reported by hybridnav check, never a gate);
-# its full run's tables are in benchmarks/study_uniform_init/ (docs/findings.md, item 4).
+# its full run's tables are in benchmarks/studies/output_init/uniform_init/ (docs/findings.md, item 4).
 # Rerun (overwrites results/ but results/reference/):
 #   snakemake -j2 --configfile configs/study_uniform_init.yaml
 robot: robots/khepera.yaml
@@ -26,8 +26,8 @@ architecture:
   checkpoint_reach_m: 0.005         # [m] §3.2
 
 # EKM hyper-parameters: not in the paper; the same for both methods. Chosen by the
-# recorded search in benchmarks/tune_ekm.py on the validation targets (seed below),
-# never on the test targets; result table in benchmarks/tune_ekm_results.csv.
+# recorded search in benchmarks/studies/ekm_search/tune_ekm.py on the validation targets (seed below),
+# never on the test targets; result table in benchmarks/studies/ekm_search/tune_ekm_results.csv.
 ekm:
   rows: 15                  # 15 x 15 neurons (§3.1)
   cols: 15
@@ -43,7 +43,7 @@ ekm:
   a_set_k: 8                # §10; phase H: better than "within 0.05 rad", which holds 1-2
   alpha_tolerance_rad: 0.05 # neurons where the map is sparse); tolerance used only by "tolerance"
   eta_start: 0.1            # learning rate, exponential decay to eta_end over schedule_steps;
-  eta_end: 0.01             # (search phases C-D, benchmarks/tune_ekm_results.md)
+  eta_end: 0.01             # (search phases C-D, benchmarks/studies/ekm_search/tune_ekm_results.md)
   sigma_start: 0.7          # Gaussian neighbourhood width [lattice units], same decay;
                             # wider starts collapse every d_i to small moves (DESIGN.md §9;
   sigma_end: 0.3            # phase J: sigma_start 2 leaves the direct map at d_max 4 mm)
@@ -71,7 +71,7 @@ training:
   attributable_within_units: 0.0  # not in the paper, which trains at every step: > 0 skips
                             # the moves whose wheels started further than this [speed
                             # units] from their command (coasting, reversing). Off; search
-                            # phase E in benchmarks/tune_ekm_results.md has it on.
+                            # phase E in benchmarks/studies/ekm_search/tune_ekm_results.md has it on.
   zero_step: execute        # a step whose command rounds to zero is carried out and trained,
                             # as the paper trains "at each time step after the robot had made a
                             # move" ("next_checkpoint": the next checkpoint's command replaces it

@@ -16,12 +16,16 @@ ROOT = Path(__file__).resolve().parents[1]
 WORKFLOW_TREE = ("workflow", "configs", "docs")
 
 
-def benchmark_module(name: str):
-    """benchmarks/<name>.py imported as a module (benchmarks/ is on the path only meanwhile)."""
-    folder = str(ROOT / "benchmarks")
+def benchmark_module(path: str):
+    """benchmarks/<path>.py imported as a module, e.g. ``"studies/ekm_search/select_config"``
+    (its folder is on the path only meanwhile, as when it runs as a script)."""
+    script = ROOT / "benchmarks" / f"{path}.py"
+    if not script.is_file():
+        raise FileNotFoundError(script)
+    folder = str(script.parent)
     sys.path.insert(0, folder)
     try:
-        return importlib.import_module(name)
+        return importlib.import_module(script.stem)
     finally:
         sys.path.remove(folder)
 

@@ -1,6 +1,6 @@
-"""benchmarks/avoidance_memory.py: the memory it measures holds a strong c_o for the
-given ticks once the readings fall silent, starts every run empty, and is the robot's
-own module at hold 0."""
+"""benchmarks/studies/avoidance_memory/avoidance_memory.py: the memory it measures holds a
+strong c_o for the given ticks once the readings fall silent, starts every run empty, and
+is the robot's own module at hold 0."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_memory_holds_then_lets_go():
-    am = benchmark_module("avoidance_memory")
+    am = benchmark_module("studies/avoidance_memory/avoidance_memory")
     robot = load_experiment(ROOT / "configs" / "paper.yaml").load_robot()
     plain = Avoidance.from_robot(robot)
     assert type(am.memory_avoidance(robot, 0, 10.0)) is Avoidance

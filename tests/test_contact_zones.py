@@ -1,5 +1,5 @@
-"""benchmarks/scenario_sensitivity.py --count: where on the robot a contact happened (the
-bearing zones of the touched point: front, side, the blind rear quarter, rear)."""
+"""benchmarks/studies/scenario_sensitivity/scenario_sensitivity.py --count: where on the
+robot a contact happened (the bearing zones of the touched point: front, side, the blind rear quarter, rear)."""
 
 from __future__ import annotations
 
@@ -18,8 +18,8 @@ WORLD = {
 
 @pytest.fixture(scope="module")
 def study():
-    """benchmarks/scenario_sensitivity.py as a module."""
-    return benchmark_module("scenario_sensitivity")
+    """benchmarks/studies/scenario_sensitivity/scenario_sensitivity.py as a module."""
+    return benchmark_module("studies/scenario_sensitivity/scenario_sensitivity")
 
 
 @pytest.fixture(scope="module")

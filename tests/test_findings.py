@@ -60,7 +60,8 @@ SAMPLE = (
     "62.7<!--ref metrics.json methods.direct.T_10mm--> steps/m, ratio "
     "4.4<!--ref metrics.json methods.direct.T_10mm / methods.indirect.T_10mm-->; at beta 0.8 "
     "7.0<!--ref sweeps/beta_summary.csv [value=0.8, method=indirect, metric=E_m] mean *1000--> mm; "
-    "a study's 5.1<!--src benchmarks/study_uniform_init/metrics.json methods.indirect.E_final_m *1000--> mm"
+    "a study's 5.1<!--src benchmarks/studies/output_init/uniform_init/metrics.json "
+    "methods.indirect.E_final_m *1000--> mm"
     "<!-- a note to the writer -->\n")
 
 

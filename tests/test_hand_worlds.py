@@ -8,8 +8,8 @@ The bars, for the proportional controller (the baseline ``proportional``) with t
 Braitenberg avoidance: at least 95 % of 20 seeded variants (the noise seeds of
 ``run_variants(..., seed=0)``, as ``hybridnav scenario custom --world FILE --variants 20``
 runs them) succeed, and at least 95 % have no contact. Z (Eq. 9) was chosen on the seed-777
-variants (benchmarks/choose_z.py), never on these. Each world is about 7 s of CPU
-(20 runs); marked slow with the other end-to-end tests, which .ci/run's pytest runs.
+variants (benchmarks/studies/avoidance_weights/choose_z.py), never on these. Each world is
+about 7 s of CPU (20 runs); marked slow with the other end-to-end tests, which .ci/run's pytest runs.
 """
 
 from __future__ import annotations

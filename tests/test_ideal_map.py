@@ -1,6 +1,6 @@
 """The ideal map (hybridnav/control/ideal.py): M_i fitted to the exact one-period
 kinematics reproduce them at w_i, the d_i = 0 row can be zeroed alone, and the map is an
-ordinary snapshot that ``hybridnav evaluate`` tests (benchmarks/ideal_map.py)."""
+ordinary snapshot that ``hybridnav evaluate`` tests (benchmarks/studies/ideal_map/ideal_map.py)."""
 
 from __future__ import annotations
 

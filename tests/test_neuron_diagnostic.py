@@ -1,5 +1,5 @@
-"""benchmarks/neuron_diagnostic.py --own-fit-out: the map refitted to each neuron's own
-late samples (the probe of search phase T)."""
+"""benchmarks/studies/ideal_map/neuron_diagnostic.py --own-fit-out: the map refitted to
+each neuron's own late samples (the probe of search phase T)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from hybridnav.control.ekm import EKM, EKMConfig
 
 
 def test_own_fit_replaces_only_the_neurons_with_enough_late_samples(tmp_path):
-    nd = benchmark_module("neuron_diagnostic")
+    nd = benchmark_module("studies/ideal_map/neuron_diagnostic")
     ekm = EKM(EKMConfig(rows=3, cols=3, alpha_scale_rad=1.0), "indirect", 20.0, np.random.default_rng(0))
     ekm.step = 100
     before = ekm.M.copy()
@@ -51,7 +51,7 @@ def test_the_diagnostic_reruns_the_training_and_reports(tmp_path, capsys):
     subprocess.run([sys.executable, "-m", "hybridnav", "train", "--config", str(cfg), "--method", "indirect",
                     "--seed", "0", "--out", str(out), "--no-mcap"], check=True, capture_output=True)
     snap = out / "snap_003000.npz"
-    nd = benchmark_module("neuron_diagnostic")
+    nd = benchmark_module("studies/ideal_map/neuron_diagnostic")
     args = ["--snapshot", str(snap), "--config", str(cfg), "--neurons", str(tmp_path / "n.csv"),
             "--json", str(tmp_path / "r.json"), "--own-fit-out", str(tmp_path / "own.npz"), "--few", "3"]
     assert nd.main(args) == 0

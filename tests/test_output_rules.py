@@ -1,5 +1,5 @@
-"""benchmarks/output_rules.py (search phase T): the rules minimise Eq. 7 as they say, and
-leave Eq. 6 as the EKM has it."""
+"""benchmarks/studies/output_rules/output_rules.py (search phase T): the rules minimise
+Eq. 7 as they say, and leave Eq. 6 as the EKM has it."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from hybridnav.control.ekm import EKM, EKMConfig
 
 @pytest.fixture(scope="module")
 def rules():
-    return benchmark_module("output_rules")
+    return benchmark_module("studies/output_rules/output_rules")
 
 
 def _map(seed: int = 0, **cfg) -> EKM:

@@ -1,6 +1,7 @@
-"""benchmarks/select_config.py: the selection rule of benchmarks/tune_ekm_results.md groups
-recorded rows into settings before it weighs them; a row that changes a hyper-parameter
-must never be merged into another setting (it would replace that setting's seeds)."""
+"""benchmarks/studies/ekm_search/select_config.py: the selection rule of
+tune_ekm_results.md (beside it) groups recorded rows into settings before it weighs them; a
+row that changes a hyper-parameter must never be merged into another setting (it would
+replace that setting's seeds)."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from conftest import benchmark_module
 
 @pytest.fixture(scope="module")
 def sc():
-    return benchmark_module("select_config")
+    return benchmark_module("studies/ekm_search/select_config")
 
 
 def _rows(path: Path, settings: dict[str, tuple[str, dict, float]]) -> None:

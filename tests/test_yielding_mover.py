@@ -88,7 +88,7 @@ def test_the_study_world_changes_only_the_movers_yield():
     from hybridnav.experiments.config import load_experiment
     from hybridnav.experiments.scenarios import scenario_world
 
-    yc = benchmark_module("yielding_circler")
+    yc = benchmark_module("studies/yielding_circler/yielding_circler")
     cfg = load_experiment(CONFIGS / "paper.yaml")
     base, w = scenario_world(cfg, "moving_obstacle"), yc.yielding_world(cfg, 0.02)
     assert [m.yield_m for m in w.moving_obstacles] == [0.02] * len(base.moving_obstacles) != []

@@ -22,7 +22,7 @@ motor_response: first_order  # speed mode: each wheel follows its command as a f
 motor_time_constant_s: 0.03  # [s] ASSUMPTION (no step response of the Khepera's speed loop is
                            # published): "tens of ms", three of the loop's 10 ms periods. 95 % of a
                            # step in 0.09 s, 9 % of a target-reaching step. Studied: 0, 0.1, 0.3 s and
-                           # the position-mode ramp (benchmarks/sensitivity_motor.sh).
+                           # the position-mode ramp (benchmarks/studies/motor_sensitivity/sensitivity_motor.sh).
 motion_noise: 0.1          # [-] each wheel speed × U[1-n, 1+n] (Webots slip noise 0.1; Khepera simulator ±10 %)
 motion_noise_per: physics_step  # drawn anew every physics step, as both simulators do per simulation step ("command": held per motor command)
 ir:
@@ -63,20 +63,20 @@ ir:
 #   the side sensors (90, -90 deg) included: an added weight pushes the same way whatever
 #   the wheels do, so a large one turns the robot away from a side obstacle in one
 #   direction of travel and toward it in the other (tried on validation variants: +20 to
-#   +120, to one or both motors, all worse; benchmarks/scen2_validation_results.csv,
+#   +120, to one or both motors, all worse; benchmarks/studies/scen2_validation/scen2_validation_results.csv,
 #   docs/formats.md "Decisions").
 # Controller parameters, not robot specifications. The sizes were chosen on VALIDATION
 # variants (variant seed 777, never the DAG's seed 0) of the three scenarios with the
 # accurate controllers of issue 21 (proportional, oracle) and of the hand-written worlds of
 # tests/worlds/ with the proportional one, with the clearance-aware planner:
-# benchmarks/choose_z.py -> benchmarks/choose_z_rear_results.csv (phase 3), rule: the
+# benchmarks/studies/avoidance_weights/choose_z.py -> benchmarks/studies/avoidance_weights/choose_z_rear_results.csv (phase 3), rule: the
 # highest lowest success over controllers x runs. Front x1 (the shipped -160, -120, 4x the
 # first hand-set -40, -30) with the rear +280: lowest 0.75 (the oracle's static obstacle),
 # mean 0.91; x1 with the rear +160 (the 10-degree sensor's alone): 0.35; x1.5: 0.55-0.60;
 # x2 (phase 2) holds the robot off the 85 mm doorways of tests/worlds/zigzag.yaml (0.05);
 # the rear +4 of the paper read literally: 0.00-0.30 (phases 1-2). The first search (front
 # scale for EKM maps of seeds 13-14 with the planner of the time) is
-# benchmarks/choose_z_results.csv.
+# benchmarks/studies/avoidance_weights/choose_z_results.csv.
 avoidance_Z:
   #  90   45    10   -10   -45  -90  rear-R rear-L   (sensor directions, deg)
   - [4,   4,    4, -160, -120,  4,  280,    4]    # left motor

@@ -1,6 +1,6 @@
 # NOT the reproduction robot: configs/robots/khepera.yaml with an ideal motor (no lag, no
-# wheel noise), for the studies (benchmarks/sensitivity_motor.sh,
-# benchmarks/scenario_sensitivity.py): what the EKM does with a motor that does exactly
+# wheel noise), for the studies (benchmarks/studies/motor_sensitivity/sensitivity_motor.sh,
+# benchmarks/studies/scenario_sensitivity/scenario_sensitivity.py): what the EKM does with a motor that does exactly
 # what it is told. Every other key is khepera.yaml's (tests hold it so).
 name: khepera_ideal_motor
 # Dynamics: "planar" (default; a velocity-driven planar base, PyBullet resolves contacts

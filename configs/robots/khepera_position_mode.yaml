@@ -1,4 +1,4 @@
-# Khepera I in POSITION MODE: a study robot (DESIGN.md §10, benchmarks/sensitivity_motor.sh).
+# Khepera I in POSITION MODE: a study robot (DESIGN.md §10, benchmarks/studies/motor_sensitivity/sensitivity_motor.sh).
 # Khepera I, simulated. Every key: unit and source. See DESIGN.md §3 and README "Robot format".
 name: khepera_position_mode
 # Dynamics: "planar" (default; a velocity-driven planar base, PyBullet resolves contacts

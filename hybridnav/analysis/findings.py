@@ -27,9 +27,9 @@ The comment is ``<!--ref FILE EXPR [*SCALE] [floor|ceil]-->``, on one line:
   states ("the intervals lie within 6–16 mm": the lowest ``floor``, the highest ``ceil``).
 
 ``<!--src FILE ...-->`` is the same for a number from a committed study, ``FILE`` relative
-to the repository (``benchmarks/study_uniform_init/metrics.json``): it is checked by the
-same test but left as written when the report is rendered (a study does not change with
-the reference run).
+to the repository (``benchmarks/studies/output_init/uniform_init/metrics.json``): it is
+checked by the same test but left as written when the report is rendered (a study does not
+change with the reference run).
 
 **The number's format** is the one the text gives it: as many decimals (22.5: one, 0.83:
 two, 5: none), a thousands separator if it has one (5,590), and its minus sign (``−``,
@@ -48,7 +48,8 @@ comment. ``tests/test_findings.py`` holds the file as written to the committed r
 
 Numbers from searches and log analyses that no file of the repository holds in a
 selectable form are not marked; their sentence or table names its source
-(``benchmarks/tune_ekm_results.csv``, a ``benchmarks/failure_modes.py`` run, ...).
+(``benchmarks/studies/ekm_search/tune_ekm_results.csv``, a
+``benchmarks/studies/failure_modes/failure_modes.py`` run, ...).
 """
 
 from __future__ import annotations

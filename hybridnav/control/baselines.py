@@ -234,10 +234,10 @@ class DynamicWindow:
     back into a distance (the inverse of the sensor's response) and placed along the
     sensor's axis and at the two edges of its cone (``aperture_deg``), since the reflecting
     surface can be anywhere in it. The weights are controller parameters, not from the
-    paper: ``benchmarks/tune_dwa.py`` tried five settings on held-out variants (noise seed
-    1000, 5 per scenario; the DAG's are seed 0) and the validation targets, and the default
-    (0.8, 0.1, 1.0) tied (0.3, 0.3, 1.0) on successes (9 of 15) with fewer contacts
-    (benchmarks/tune_dwa_results.csv). Its weakness is the static obstacle (0 of 5): with
+    paper: ``benchmarks/studies/dwa_tuning/tune_dwa.py`` tried five settings on held-out
+    variants (noise seed 1000, 5 per scenario; the DAG's are seed 0) and the validation
+    targets, and the default (0.8, 0.1, 1.0) tied (0.3, 0.3, 1.0) on successes (9 of 15) with
+    fewer contacts (benchmarks/studies/dwa_tuning/tune_dwa_results.csv). Its weakness is the static obstacle (0 of 5): with
     the heading weighted, it stops in front of the box, the local minimum of a DWA.
     """
 

@@ -17,7 +17,7 @@ The linear model sees the input scaled by ``(alpha_scale_rad, d_scale_m)``:
 descent (Eq. 8) moves each column of ``M`` in proportion to its scaled input, so the scale
 sets how fast each column learns: ``configs/paper.yaml`` takes (1 rad, 0.16 m), with which
 the bearing column (the turn) is learnt; with the class default π it hardly moves
-(benchmarks/ideal_map_results.md, search phase Q). Commands are in Khepera speed
+(benchmarks/studies/ideal_map/ideal_map_results.md, search phase Q). Commands are in Khepera speed
 units (float; the motor boundary rounds them).
 
 Snapshots are ``.npz`` files written with fixed zip timestamps, so the same run gives the

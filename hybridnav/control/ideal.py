@@ -5,8 +5,8 @@ replaces every output M_i with the least-squares fit of Eq. 1, ``c_p = M_i u`` (
 offset), to the *exact* inverse kinematics of one target-reaching period around w_i. No
 training is involved. Run under the paper's unchanged control law (Eqs. 2-5) it shows
 what the EKM's structure can do when every M_i is as good as a linear map can be: the
-control law's ceiling. ``benchmarks/ideal_map.py`` evaluates it, and
-``benchmarks/neuron_diagnostic.py`` compares learned M_i with it.
+control law's ceiling. ``benchmarks/studies/ideal_map/ideal_map.py`` evaluates it, and
+``benchmarks/studies/ideal_map/neuron_diagnostic.py`` compares learned M_i with it.
 
 The samples (:func:`exact_samples`)
     Every wheel command (left, right) on a grid of step ``command_step`` [speed units]
@@ -42,7 +42,7 @@ The fit (:func:`fit_M`)
     command pivots by 2 (alpha - pi), affine in alpha, which a linear M_i can match only
     near one alpha_i) and beside it, where the shorter arc switches from forward to
     backward at |alpha| = pi/2. Wider windows (0.05, 0.1) are a flag of
-    benchmarks/ideal_map.py; the results compare them.
+    benchmarks/studies/ideal_map/ideal_map.py; the results compare them.
     Angles are not wrapped, as Eq. 4 compares them (a neuron at -pi is fitted from the
     samples near -pi). r_i is the distance from w_i to its nearest sample: subtracting it
     only normalises the weights (no underflow), so a neuron *no move reaches* (w_i

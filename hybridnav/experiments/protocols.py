@@ -101,10 +101,10 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
 
     ``initial``: train this map (of ``method``, with the config's ``ekm`` settings)
     instead of a fresh one from the seed, e.g. a map with hand-set weights
-    (benchmarks/prior_init.py). It is trained in place, and its own ``step`` (hence the
-    learning-rate schedule and the snapshot headers) carries on from where it is; the
-    snapshot file names count this trial's steps from 0. The seed still draws the
-    targets and the noise."""
+    (benchmarks/studies/prior_init/prior_init.py). It is trained in place, and its own
+    ``step`` (hence the learning-rate schedule and the snapshot headers) carries on from
+    where it is; the snapshot file names count this trial's steps from 0. The seed still
+    draws the targets and the noise."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     robot, world = cfg.load_robot(), cfg.load_train_world()
