@@ -26,9 +26,9 @@ count seed 0) for each of ``--world-baselines`` (default proportional, the contr
 their bars are for), and appends one row per candidate, controller and run to ``--out``
 (``choose_z_rear_results.csv`` beside this script; the first search, which scaled the
 front weights for EKM maps with the planner of the time, is ``choose_z_results.csv``).
-The rule (issue 21): the candidate with the highest *lowest* success rate over the baselines and scenarios and worlds (the bars hold
-per scenario), ties by the mean over them, then the smaller weights. EKM maps are
-reported beside and do not vote.
+The rule (issue 21): the candidate with the highest *lowest* success rate over the
+baselines and scenarios and worlds (the bars hold per scenario), ties by the mean over
+them, then the smaller weights. EKM maps are reported beside and do not vote.
 
     python benchmarks/studies/avoidance_weights/choose_z.py --z-scales 1 2 \
         --rear small axial side --variants 20
