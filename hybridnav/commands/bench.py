@@ -4,8 +4,8 @@ The measuring code lives beside what it measures: :mod:`hybridnav.sim.bench` (th
 loop against a bare PyBullet loop; in ``sim/``, the only package that imports PyBullet),
 :mod:`hybridnav.experiments.bench_train` and :mod:`hybridnav.experiments.bench_ekm`, so
 the command works from any installation. The studies and before/after comparisons that
-rerun old revisions stay scripts in ``benchmarks/``, which import the package. Benchmarks
-print figures; no test asserts a timing.
+rerun old revisions stay scripts in ``benchmarks/studies/`` and ``benchmarks/perf/``, which
+import the package. Benchmarks print figures; no test asserts a timing.
 """
 
 from __future__ import annotations
