@@ -157,47 +157,9 @@ def contact_zone(world: dict, cause: dict, theta: float, traj=None) -> str:
     return "front" if b < 60 else "side" if b <= 120 else "rear_quarter" if b < 150 else "rear"
 
 
-SAMPLE_S = 0.128  # [s] the window before a contact over which contact_closer compares speeds
-
-
-def contact_closer(traj, t_s: float, body: str | None, movers: set[str]) -> str:
-    """Who closed the gap at a contact at ``t_s`` with ``body``: over the :data:`SAMPLE_S`
-    before the contact (positions interpolated in the trajectory at ``t_s - SAMPLE_S`` and
-    ``t_s``), ``"robot"`` if the robot's speed toward the touched body was at least the
-    moving obstacle's speed toward the robot, ``"obstacle"`` if the obstacle closed faster
-    (it drove into a robot that stood, moved away or crept). Every contact with a named
-    wall, box or door is the robot's (only the robot moves). ``traj``: the run's trajectory
-    (``t_s``, ``x``, ``y``, ``<mover>_x``, ``<mover>_y``); ``"?"`` for an unnamed body or
-    without the samples to tell."""
-    import math
-
-    import numpy as np
-
-    if body is None:
-        return "?"
-    if body not in movers:
-        return "robot"
-    cols = (f"{body}_x", f"{body}_y")
-    if traj is None or not set(cols) <= set(traj.columns):
-        return "?"
-    t = traj["t_s"].to_numpy(dtype=float)
-    t0 = t_s - SAMPLE_S
-    if len(t) < 2 or t0 < t[0] or t_s > t[-1]:
-        return "?"
-
-    def at(col: str) -> tuple[float, float]:
-        v = traj[col].to_numpy(dtype=float)
-        return float(np.interp(t0, t, v)), float(np.interp(t_s, t, v))
-
-    (x0, x1), (y0, y1) = at("x"), at("y")
-    (mx0, mx1), (my0, my1) = at(cols[0]), at(cols[1])
-    gx, gy = mx0 - x0, my0 - y0  # robot -> obstacle at the window's start
-    g = math.hypot(gx, gy)
-    if g == 0.0:
-        return "?"
-    robot = ((x1 - x0) * gx + (y1 - y0) * gy) / (g * SAMPLE_S)
-    obstacle = -((mx1 - mx0) * gx + (my1 - my0) * gy) / (g * SAMPLE_S)
-    return "robot" if robot >= obstacle else "obstacle"
+# Who closed the gap at a contact: the DAG's own measure now (issue 28's at-fault rule),
+# hybridnav.analysis.contacts.closer, over the 0.128 s before the contact.
+from hybridnav.analysis.contacts import closer as contact_closer  # noqa: E402
 
 
 def count(dirs: list[str]) -> list[dict]:
