@@ -66,14 +66,14 @@ def test_matches_eq9_with_deadband(avoid, robot):
 
 def test_plain_scaling_without_threshold():
     Z = [[1, 2], [3, 4]]
-    a = Avoidance(Z, max_reading=10.0)
+    a = Avoidance(Z, max_reading=10.0, threshold=0.0)
     assert a([5, 10]) == pytest.approx([0.5 + 2.0, 1.5 + 4.0])
 
 
 def test_bad_inputs():
     with pytest.raises(ValueError):
-        Avoidance([[1, 2, 3]], 10.0)
-    a = Avoidance([[1, 2], [3, 4]], 10.0)
+        Avoidance([[1, 2, 3]], 10.0, 0.0)
+    a = Avoidance([[1, 2], [3, 4]], 10.0, 0.0)
     with pytest.raises(ValueError):
         a([1, 2, 3])
 

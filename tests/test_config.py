@@ -263,3 +263,73 @@ def test_robot_overrides_replace_robot_keys_and_are_validated(tmp_path):
     assert "\n" not in msg
     with pytest.raises(ConfigError, match="motor_time_constant_s.*out of range"):
         load_experiment(paper, {"robot_overrides": {"motor_time_constant_s": -1}})
+
+
+def test_class_defaults_are_the_shipped_values(tmp_path):
+    """The rule of README "Configs and formats": every default of a config class is the
+    value the shipped experiment runs with (configs/paper.yaml and the robot, worlds and
+    sweeps file it names), so code that builds one without the config gets the paper run's.
+    A value that is each robot's or world's own has no default, or (a world's arena keys)
+    is set by every shipped world file."""
+    import dataclasses
+    import inspect
+
+    import yaml
+
+    from hybridnav.architecture import ArchitectureConfig, run_parameters
+    from hybridnav.control.avoidance import Avoidance
+    from hybridnav.control.baselines import Proportional
+    from hybridnav.control.ekm import EKMConfig
+    from hybridnav.core.config import to_dict
+    from hybridnav.core.robot import RobotConfig
+    from hybridnav.core.world import Door, MovingObstacle, Wall, WorldConfig
+    from hybridnav.experiments.baselines import make_baseline
+    from hybridnav.experiments.config import (
+        ExperimentConfig,
+        TestConfig,
+        TrainingConfig,
+        load_experiment,
+    )
+    from hybridnav.experiments.sweeps import load_sweeps
+
+    cfg = load_experiment(CONFIGS / "paper.yaml")
+    default = ExperimentConfig()
+    assert default.as_dict() == cfg.as_dict()  # every key, the nested sections' included
+    for cls, shipped in ((ArchitectureConfig, cfg.architecture), (EKMConfig, cfg.ekm),
+                         (TrainingConfig, cfg.training), (TestConfig, cfg.test)):
+        assert to_dict(cls()) == to_dict(shipped), cls.__name__
+    assert (default.validation, default.holdout) == (cfg.validation, cfg.holdout)
+    assert RobotConfig() == cfg.load_robot()  # ir and wheels with it
+
+    # the sweeps file: what load_sweeps fills in is the shipped file's
+    sweeps = load_sweeps(cfg.path(cfg.sweeps))
+    bare = tmp_path / "sweeps.yaml"
+    bare.write_text(yaml.safe_dump({"seeds": list(sweeps.seeds),
+                                    "sweeps": {"b": {"keys": ["architecture.beta"], "values": [0.5]}}}))
+    filled = load_sweeps(bare)
+    assert (filled.methods, filled.overrides) == (sweeps.methods, sweeps.overrides)
+
+    # a baseline's parameter that the run also holds defaults to the run's value
+    run = run_parameters(cfg.architecture, cfg.load_robot())
+    own = {n: p.default for n, p in inspect.signature(Proportional).parameters.items()
+           if n in run and p.default is not inspect.Parameter.empty}
+    assert own == {k: v for k, v in run.items() if k != "beta"}
+    assert inspect.signature(Proportional).parameters["beta"].default is inspect.Parameter.empty
+    assert vars(make_baseline(cfg, "proportional")[0]) == vars(Proportional(beta=run["beta"]))
+    assert all(p.default is inspect.Parameter.empty  # the robot file's, per robot
+               for p in list(inspect.signature(Avoidance).parameters.values()))
+
+    # worlds: the format's element defaults are the scenario world's elements; the arena's
+    # own keys (start, time limit) every shipped world sets for itself
+    world = cfg.load_scenario_world()
+    field = {f.name: f for cls in (WorldConfig, Wall, Door, MovingObstacle)
+             for f in dataclasses.fields(cls) if f.default is not dataclasses.MISSING}
+    assert world.wall_height_m == field["wall_height_m"].default
+    assert {e.thickness_m for e in world.walls + world.doors} == {field["thickness_m"].default}
+    assert {d.open for d in world.doors} == {Door.__dataclass_fields__["open"].default}
+    assert [(m.speed_m_s, m.body_radius_m) for m in world.moving_obstacles] == [
+        (field["speed_m_s"].default, cfg.load_robot().body_radius_m)]
+    assert field["body_radius_m"].default == RobotConfig().body_radius_m
+    for rel in (cfg.train_world, cfg.scenario_world):
+        raw = yaml.safe_load(cfg.path(rel).read_text())
+        assert {"start", "time_limit_s"} <= raw.keys(), rel

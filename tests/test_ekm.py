@@ -19,7 +19,7 @@ def tiny(method="indirect", **kw) -> EKM:
 
 
 def test_direction_has_priority_over_distance():
-    ekm = tiny(gamma_alpha=1.0, gamma_d=1.0, alpha_tolerance_rad=0.01)
+    ekm = tiny(a_set="tolerance", gamma_alpha=1.0, gamma_d=1.0, alpha_tolerance_rad=0.01)
     # neuron 0 matches the distance exactly but is 0.3 rad off; neuron 1 is 0.1 rad off
     # but 0.5 m away in distance. Plain Eq. 3 distance prefers neuron 0 ...
     ekm.w = np.array([[0.3, 0.1], [0.1, 0.6], [3.0, 0.1]])
@@ -31,7 +31,7 @@ def test_direction_has_priority_over_distance():
 
 
 def test_within_the_tolerance_distance_decides():
-    ekm = tiny(gamma_alpha=1.0, gamma_d=1.0, alpha_tolerance_rad=0.25)
+    ekm = tiny(a_set="tolerance", gamma_alpha=1.0, gamma_d=1.0, alpha_tolerance_rad=0.25)
     ekm.w = np.array([[0.3, 0.1], [0.1, 0.6], [3.0, 0.1]])
     # both 0.1 and 0.3 rad are within 0.25 rad of the best (0.1): Eq. 3 picks neuron 0
     assert ekm.winner(0.0, 0.1) == 0

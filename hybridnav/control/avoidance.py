@@ -55,9 +55,12 @@ def quiet_clearance_m(robot: RobotConfig) -> float:
 
 
 class Avoidance:
-    """``Avoidance(Z, max_reading, threshold)(readings) -> c_o``, an array of shape (2,)."""
+    """``Avoidance(Z, max_reading, threshold)(readings) -> c_o``, an array of shape (2,).
 
-    def __init__(self, Z, max_reading: float, threshold: float = 0.0) -> None:
+    No defaults: the three are the robot file's (``avoidance_Z``, ``ir.max_reading``,
+    ``ir.background_max``, :meth:`from_robot`), and differ per robot."""
+
+    def __init__(self, Z, max_reading: float, threshold: float) -> None:
         Z = np.array(Z, dtype=float)
         if Z.ndim != 2 or Z.shape[0] != 2 or Z.shape[1] < 1:
             raise ValueError(f"Z must be 2 x N (left, right motor rows), got shape {Z.shape}")

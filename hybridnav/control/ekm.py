@@ -16,7 +16,7 @@ The linear model sees the input scaled by ``(alpha_scale_rad, d_scale_m)``:
 (the paper's Eq. 1 holds with ``M diag(1/alpha_scale_rad, 1/d_scale_m)``), but gradient
 descent (Eq. 8) moves each column of ``M`` in proportion to its scaled input, so the scale
 sets how fast each column learns: ``configs/paper.yaml`` takes (1 rad, 0.16 m), with which
-the bearing column (the turn) is learnt; with the class default π it hardly moves
+the bearing column (the turn) is learnt; with π it hardly moves
 (benchmarks/ideal_map_results.md, search phase Q). Commands are in Khepera speed
 units (float; the motor boundary rounds them).
 
@@ -58,26 +58,29 @@ def _kernels():
 
 @dataclass(frozen=True)
 class EKMConfig:
-    """EKM hyper-parameters (configs/paper.yaml: ``ekm``). Same values for both methods."""
+    """EKM hyper-parameters (configs/paper.yaml: ``ekm``). Same values for both methods.
+
+    Every default is the shipped value (``configs/paper.yaml``'s ``ekm``), so a map built
+    without the config is the paper run's map (tests/test_config.py holds them equal)."""
 
     rows: int = field(default=15, metadata=rng(min=1, max=200))  # lattice rows (d axis)
     cols: int = field(default=15, metadata=rng(min=1, max=200))  # lattice columns (alpha axis)
-    d_init_max_m: float = field(default=0.16, metadata=rng(gt=0))  # initial d grid [0, this] [m]
-    alpha_scale_rad: float = field(default=math.pi, metadata=rng(gt=0))  # input scaling of M [rad]
+    d_init_max_m: float = field(default=0.1, metadata=rng(gt=0))  # initial d grid [0, this] [m]
+    alpha_scale_rad: float = field(default=1.0, metadata=rng(gt=0))  # input scaling of M [rad]
     d_scale_m: float = field(default=0.16, metadata=rng(gt=0))  # input scaling of M [m]
     gamma_alpha: float = field(default=1.0, metadata=rng(min=0))  # Eq. 3 [1/rad²]
-    gamma_d: float = field(default=400.0, metadata=rng(min=0))  # Eq. 3 [1/m²]
+    gamma_d: float = field(default=100.0, metadata=rng(min=0))  # Eq. 3 [1/m²]
     # Eq. 4 defines A(alpha) only by "every member's |alpha - alpha_i| is no larger than any
     # non-member's". Two faithful readings (DESIGN.md §10): "count", the a_set_k neurons
     # nearest in angle (its width adapts to the map's density), or "tolerance", those
     # within alpha_tolerance_rad of the best angular match.
-    a_set: Literal["count", "tolerance"] = "tolerance"
+    a_set: Literal["count", "tolerance"] = "count"
     a_set_k: int = field(default=8, metadata=rng(min=1))  # "count": |A(alpha)| [neurons]
     alpha_tolerance_rad: float = field(default=0.05, metadata=rng(min=0))  # "tolerance" [rad]
-    eta_start: float = field(default=0.5, metadata=rng(gt=0, max=1))  # learning rate at step 0
-    eta_end: float = field(default=0.02, metadata=rng(gt=0, max=1))  # ... at schedule_steps
-    sigma_start: float = field(default=2.0, metadata=rng(gt=0))  # Gaussian width [lattice units]
-    sigma_end: float = field(default=0.5, metadata=rng(gt=0))
+    eta_start: float = field(default=0.1, metadata=rng(gt=0, max=1))  # learning rate at step 0
+    eta_end: float = field(default=0.03, metadata=rng(gt=0, max=1))  # ... at schedule_steps
+    sigma_start: float = field(default=0.7, metadata=rng(gt=0))  # Gaussian width [lattice units]
+    sigma_end: float = field(default=0.3, metadata=rng(gt=0))
     schedule_steps: int = field(default=100_000, metadata=rng(min=1))  # exponential decay length
     neighbourhood_cutoff: float = field(default=1e-3, metadata=rng(min=0, lt=1))  # G below -> 0
     # Output weights at the start, drawn from the seed (every entry of M_i or c_i):
@@ -85,7 +88,7 @@ class EKMConfig:
     # The direct map's commands only ever move toward commands it already holds (Δc_i ∝
     # c_k − c_i), so its initial spread bounds the speeds it can learn.
     init_output_dist: Literal["normal", "uniform"] = "normal"
-    init_output_std: float = field(default=2.0, metadata=rng(min=0))  # "normal" [units]
+    init_output_std: float = field(default=10.0, metadata=rng(min=0))  # "normal" [units]
     init_output_max: float = field(default=25.0, metadata=rng(min=0))  # "uniform" [units]
     learn_alpha_min_d_m: float = field(default=0.0, metadata=rng(min=0))  # displacements shorter than this do not train w's alpha [m]
 

@@ -15,6 +15,13 @@ controllers and the planner all read them, so they sit below all three), ``EKMCo
 :mod:`hybridnav.control.ekm`, ``ArchitectureConfig`` in :mod:`hybridnav.architecture`, and
 the experiment that composes them (``ExperimentConfig``, with the training and test
 protocols' ``TrainingConfig`` and ``TestConfig``) in :mod:`hybridnav.experiments.config`.
+
+Defaults: every default of a config class is the shipped value (configs/paper.yaml and the
+robot and world files it names; README "Configs and formats"), held equal by
+tests/test_config.py, so an object built without the config is the paper run's. A value
+each robot or world has its own has no default. Changing a default is safe for recorded
+results (fingerprints, snapshot headers and summaries hold every key) except for a field
+with ``omit_default``: its default is part of what was recorded and never changes.
 """
 
 from __future__ import annotations

@@ -21,6 +21,10 @@ from hybridnav.core.config import load_yaml, rng
 from hybridnav.core.errors import ConfigError
 
 XY = tuple[float, float]
+# configs/robots/khepera.yaml's Braitenberg matrix (Eq. 9; its shape and choice are written
+# down there): rows (left, right motor), columns the IR sensors of IRConfig's default ring
+KHEPERA_Z = ((4.0, 4.0, 4.0, -160.0, -120.0, 4.0, 280.0, 4.0),
+             (4.0, -120.0, -160.0, 4.0, 4.0, 4.0, 4.0, 280.0))
 
 # --------------------------------------------------------------------------- robot
 
@@ -40,8 +44,8 @@ class IRConfig:
     response_exponent: float = field(default=2.0, metadata=rng(gt=0, max=10))
     noise: float = field(default=0.1, metadata=rng(min=0, lt=1))
     background_max: float = field(default=6.0, metadata=rng(min=0))
-    rays_per_sensor: int = field(default=1, metadata=rng(min=1, max=64))  # rays in a sensor's cone
-    aperture_deg: float = field(default=0.0, metadata=rng(min=0, max=170))  # cone full width [deg]
+    rays_per_sensor: int = field(default=5, metadata=rng(min=1, max=64))  # rays in a sensor's cone
+    aperture_deg: float = field(default=60.0, metadata=rng(min=0, max=170))  # cone full width [deg]
 
     def validate(self, where: str) -> None:
         if len(self.directions_deg) != len(self.positions_deg):
@@ -75,7 +79,11 @@ class WheelsConfig:
 
 @dataclass(frozen=True)
 class RobotConfig:
-    """A differential-drive robot (defaults: Khepera I, DESIGN.md §3)."""
+    """A differential-drive robot (defaults: Khepera I, DESIGN.md §3).
+
+    Every default here and in :class:`IRConfig` and :class:`WheelsConfig` is the value of
+    configs/robots/khepera.yaml, the robot configs/paper.yaml names (tests/test_config.py
+    holds them equal): a robot file names only where it differs from the Khepera."""
 
     name: str = "khepera"
     dynamics: Literal["planar", "wheels"] = "planar"
@@ -100,7 +108,7 @@ class RobotConfig:
     # noise and the Khepera Simulator do, per simulation step) or once per motor command.
     motion_noise_per: Literal["physics_step", "command"] = "physics_step"
     ir: IRConfig = field(default_factory=IRConfig)
-    avoidance_Z: list[list[float]] = field(default_factory=lambda: [[0.0] * 8, [0.0] * 8])
+    avoidance_Z: list[list[float]] = field(default_factory=lambda: [list(r) for r in KHEPERA_Z])
     wheels: WheelsConfig = field(default_factory=WheelsConfig)
 
     def validate(self, where: str) -> None:

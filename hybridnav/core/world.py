@@ -7,7 +7,10 @@ Pure Python, no PyBullet. The simulator builds the arena from it
 in m, angles in YAML in degrees where the key says ``_deg``; the format is documented key
 by key in docs/formats.md. A world file loads through :func:`load_world`, which rejects
 unknown keys, wrong types, out-of-range values and inconsistent geometry with a one-line
-message.
+message. An element's defaults are the three-room world's (configs/worlds/three_rooms.yaml,
+the scenario world of configs/paper.yaml; tests/test_config.py holds them equal); the
+arena's own keys (``start``, ``time_limit_s``) keep the format's default, and every shipped
+world sets its own.
 """
 
 from __future__ import annotations
@@ -96,7 +99,7 @@ class MovingObstacle:
     name: str
     center: XY
     radius_m: float = field(metadata=rng(gt=0, max=10.0))
-    speed_m_s: float = field(default=0.04, metadata=rng(min=0, max=1.0))
+    speed_m_s: float = field(default=0.03, metadata=rng(min=0, max=1.0))
     direction: Literal["ccw", "cw"] = "ccw"
     phase_deg: float = 0.0
     body_radius_m: float = field(default=0.0275, metadata=rng(gt=0, max=1.0))

@@ -1,7 +1,9 @@
 """The experiment config (configs/paper.yaml): what to run, with which parameters.
 
 Paths inside (``robot``, ``train_world``, ``scenario_world``) are relative to the config
-file's directory, so a config works from any working directory.
+file's directory, so a config works from any working directory. Every default below is
+configs/paper.yaml's value (tests/test_config.py holds them equal), so a section built
+without the file is the paper run's.
 """
 
 from __future__ import annotations
@@ -29,8 +31,8 @@ class TrainingConfig:
     # How training checkpoints are drawn: "region" (uniform in `region`) or "around_robot"
     # (at a bearing uniform in (-pi, pi] and a distance uniform in `around_distance_m` from
     # the robot's position when the previous checkpoint ends).
-    checkpoints: Literal["region", "around_robot"] = "region"
-    around_distance_m: tuple[float, float] = (0.0, 0.3)
+    checkpoints: Literal["region", "around_robot"] = "around_robot"
+    around_distance_m: tuple[float, float] = (0.0, 0.5)
     step_cap: int = field(default=30, metadata=rng(min=1))  # steps before a checkpoint is dropped
     exploration_noise_units: float = field(default=0.0, metadata=rng(min=0))  # N(0, s²) added to c_p
     log_every: int = field(default=2, metadata=rng(min=0))  # MCAP decimation (0: no log)
@@ -55,7 +57,7 @@ class TrainingConfig:
     # the zero step like any other move, Eqs. 6-8 train on it (the paper modifies the
     # weights "at each time step after the robot had made a move"), and the next
     # checkpoint follows at the next tick.
-    zero_step: Literal["next_checkpoint", "execute"] = "next_checkpoint"
+    zero_step: Literal["next_checkpoint", "execute"] = "execute"
     # > 0: a training checkpoint also ends once the robot has come within this distance
     # [m] of it (as §3.2 counts a checkpoint reached within 5 mm); 0: only a zero command
     # or the step cap ends it.
