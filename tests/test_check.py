@@ -356,3 +356,30 @@ def test_report_commit_is_the_logs_git_revision(tmp_path):
     rev, dirty = git_revision()
     assert git_commit() in (rev, rev + " (with uncommitted changes)")
     assert git_commit(tmp_path) == "unknown (not a git checkout)"
+
+
+def test_holdout_intervals_are_spelt_as_the_methods_and_the_old_spelling_still_reads():
+    """metrics.json's holdout names its intervals as methods does (before the unit suffix:
+    E_ci_low_m, docs/formats.md); REPORT.md's holdout table reads a reference written with
+    the spelling of before (E_m_ci_low) to the same text."""
+    import pandas as pd
+
+    from hybridnav.analysis.aggregate import HOLDOUT_KEYS, holdout_summary
+    from hybridnav.analysis.report import holdout_section
+
+    rows = [["indirect", s, 0.004 + 0.001 * s, 0.003, 0.8, 0.9 + 0.02 * s, 14.0 - s] for s in range(3)]
+    summary = holdout_summary(pd.DataFrame(rows, columns=["method", "seed", *HOLDOUT_KEYS]))
+    d = summary["indirect"]
+    assert {"E_ci_low_m", "E_ci_high_m", "E_stopped_ci_low_m", "P_10mm_ci_low", "stopped_frac_ci_high"} <= d.keys()
+    assert not any(k.endswith("_m_ci_low") or k.endswith("_m_ci_high") for k in d)
+    assert d["E_ci_low_m"] < d["E_m"] < d["E_ci_high_m"]
+    new = holdout_section({"meta": {"holdout_seed": 4711}, "holdout": summary})
+    old_d = {}
+    for k, v in d.items():
+        for part in ("low", "high"):
+            if k.endswith(f"_ci_{part}_m"):
+                k = k.replace(f"_ci_{part}_m", f"_m_ci_{part}")
+        old_d[k] = v
+    assert "E_m_ci_low" in old_d
+    assert holdout_section({"meta": {"holdout_seed": 4711}, "holdout": {"indirect": old_d}}) == new
+    assert "| indirect | holdout | 5 [4, 6] | 80 [80, 80] | 0.92 [0.9, 0.94] | 13 [12, 14] |" in new

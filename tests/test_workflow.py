@@ -110,6 +110,7 @@ def test_aggregate_tables(run_dir):
     assert set(m["holdout"]) == {"indirect", "direct"} and m["meta"]["holdout_seed"] == 4711
     for meth in ("indirect", "direct"):
         assert m["holdout"][meth]["E_m"] == pytest.approx(h[h["method"] == meth]["E_m"].mean())
+        assert {"E_ci_low_m", "E_ci_high_m", "P_10mm_ci_low"} <= m["holdout"][meth].keys()  # as methods'
     assert "### The same numbers on a second target set" in (run_dir / "results" / "REPORT.md").read_text()
 
 

@@ -54,7 +54,7 @@ import numpy as np
 import pandas as pd
 
 from hybridnav.analysis import metrics
-from hybridnav.analysis.intervals import diff_ci, mean_ci
+from hybridnav.analysis.intervals import diff_ci, interval_keys, mean_ci
 from hybridnav.core.errors import DataError
 
 E_COLUMNS = ["method", "seed", "snapshot_step", "E_m", "E_stopped_m", "stopped_frac", "P_10mm", "T_10mm"]
@@ -153,14 +153,15 @@ def holdout_table(evals: Path, methods: list[str], seeds: list[int]) -> pd.DataF
 
 def holdout_summary(h: pd.DataFrame) -> dict[str, dict[str, float]]:
     """metrics.json's ``holdout``: per method, each key's mean over seeds and its 95 %
-    interval (``<key>_ci_low`` / ``_ci_high``), and ``n_seeds``."""
+    interval, spelt as ``methods``' are (``E_ci_low_m``, ``P_10mm_ci_low``:
+    :func:`~hybridnav.analysis.intervals.interval_keys`), and ``n_seeds``. A reference made
+    before issue 30 spells them ``E_m_ci_low``; its readers take both (docs/formats.md)."""
     out = {}
     for m, g in h.groupby("method", sort=False):
         d: dict[str, float] = {"n_seeds": float(len(g))}
         for k in HOLDOUT_KEYS:
             d[k] = _mean(g[k])
-            ci = mean_ci(g[k])
-            d[f"{k}_ci_low"], d[f"{k}_ci_high"] = ci["ci_low"], ci["ci_high"]
+            _ci(d, k, g[k])
         out[m] = d
     return out
 
@@ -275,11 +276,11 @@ def headline(e: pd.DataFrame, pt: pd.DataFrame, ns: pd.DataFrame, sc: pd.DataFra
         for key, step in (("E_final_m", final), ("E_50k_m", mid)):
             v = e[(e["method"] == m) & (e["snapshot_step"] == step)]["E_m"]
             d[key], d[key.replace("_m", "_std_m")] = _mean(v), _std(v)
-            _ci(d, key.replace("_m", "_ci_{}_m"), v)
+            _ci(d, key, v)
         d["E_50k_step"] = float(mid)
         sf = e[(e["method"] == m) & (e["snapshot_step"] == final)]["stopped_frac"]
         d["stopped_frac_final"], d["stopped_frac_final_std"] = _mean(sf), _std(sf)
-        _ci(d, "stopped_frac_final_ci_{}", sf)
+        _ci(d, "stopped_frac_final", sf)
         pm = pt[pt["method"] == m]
         for eps in HEADLINE_EPS_M:
             g = pm[np.isclose(pm["eps_m"], eps)]
@@ -288,13 +289,13 @@ def headline(e: pd.DataFrame, pt: pd.DataFrame, ns: pd.DataFrame, sc: pd.DataFra
             k = eps_key(eps)
             d[f"P_{k}"], d[f"P_{k}_std"] = _mean(g["P"]), _std(g["P"])
             d[f"T_{k}"], d[f"T_{k}_std"] = _mean(g["T"]), _std(g["T"])
-            _ci(d, f"P_{k}_ci_{{}}", g["P"])
-            _ci(d, f"T_{k}_ci_{{}}", g["T"])
+            _ci(d, f"P_{k}", g["P"])
+            _ci(d, f"T_{k}", g["T"])
         nm = ns[ns["method"] == m]
         first = nm[nm["seed"] == seeds[0]]["d_max_m"]
         d["d_max_m"] = float(first.iloc[0]) if len(first) else math.nan
         d["d_max_mean_m"], d["d_max_std_m"] = _mean(nm["d_max_m"]), _std(nm["d_max_m"])
-        _ci(d, "d_max_ci_{}_m", nm["d_max_m"])
+        _ci(d, "d_max_m", nm["d_max_m"])  # of every seed's map: d_max_ci_low_m
         for _, r in sc[sc["method"] == m].iterrows():
             d[f"scenario_success_{r['scenario']}"] = float(bool(r["success"]))
             if np.isfinite(r["variants_success_rate"]):
@@ -332,10 +333,12 @@ def seed_values(e: pd.DataFrame, pt: pd.DataFrame, ns: pd.DataFrame, methods: li
     return out
 
 
-def _ci(d: dict, pattern: str, values) -> None:
-    """d[pattern.format("low")], d[pattern.format("high")] = the 95 % bootstrap interval."""
+def _ci(d: dict, key: str, values) -> None:
+    """``key``'s 95 % bootstrap interval of the mean of ``values`` into ``d``, under the
+    names :func:`~hybridnav.analysis.intervals.interval_keys` gives it."""
     ci = mean_ci(values)
-    d[pattern.format("low")], d[pattern.format("high")] = ci["ci_low"], ci["ci_high"]
+    low, high = interval_keys(key)
+    d[low], d[high] = ci["ci_low"], ci["ci_high"]
 
 
 #: The paper's orderings (indirect beats direct), as (metrics.json key, claim name, sign):

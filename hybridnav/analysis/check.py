@@ -62,7 +62,7 @@ from typing import Any
 
 import numpy as np
 
-from hybridnav.analysis.intervals import statistic_ci
+from hybridnav.analysis.intervals import interval_keys, statistic_ci
 from hybridnav.core.config import read_yaml
 from hybridnav.core.errors import ConfigError, DataError
 
@@ -199,9 +199,7 @@ def ci_keys(key: str) -> tuple[str, str] | None:
     if key.startswith("scenario_success_rate_"):
         sc = key.removeprefix("scenario_success_rate_")
         return f"scenario_rate_ci_low_{sc}", f"scenario_rate_ci_high_{sc}"
-    if key.endswith("_m"):
-        return f"{key[:-2]}_ci_low_m", f"{key[:-2]}_ci_high_m"
-    return f"{key}_ci_low", f"{key}_ci_high"
+    return interval_keys(key)
 
 
 def _finite(v: Any) -> float | None:

@@ -21,6 +21,15 @@ N_RESAMPLES = 9999
 SEED = 20020715
 
 
+def interval_keys(key: str) -> tuple[str, str]:
+    """The names of ``key``'s interval in metrics.json (every section: ``methods``,
+    ``holdout``): ``_ci_low`` / ``_ci_high`` before the unit suffix ``_m``
+    (``E_final_m`` -> ``E_final_ci_low_m``), else after the key (``P_10mm_ci_low``)."""
+    if key.endswith("_m"):
+        return f"{key[:-2]}_ci_low_m", f"{key[:-2]}_ci_high_m"
+    return f"{key}_ci_low", f"{key}_ci_high"
+
+
 def _clean(values) -> np.ndarray:
     a = np.asarray(list(values), dtype=float)
     return a[np.isfinite(a)]

@@ -24,6 +24,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from hybridnav.analysis.intervals import interval_keys
 from hybridnav.core.provenance import git_revision
 
 PACKAGES = ("hybridnav", "numpy", "pandas", "pyarrow", "pybullet", "matplotlib", "snakemake",
@@ -179,9 +180,9 @@ def holdout_section(metrics: dict) -> list[str]:
     n = metrics.get("meta", {}).get("holdout_n_targets", 50)
 
     def cell(d: dict, key: str, scale: float = 1.0) -> str:
-        lo, hi = d.get(f"{key}_ci_low"), d.get(f"{key}_ci_high")
-        if lo is None and key.endswith("_m"):  # metrics.json's E_final_ci_low_m
-            lo, hi = d.get(f"{key[:-2]}_ci_low_m"), d.get(f"{key[:-2]}_ci_high_m")
+        lo, hi = (d.get(k) for k in interval_keys(key))
+        if lo is None:  # a holdout written before issue 30: E_m_ci_low (docs/formats.md)
+            lo, hi = d.get(f"{key}_ci_low"), d.get(f"{key}_ci_high")
         interval = f" [{_sig(lo, scale)}, {_sig(hi, scale)}]" if lo is not None and hi is not None else ""
         return _sig(d.get(key), scale) + interval
 
