@@ -1,6 +1,8 @@
 """pytest set-up: headless matplotlib (no display in CI), the workflow copy that the
-DAG tests run Snakemake in (``from conftest import copy_workflow``), and the import of a
-script of benchmarks/ that a test checks (``from conftest import benchmark_module``)."""
+DAG tests run Snakemake in and the job table of its output (``from conftest import
+copy_workflow, job_counts``), the proportional baseline as a run builds it (``from
+conftest import proportional``), and the import of a script of benchmarks/ that a test
+checks (``from conftest import benchmark_module``)."""
 
 import importlib
 import os
@@ -42,3 +44,26 @@ def copy_workflow(dest: Path, *, reference: bool = False, profiles: bool = False
         else:
             shutil.copytree(link, dest / "profiles")
     return dest
+
+
+def job_counts(out: str) -> dict[str, int]:
+    """The 'Job stats' table of a (dry) run's output as {rule: count} ({} without one)."""
+    counts: dict[str, int] = {}
+    if "Job stats:" not in out:
+        return counts
+    for line in out.split("Job stats:")[1].splitlines()[3:]:
+        parts = line.split()
+        if len(parts) != 2 or parts[0] == "total":
+            break
+        counts[parts[0]] = int(parts[1])
+    return counts
+
+
+def proportional(cfg, cls=None, **kw):
+    """The baseline ``Proportional`` (or its subclass ``cls``) as a run of ``cfg`` builds it:
+    the run's β, target-reaching period and speed unit
+    (:func:`hybridnav.architecture.run_parameters`), with ``kw`` replacing its own gains."""
+    from hybridnav.architecture import run_parameters
+    from hybridnav.control.baselines import Proportional
+
+    return (cls or Proportional)(**run_parameters(cfg.architecture, cfg.load_robot()), **kw)

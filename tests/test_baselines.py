@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import proportional
 
 from hybridnav.control.baselines import DynamicWindow, KinematicOracle, Proportional
 from hybridnav.control.motion_model import MotionModel
@@ -102,22 +103,24 @@ def test_the_oracle_heads_for_a_target_and_stops_on_it(cfg):
     assert not c.any()
 
 
-def test_the_proportional_controller_moves_on_until_the_smallest_move_gets_no_nearer():
+def test_the_proportional_controller_moves_on_until_the_smallest_move_gets_no_nearer(cfg):
     """Its proportional speed falls below the motors' dead zone 5.7 mm from a target
     (beta 0.8): there it sends the smallest command (1 unit after fusion) instead of one
     that rounds to zero short of the 5 mm reach; within 4.1 mm (half that move) it stops."""
     from hybridnav.core.kinematics import quantize_command
 
-    p = Proportional(beta=0.8)
+    p = proportional(cfg)
+    beta = p.beta
+    assert beta == 0.8
     for d in (0.0045, 0.0055, 0.0065):
         c, _ = p.control(0.0, d)
-        assert max(abs(quantize_command(0.8 * v, 20)) for v in c) == 1
+        assert max(abs(quantize_command(beta * v, 20)) for v in c) == 1
     c, _ = p.control(math.pi, 0.0055)  # behind: backward, the same minimum
-    assert [quantize_command(0.8 * v, 20) for v in c] == [-1, -1]
+    assert [quantize_command(beta * v, 20) for v in c] == [-1, -1]
     assert not np.any(p.control(0.3, 0.0040)[0])  # the 1-unit move would end no nearer
     assert not np.any(p.control(0.0, 0.0025)[0])  # inside stop_m
-    old = Proportional(beta=0.8, min_units=0.0)
-    assert [quantize_command(0.8 * v, 20) for v in old.control(0.0, 0.0055)[0]] == [0, 0]
+    old = proportional(cfg, min_units=0.0)
+    assert [quantize_command(beta * v, 20) for v in old.control(0.0, 0.0055)[0]] == [0, 0]
     c, _ = p.control(0.0, 0.05)  # far out: untouched by the minimum
     assert np.allclose(c, old.control(0.0, 0.05)[0])
     with pytest.raises(ValueError, match="beta"):

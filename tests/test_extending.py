@@ -20,6 +20,7 @@ from hybridnav.experiments.config import load_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
+from conftest import proportional  # noqa: E402
 from proportional_controller import Proportional, scaled_avoidance  # noqa: E402
 
 
@@ -32,14 +33,14 @@ def test_proportional_controller_passes_the_test_protocol(cfg):
     """The paper's test and metrics accept any TargetReaching module. This one reaches
     every one of 10 test targets within 10 mm and stops (the EKM does not: findings)."""
     test = dataclasses.replace(cfg.test, n_targets=10)
-    df = protocols.evaluate(cfg, Proportional(beta=cfg.architecture.beta), test)
+    df = protocols.evaluate(cfg, proportional(cfg), test)
     s = metrics.summary(df, [0.01])
     assert len(df) == 10 and df.stopped.all()
     assert s["P_10mm"] == 1.0 and s["E_m"] < 0.005, s
 
 
 def test_controller_turns_toward_the_target_and_stops_inside_stop_m(cfg):
-    p = Proportional(beta=cfg.architecture.beta)
+    p = proportional(cfg)
     left, right = p.control(0.5, 0.2)[0]  # ahead on the left: right wheel faster, forward
     assert right > left and left + right > 0
     left, right = p.control(-0.5, 0.2)[0]
@@ -59,7 +60,7 @@ def test_custom_modules_run_a_scenario_and_are_named_in_the_summary(cfg, tmp_pat
         return avoid(readings)
 
     world = S.scenario_world(cfg, "static_obstacle")
-    s = S.run_scenario(cfg, world, Proportional(beta=cfg.architecture.beta), seed=0, out_dir=tmp_path,
+    s = S.run_scenario(cfg, world, proportional(cfg), seed=0, out_dir=tmp_path,
                        avoidance=counting)
     assert s["model"] == {"method": "proportional", "step": 0}
     assert json.loads((tmp_path / "summary.json").read_text())["success"] == s["success"]
@@ -210,7 +211,7 @@ def test_a_winner_index_without_neurons_is_logged_without_them(cfg, tmp_path):
     test = dataclasses.replace(cfg.test, n_targets=2)
     log = tmp_path / "ev.mcap"
     header = {"method": "indexed", "step": None, "meta": {}}
-    protocols.evaluate(cfg, Indexed(beta=cfg.architecture.beta), test, logger_factory=evaluation_logger_factory(log, cfg, header, "x"))
+    protocols.evaluate(cfg, proportional(cfg, Indexed), test, logger_factory=evaluation_logger_factory(log, cfg, header, "x"))
     df = read_topic(log, "/controller")
     winners = df["winner"].dropna()  # none once the last target has ended
     assert len(winners) > 10 and (winners == 7).all()

@@ -9,8 +9,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from conftest import proportional
 
-from hybridnav.control.baselines import Proportional
 from hybridnav.core.world import load_world
 from hybridnav.experiments import protocols
 from hybridnav.experiments import scenarios as S
@@ -39,7 +39,7 @@ def test_a_hand_written_world_run_gets_its_picture(cfg, tmp_path):
     world = load_world(ROOT / "configs" / "worlds" / "custom_example.yaml")
     world = dataclasses.replace(world, time_limit_s=min(world.time_limit_s, 40.0))
     run = tmp_path / "custom"
-    S.run_scenario(cfg, world, Proportional(beta=cfg.architecture.beta), seed=0, out_dir=run, mcap=False)
+    S.run_scenario(cfg, world, proportional(cfg), seed=0, out_dir=run, mcap=False)
     r = _plot(run)
     assert r.returncode == 0, r.stderr
     for ext in ("png", "pdf", "json"):
@@ -59,7 +59,7 @@ def test_a_scenario_variant_is_drawn_as_it_was_run(cfg, tmp_path):
     (w, params, noise) = next(S.variant_worlds(world, S.get_scenario("static_obstacle").sample, 1, 7))
     w = dataclasses.replace(w, time_limit_s=4.0)
     run = tmp_path / "v"
-    S.run_scenario(cfg, w, Proportional(beta=cfg.architecture.beta), seed=noise, out_dir=run, mcap=False, name="static_obstacle")
+    S.run_scenario(cfg, w, proportional(cfg), seed=noise, out_dir=run, mcap=False, name="static_obstacle")
     assert _plot(run).returncode == 0
     numbers = json.loads((run / "plot.json").read_text())
     box = next(b for b in numbers["world"]["boxes"] if b["name"] == "static_box")
@@ -68,7 +68,7 @@ def test_a_scenario_variant_is_drawn_as_it_was_run(cfg, tmp_path):
 
 def test_an_evaluation_gets_its_picture(cfg, tmp_path):
     test = dataclasses.replace(cfg.test, n_targets=4)
-    df = protocols.evaluate(cfg, Proportional(beta=cfg.architecture.beta), test)
+    df = protocols.evaluate(cfg, proportional(cfg), test)
     d = tmp_path / "eval"
     protocols.write_parquet(df, d / "test.parquet")
     r = _plot(d)
@@ -119,7 +119,7 @@ def test_a_failed_variant_shows_why_it_failed(cfg, tmp_path):
     world = dataclasses.replace(S.scenario_world(cfg, "static_obstacle"), time_limit_s=20.0)
     run = tmp_path / "contact"
     off = Avoidance(np.zeros((2, 8)), 1023.0, 6.0)
-    s = S.run_scenario(cfg, world, Proportional(beta=cfg.architecture.beta), seed=0, out_dir=run, mcap=False,
+    s = S.run_scenario(cfg, world, proportional(cfg), seed=0, out_dir=run, mcap=False,
                        name="static_obstacle", avoidance=off)
     assert s["failure"] == "contact" and s["failure_causes"][0]["body"] == "static_box"
     assert _plot(run).returncode == 0

@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from conftest import copy_workflow
+from conftest import copy_workflow, job_counts
 
 from hybridnav.recording import iter_messages
 
@@ -123,18 +123,6 @@ def snakemake(tree: Path, *args: str, check: bool = True) -> subprocess.Complete
         assert r.returncode == 0, f"snakemake {' '.join(args)}:\n{r.stdout[-3000:]}\n{r.stderr[-5000:]}"
     return r
 
-
-def job_counts(out: str) -> dict[str, int]:
-    """The 'Job stats' table of a (dry) run as {rule: count}."""
-    counts: dict[str, int] = {}
-    if "Job stats:" not in out:
-        return counts
-    for line in out.split("Job stats:")[1].splitlines()[3:]:
-        parts = line.split()
-        if len(parts) != 2 or parts[0] == "total":
-            break
-        counts[parts[0]] = int(parts[1])
-    return counts
 
 
 def test_sigkill_halfway_through_training_then_resume(tmp_path):

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import copy_workflow
+from conftest import copy_workflow, job_counts
 
 from hybridnav.analysis import aggregate, check
 
@@ -142,16 +142,6 @@ def test_dry_run_after_completion_has_nothing_but_the_check(run_dir):
     for rule in ("train", "evaluate", "aggregate", "figures"):
         assert f"rule {rule}:" not in out, out[-3000:]
 
-
-def job_counts(out: str) -> dict[str, int]:
-    """The 'Job stats' table of a dry run as {rule: count}."""
-    counts = {}
-    for line in out.split("Job stats:")[1].splitlines()[3:]:
-        parts = line.split()
-        if len(parts) != 2 or parts[0] == "total":
-            break
-        counts[parts[0]] = int(parts[1])
-    return counts
 
 
 def test_seeds_override_runs_only_the_new_seed(run_dir):
