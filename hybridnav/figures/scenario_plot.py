@@ -435,3 +435,25 @@ def main_for(n: int, doc: str, argv=None) -> int:
         make(n, load_experiment(a.config), a.scenarios, a.out, a.method, a.overlay or None)
 
     return run_main(body, argv)
+
+
+def figure_api(n: int, doc: str):
+    """``(inputs, make, main)`` of the module of Fig. ``n`` (fig7, fig8, fig9: each is its
+    docstring, whose first line is its ``--help``, and these three):
+    ``inputs(scenarios, method)``, the files it reads; ``make(cfg, scenarios, out_dir,
+    method, overlay)``, :func:`make` for Fig. ``n``; ``main(argv)``, its command line."""
+    scenario = SCENARIO_OF_FIGURE[n]
+
+    def inputs_n(scenarios: str | Path, method: str = "indirect") -> list[Path]:
+        return inputs(scenarios, method, scenario)
+
+    def make_n(cfg, scenarios: str | Path, out_dir: str | Path, method: str = "indirect",
+               overlay: str | None = "direct") -> dict:
+        return make(n, cfg, scenarios, out_dir, method, overlay)
+
+    def main_n(argv=None) -> int:
+        return main_for(n, doc.splitlines()[0], argv)
+
+    make_n.__doc__ = (f"Draw Fig. {n} from the ``method`` run in ``scenarios``; returns "
+                      f"fig{n}.json's numbers.")
+    return inputs_n, make_n, main_n
