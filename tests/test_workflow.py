@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import copy_workflow
+from conftest import copy_workflow, job_counts
 
 from hybridnav.analysis import aggregate, check
 
@@ -110,6 +110,7 @@ def test_aggregate_tables(run_dir):
     assert set(m["holdout"]) == {"indirect", "direct"} and m["meta"]["holdout_seed"] == 4711
     for meth in ("indirect", "direct"):
         assert m["holdout"][meth]["E_m"] == pytest.approx(h[h["method"] == meth]["E_m"].mean())
+        assert {"E_ci_low_m", "E_ci_high_m", "P_10mm_ci_low"} <= m["holdout"][meth].keys()  # as methods'
     assert "### The same numbers on a second target set" in (run_dir / "results" / "REPORT.md").read_text()
 
 
@@ -141,16 +142,6 @@ def test_dry_run_after_completion_has_nothing_but_the_check(run_dir):
     for rule in ("train", "evaluate", "aggregate", "figures"):
         assert f"rule {rule}:" not in out, out[-3000:]
 
-
-def job_counts(out: str) -> dict[str, int]:
-    """The 'Job stats' table of a dry run as {rule: count}."""
-    counts = {}
-    for line in out.split("Job stats:")[1].splitlines()[3:]:
-        parts = line.split()
-        if len(parts) != 2 or parts[0] == "total":
-            break
-        counts[parts[0]] = int(parts[1])
-    return counts
 
 
 def test_seeds_override_runs_only_the_new_seed(run_dir):
