@@ -742,3 +742,102 @@ def test_scan_angles_fans_any_shared_bearing_and_leaves_distinct_ones():
     three = [math.degrees(a) for a in scan_angles([0, 0, 0], [-20, 20, 0])]
     f = SHARED_BEARING_FAN_DEG
     assert three == pytest.approx([-f, f, 0.0])  # the one at -20° (right) goes right of 0°
+
+
+# -- the batched encoding against the SDK's messages and the per-message JSON ----------------
+
+def _reference_controller_json(ns: int, key: tuple, winner: str, v: tuple) -> bytes:
+    """/controller as the recorder formatted it message by message before the batches."""
+    from hybridnav.recording.writer import _CTRL, _NON_FINITE
+
+    data = _CTRL[key] % (*divmod(ns, 10**9), winner, *v)
+    return (_NON_FINITE.sub("null", data) if "nan" in data or "inf" in data else data).encode()
+
+
+class _ReferenceRecorder(Recorder):
+    """The recorder as it wrote before the batches: each held step as the SDK's own
+    FrameTransform and its JSON, every other message at once (after the held steps)."""
+
+    def _log(self, topic, msg, ns):
+        self._write_steps()
+        self._channel(topic).log(msg.encode(), ns)
+
+    def _write_steps(self):
+        from hybridnav.recording.writer import _frame_transform
+
+        steps, self._steps, self._held = self._steps, [], 0
+        ctrl = self._channel("/controller").log if steps else None
+        for ns, pose, state in steps:
+            if pose is not None:
+                self._channel("/tf").log(_frame_transform(ns, *pose).encode(), ns)
+            ctrl(_reference_controller_json(ns, *state), ns)
+
+
+def test_tf_bytes_are_the_sdks_frame_transform():
+    """The hand-written /tf protobuf is the SDK's encoding of the same FrameTransform, byte
+    for byte, zero fields (left out by proto3), -0.0 and every varint length included."""
+    import random
+
+    from hybridnav.recording.writer import _frame_transform, _tf_bytes
+
+    rng = random.Random(5)
+    edges_t = [0, 1, 999_999_999, 10**9, 127 * 10**9 + 127, 2**32 * 10**9 - 1]
+    edges_f = [0.0, -0.0, 1e-300, -2.5, math.pi, -math.pi, 2 * math.pi]
+    for i in range(5000):
+        ns = edges_t[i % 6] if i % 3 == 0 else rng.randrange(2**32 * 10**9)
+        x, y, yaw = ((edges_f[rng.randrange(7)] if rng.random() < 0.2 else rng.uniform(-3, 3))
+                     for _ in range(3))
+        assert _tf_bytes(ns, x, y, yaw) == _frame_transform(ns, x, y, yaw).encode(), (ns, x, y, yaw)
+
+
+def test_controller_batch_is_the_per_message_json():
+    """A batch's /controller messages, formatted in one call, are those formatted one by one:
+    every template, a winner or none, NaN and infinities as null."""
+    import random
+
+    from hybridnav.recording.writer import _controller_state, _controller_texts
+
+    rng = random.Random(9)
+    pair = lambda: [rng.choice([rng.uniform(-20, 20), 0.0, math.nan, -math.inf, 1e-7, 3.0])  # noqa: E731
+                    for _ in range(2)]
+    states = []
+    for k in range(600):
+        opt = rng.choice([{}, {"winner_w": pair()}, {"winner_w": pair(), "winner_M": [pair(), pair()]},
+                          {"winner_w": pair(), "winner_c": pair()}, {"winner_M": [pair(), pair()]}])
+        states.append((rng.randrange(10**14), *_controller_state(
+            pair(), rng.choice([None, k % 225]), pair(), pair(), pair(), pair(), **opt)))
+    assert _controller_texts(states) == [_reference_controller_json(*s) for s in states]
+
+
+def test_a_training_log_has_the_messages_of_the_per_message_recorder(tmp_path, monkeypatch):
+    """A short logged training, once with the recorder and once with the per-message
+    reference: the same channels and schemas, and message for message the same topic, time
+    and bytes (so Foxglove shows the same)."""
+    import dataclasses
+
+    from hybridnav.experiments import logging as L
+    from hybridnav.experiments import protocols
+    from hybridnav.experiments.config import load_experiment
+
+    cfg = load_experiment(REPO / "configs" / "paper.yaml")
+    cfg = dataclasses.replace(cfg, training=dataclasses.replace(cfg.training, steps=600,
+                                                                snapshot_every=600))
+    logs = {}
+    for name, cls in (("batched", Recorder), ("reference", _ReferenceRecorder)):
+        monkeypatch.setattr(L, "Recorder", cls)
+        logs[name] = tmp_path / f"{name}.mcap"
+        protocols.train(cfg, "indirect", 2, tmp_path / name, show_progress=False,
+                        logger_factory=L.training_logger_factory(logs[name], cfg, "indirect", 2))
+
+    def content(path):
+        with open(path, "rb") as f:
+            r = make_reader(f)
+            msgs = [(ch.id, ch.topic, m.log_time, m.sequence, m.data)
+                    for _, ch, m in r.iter_messages(log_time_order=False)]
+            s = r.get_summary()
+        return msgs, sorted((c.id, c.topic, c.schema_id) for c in s.channels.values()), {
+            k: (v.name, v.data) for k, v in s.schemas.items()}
+
+    got, want = content(logs["batched"]), content(logs["reference"])
+    assert len(want[0]) > 600 and {t for _, t, *_ in want[0]} == {"/scene", "/tf", "/controller", "/log"}
+    assert got == want
