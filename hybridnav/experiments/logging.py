@@ -112,7 +112,6 @@ class RunLogger:
         self._contacts = 0
         self._n_tr = 0
         self._scene_ids: set[str] = set()
-        self._ekm, self._parts = None, None  # the module whose neurons /controller shows
         self.angles = scan_angles(sim.robot.ir.directions_deg, sim.robot.ir.positions_deg)
         self.rec.open()
 
@@ -193,12 +192,10 @@ class RunLogger:
         if (self._n_tr - 1) % self.every:
             return
         ekm, k = arch.ekm, arch.winner
-        if ekm is not self._ekm:  # which of w, M, c the module has (looked up once)
-            self._ekm, self._parts = ekm, _neuron_parts(ekm)
-        if k >= 0 and self._parts is not None:  # a neuron to show (a module of one's own may have none)
+        if k >= 0 and hasattr(ekm, "w"):  # a neuron to show (a module of one's own may have none)
             w_k = ekm.w[k].tolist()
-            out_M = ekm.M[k].tolist() if self._parts == "M" else None
-            out_c = ekm.c[k].tolist() if self._parts == "c" else None
+            out_M = ekm.M[k].tolist() if getattr(ekm, "M", None) is not None else None
+            out_c = ekm.c[k].tolist() if out_M is None and getattr(ekm, "c", None) is not None else None
         else:
             w_k, out_M, out_c = None, None, None
             k = k if k >= 0 else None
@@ -210,19 +207,8 @@ class RunLogger:
             self.rec.tf_and_controller(t, *self.sim.pose, *values)
 
 
-def _neuron_parts(ekm) -> str | None:
-    """What /controller shows of the target-reaching module's winner besides its sensory
-    weights ``w``: "M" (its outputs M, which win over c), "c" or "" (neither); None for a
-    module without ``w``."""
-    if not hasattr(ekm, "w"):
-        return None
-    return "M" if getattr(ekm, "M", None) is not None else (
-        "c" if getattr(ekm, "c", None) is not None else "")
-
-
 def _list(a):
-    """An array as a Python list (the cheapest input of Recorder.controller_values:
-    unpacking a list of 2 costs a seventh of unpacking an array of 2)."""
+    """An array as a Python list (the cheapest input of Recorder.controller_values)."""
     return a.tolist() if isinstance(a, np.ndarray) else a
 
 

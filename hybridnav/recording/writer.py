@@ -12,7 +12,6 @@ import json
 import math
 import os
 import re
-import struct
 from collections.abc import Iterable, Mapping, Sequence
 from functools import partialmethod
 from importlib import resources
@@ -48,10 +47,9 @@ _NS = 1_000_000_000
 _isfinite, _sin, _cos = math.isfinite, math.sin, math.cos
 _SCAN_TOL_RAD = math.radians(0.25)
 _SCAN_MAX_BINS = 720
-# Messages are held, and /controller and a training step's /tf encoded, in batches of this
-# many /controller messages (the typed ones between them held as bytes, in call order):
-# the batch's JSON is one formatting call and reaches the SDK back to back on warm caches.
-# A kill loses at most these on top of the open chunk.
+# /controller messages (a training step's with its /tf) reach the SDK in batches of this
+# many (any other message goes out after those held): back to back on warm caches, a logged
+# training step costs a third less. A kill loses at most these on top of the open chunk.
 STEP_BATCH = 128
 
 
@@ -121,52 +119,11 @@ def _controller_state(u_p, winner, c_p, c_o, c, wheel_speeds_m_s, winner_w=None,
     return (winner_w is not None, out), "null" if winner is None else int(winner), v
 
 
-def _controller_texts(states: Sequence[tuple]) -> list[bytes]:
-    """The /controller messages of ``(ns, *_controller_state(...))`` tuples, formatted in
-    one call; a NaN or an infinity (which JSON has not) as null."""
-    flat: list = []
-    for ns, _key, winner, v in states:
-        flat += (*divmod(ns, _NS), winner, *v)
-    data = "\n".join([_CTRL[st[1]] for st in states]) % tuple(flat)  # no message has a \n
-    if "nan" in data or "inf" in data:
-        data = _NON_FINITE.sub("null", data)
-    return data.encode().split(b"\n")
-
-
-_pack_d = struct.Struct("<d").pack
-# /tf's FrameTransform after its timestamp, every field there (protobuf tags and lengths
-# inline): parent and child frame ids, translation (x, y), rotation (z, w)
-_pack_tf_tail = struct.Struct("<17sdBd3sdBd").pack
-_TF_FRAMES = b"\x12\x05world\x1a\x05robot"
-
-
-def _varint(v: int) -> bytes:
-    if v < 0x80:
-        return bytes((v,))
-    out = bytearray()
-    while v > 0x7F:
-        out.append(v & 0x7F | 0x80)
-        v >>= 7
-    out.append(v)
-    return bytes(out)
-
-
-def _tf_bytes(ns: int, x: float, y: float, yaw: float) -> bytes:
-    """``/tf``'s ``foxglove.FrameTransform`` world -> robot at a planar pose, protobuf
-    encoded byte for byte as the SDK encodes :func:`_frame_transform` (proto3: a zero field
-    is left out; every length here is under 128, one byte)."""
-    sec, nsec = divmod(ns, _NS)
-    h = 0.5 * yaw
-    qz, qw = _sin(h), _cos(h)
-    if sec and nsec and x and y and qz and qw:  # every field there: one layout
-        s, n = _varint(sec), _varint(nsec)
-        return b"".join((b"\x0a", bytes((len(s) + len(n) + 2, 8)), s, b"\x10", n, _pack_tf_tail(
-            _TF_FRAMES + b"\x22\x12\x09", x, 0x11, y, b"\x2a\x12\x19", qz, 0x21, qw)))
-    ts = (b"\x08" + _varint(sec) if sec else b"") + (b"\x10" + _varint(nsec) if nsec else b"")
-    tr = (b"\x09" + _pack_d(x) if x else b"") + (b"\x11" + _pack_d(y) if y else b"")
-    rot = (b"\x19" + _pack_d(qz) if qz else b"") + (b"\x21" + _pack_d(qw) if qw else b"")
-    return b"".join((b"\x0a", bytes((len(ts),)), ts, _TF_FRAMES, b"\x22", bytes((len(tr),)),
-                     tr, b"\x2a", bytes((len(rot),)), rot))
+def _controller_json(ns: int, key: tuple, winner: str, v: tuple) -> bytes:
+    """The /controller message of :func:`_controller_state`'s result at ``ns``; a NaN or an
+    infinity (which JSON has not) as null."""
+    data = _CTRL[key] % (*divmod(ns, _NS), winner, *v)
+    return (_NON_FINITE.sub("null", data) if "nan" in data or "inf" in data else data).encode()
 
 
 class _ScanLayout:
@@ -212,8 +169,7 @@ class Recorder:
         self._writer = self._context = None
         self._channels: dict[str, Any] = {}
         self._scan_layouts: dict[tuple[float, ...], _ScanLayout] = {}
-        self._steps: list[tuple] = []  # messages not yet written (see _write_steps)
-        self._held = 0  # /controller messages among them
+        self._steps: list[tuple] = []  # /controller messages (and poses) not yet written
         self._batch = 1 if live is not None else STEP_BATCH  # a live view sees each at once
 
     def __enter__(self) -> Recorder:
@@ -274,12 +230,10 @@ class Recorder:
         return ch
 
     def _log(self, topic: str, msg: Any, ns: int) -> None:
-        """Log a typed message: held with the steps while a batch is open (file order = call
-        order), else at once."""
+        """Log a typed message, after any training steps still held (file order = call order)."""
         if self._steps:
-            self._steps.append((ns, topic, msg.encode()))
-        else:
-            self._channel(topic).log(msg.encode(), ns)
+            self._write_steps()
+        self._channel(topic).log(msg.encode(), ns)
 
     @staticmethod
     def _ns(t_s: float) -> int:
@@ -356,48 +310,33 @@ class Recorder:
         self._hold(self._ns(t_s), None, _controller_state(
             u_p, winner, c_p, c_o, c, wheel_speeds_m_s, winner_w, winner_M, winner_c))
 
-    def tf_and_controller(self, t_s: float, x: float, y: float, yaw: float, u_p, winner, c_p,
-                          c_o, c, wheel_speeds_m_s, winner_w=None, winner_M=None,
-                          winner_c=None) -> None:
+    def tf_and_controller(self, t_s: float, x: float, y: float, yaw: float, *values,
+                          **optional) -> None:
         """A logged training step: ``/tf`` (as :meth:`frame_transform`) and ``/controller``
         (:meth:`controller_values` of the arguments after ``yaw``) at one time."""
-        self._hold(self._ns(t_s), _finite_pose(x, y, yaw, t_s), _controller_state(
-            u_p, winner, c_p, c_o, c, wheel_speeds_m_s, winner_w, winner_M, winner_c))
+        self._hold(self._ns(t_s), _finite_pose(x, y, yaw, t_s),
+                   _controller_state(*values, **optional))
 
     def _hold(self, ns: int, pose: tuple | None, state: tuple) -> None:
         """Hold a checked /controller message (its /tf first, with a pose): see STEP_BATCH."""
         self._require()
         self._steps.append((ns, pose, state))
-        self._held += 1
-        if self._held >= self._batch:
+        if len(self._steps) >= self._batch:
             self._write_steps()
 
     def _write_steps(self) -> None:
-        """Write the held messages in call order: a step (ns, pose or None, state) as its
-        /tf and /controller, a typed message (ns, topic, bytes) as it is. Channels are made
-        in the order the messages come (the file's channel ids)."""
-        held, self._steps, self._held = self._steps, [], 0
-        if not held:
-            return
-        texts = iter(_controller_texts([(e[0], *e[2]) for e in held if type(e[2]) is tuple]))
-        ctrl, tf, channel = self._channel("/controller").log, None, self._channel
-        tick = self.live.tick if self.live is not None else None
-        for ns, pose, state in held:
-            if type(state) is bytes:  # a typed message: pose is its topic
-                channel(pose).log(state, ns)
-                continue
+        steps, self._steps = self._steps, []
+        ctrl = self._channel("/controller").log
+        for ns, pose, state in steps:
             if pose is not None:
-                tf = tf or channel("/tf").log
-                tf(_tf_bytes(ns, *pose), ns)
-            ctrl(next(texts), ns)  # JSON already
-            if tick is not None:
-                tick(ns)
+                self._channel("/tf").log(_frame_transform(ns, *pose).encode(), ns)
+            ctrl(_controller_json(ns, *state), ns)  # JSON already
+            if self.live is not None:
+                self.live.tick(ns)
 
     def add_metadata(self, name: str, data: Mapping[str, Any]) -> None:
         """Add a metadata record ``name``; non-``str`` values are JSON encoded."""
-        self._require()
-        self._write_steps()  # after the messages called before it
-        self._writer.write_metadata(str(name), _metadata_strings(data))
+        self._require().write_metadata(str(name), _metadata_strings(data))
 
 
 def _finite_pose(x: float, y: float, yaw: float, t_s: float) -> tuple[float, float, float]:
