@@ -276,3 +276,104 @@ def test_initial_grid_lies_mostly_inside_what_one_step_can_reach():
     assert len(wide) >= 40
     assert len(ours) <= 12
     assert all(1.3 <= abs(a) <= 1.8 and d >= 0.085 for a, d in ours), ours
+
+
+# ------------------------------------------------------------------ EKM+ (issue 27)
+
+
+def test_ekm_plus_keys_at_default_stay_out_of_the_config_dict():
+    """Keys at their defaults are left out of to_dict, so the fingerprints and snapshot
+    headers of every existing config stay as they were (configs/paper.yaml: 55dd05e6369b5dcc
+    before EKM+)."""
+    from hybridnav.core.config import to_dict
+    from hybridnav.experiments.config import load_experiment
+
+    plus = {"output_rule", "rls_forgetting", "rls_p0", "stop_row", "stop_tolerance_m", "far_scale",
+            "far_clamp"}
+    assert not plus & set(to_dict(EKMConfig()))
+    assert "stop_row" in to_dict(EKMConfig(stop_row=True))
+    root = Path(__file__).resolve().parents[1]
+    assert load_experiment(root / "configs" / "paper.yaml").fingerprint() == "55dd05e6369b5dcc"
+
+
+def test_stop_tolerance_zeroes_the_command_below_it():
+    ekm = tiny(stop_tolerance_m=0.005)
+    ekm.M[:] = np.eye(2) * 50.0
+    assert ekm.control(0.3, 0.0049)[0].tolist() == [0.0, 0.0]
+    assert np.all(ekm.control(0.3, 0.005)[0] != 0.0)
+    direct = tiny("direct", stop_tolerance_m=0.005)
+    direct.c[:] = 3.0
+    assert direct.control(0.0, 0.001)[0].tolist() == [0.0, 0.0]
+    assert direct.control(0.0, 0.01)[0].tolist() == [3.0, 3.0]
+
+
+def test_stop_row_is_pinned_at_zero_and_still_competes():
+    cfg = EKMConfig(rows=3, cols=3, d_init_max_m=0.1, stop_row=True)
+    ekm = EKM(cfg, "indirect", 20.0, np.random.default_rng(0))
+    row0 = ekm.lattice[:, 0] == 0
+    w0, others = ekm.w[row0].copy(), ekm.M[~row0].copy()
+    free = EKM(dataclasses.replace(cfg, stop_row=False), "indirect", 20.0, np.random.default_rng(0))
+    assert np.all(ekm.M[row0] == 0.0) and np.array_equal(free.M[~row0], others)  # same draw
+    assert np.all(w0[:, 1] == 0.0)
+    c, k = ekm.control(0.0, 0.001)  # a near target: the d = 0 neuron of its column wins
+    assert row0[k] and c.tolist() == [0.0, 0.0]
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        ekm.train(rng.uniform(-1, 1), rng.uniform(0.0, 0.1), rng.normal(0.0, 5.0, 2))
+    assert np.array_equal(ekm.w[row0], w0) and np.all(ekm.M[row0] == 0.0)
+    assert not np.array_equal(ekm.M[~row0], others)  # the rest learnt
+
+
+def test_far_scale_keeps_the_wheel_ratio_at_the_limit():
+    ekm = tiny(far_scale=True)
+    ekm.M[:] = np.array([[10.0, 30.0], [-10.0, 30.0]])
+    c, k = ekm.control(0.5, 0.2)  # M u = (5 + 37.5, -5 + 37.5): beyond c* = 20
+    want = ekm.M[k] @ (np.array([0.5, 0.2]) * ekm._scale)
+    assert max(abs(c)) == pytest.approx(20.0) and c[0] / c[1] == pytest.approx(want[0] / want[1])
+    plain = tiny()
+    plain.M[:] = ekm.M
+    assert plain.control(0.5, 0.2)[0].tolist() == (plain.M[k] @ (plain.w[k] * plain._scale)).tolist()
+
+
+@pytest.mark.parametrize("method", ["indirect", "direct"])
+def test_rls_output_is_the_least_squares_fit_of_the_samples(method):
+    """One neuron, no forgetting: after its samples, M (c) is their exact least-squares
+    minimiser (Eq. 7 summed), where Eq. 8's step is still far from it."""
+    cfg = EKMConfig(rows=1, cols=1, init_output_std=0.0, output_rule="rls", rls_forgetting=1.0,
+                    rls_p0=1e6, eta_start=0.1, eta_end=0.1)
+    ekm = EKM(cfg, method, 20.0, np.random.default_rng(0))
+    lms = EKM(dataclasses.replace(cfg, output_rule="lms"), method, 20.0, np.random.default_rng(0))
+    rng = np.random.default_rng(2)
+    A = np.array([[3.0, 12.0], [-3.0, 12.0]])
+    us, cs = [], []
+    for _ in range(60):
+        v = np.array([rng.uniform(-1, 1), rng.uniform(0.0, 0.1)])
+        c_p = A @ (v * ekm._scale) + rng.normal(0.0, 0.5, 2)
+        us.append(v * ekm._scale)
+        cs.append(c_p)
+        ekm.train(v[0], v[1], c_p)
+        lms.train(v[0], v[1], c_p)
+    if method == "indirect":
+        best = np.linalg.lstsq(np.array(us), np.array(cs), rcond=None)[0].T
+        assert np.allclose(ekm.M[0], best, atol=1e-3)
+        assert not np.allclose(lms.M[0], best, atol=0.5)
+    else:
+        assert np.allclose(ekm.c[0], np.mean(cs, axis=0), atol=1e-4)
+
+
+def test_rls_state_survives_a_snapshot(tmp_path):
+    ekm = EKM(EKMConfig(rows=3, cols=3, output_rule="rls"), "indirect", 20.0, np.random.default_rng(0))
+    ekm.train(0.2, 0.05, np.array([3.0, 4.0]))
+    ekm.save(tmp_path / "s.npz")
+    back, header = EKM.load(tmp_path / "s.npz")
+    assert header["ekm"]["output_rule"] == "rls" and np.array_equal(back.P, ekm.P)
+
+
+def test_far_clamp_sees_the_target_at_the_winners_distance():
+    ekm = tiny(far_clamp=True)
+    ekm.M[:] = np.array([[10.0, 4.0], [-10.0, 4.0]])
+    c, k = ekm.control(0.5, 0.4)  # far: d 0.4 m beyond every d_i (0 on this grid)
+    assert c.tolist() == (ekm.M[k] @ (np.array([0.5, ekm.w[k, 1]]) * ekm._scale)).tolist()
+    ekm.w[:, 1] = 0.5
+    near, k = ekm.control(0.5, 0.4)  # inside the winner's d: Eq. 5 as written
+    assert near.tolist() == (ekm.M[k] @ (np.array([0.5, 0.4]) * ekm._scale)).tolist()

@@ -210,3 +210,60 @@ def test_advance_free_is_the_step_and_read_loop(robot_file, noise):
                          "t", "ir_readings", "_synced", "_free_steps"):
                 assert getattr(a, name) == getattr(b, name), name
         assert a.read_ir() == b.read_ir()
+
+
+# ------------------------------------------------------------------ EKM+ (issue 27)
+
+EKM_PLUS = [{"output_rule": "rls"}, {"output_rule": "rls", "rls_forgetting": 1.0, "rls_p0": 1.0},
+            {"stop_row": True}, {"stop_tolerance_m": 0.01}, {"far_scale": True},
+            {"far_clamp": True}, {"far_clamp": True, "far_scale": True},
+            {"output_rule": "rls", "stop_row": True, "stop_tolerance_m": 0.002, "far_scale": True,
+             "far_clamp": True}]
+
+
+@pytest.mark.parametrize("keys", EKM_PLUS, ids=lambda k: ",".join(f"{a}={b}" for a, b in k.items()))
+@pytest.mark.parametrize("method", ["indirect", "direct"])
+def test_ekm_plus_kernels_are_the_numpy_code(method, keys):
+    """Each EKM+ key: the kernels' winners, commands and weights (and RLS's P) are the numpy
+    reference's, bit for bit, over control inputs out to 0.6 m (Eq. 5's far branch)."""
+    cfg = dataclasses.replace(load_experiment(CONFIGS / "paper.yaml").ekm, **keys)
+    fast, ref = (EKM(cfg, method, 25.0, np.random.default_rng(1)) for _ in range(2))
+    rng = np.random.default_rng(5)
+    for _ in range(2000):
+        alpha, d = (2.0 * rng.random() - 1.0) * math.pi, rng.random() * 0.6
+        c_fast, k_fast = fast.control(alpha, d)
+        c_ref, k_ref = ref._control_numpy(alpha, d)
+        assert k_fast == k_ref and c_fast.tolist() == c_ref.tolist()
+        v_alpha, v_d = (2.0 * rng.random() - 1.0) * math.pi, rng.random() * 0.2
+        c_p = rng.normal(0.0, 8.0, 2)
+        assert fast.train(v_alpha, v_d, c_p) == ref._train_numpy(v_alpha, v_d, c_p)
+    for name, a in fast.arrays().items():
+        assert a.tobytes() == ref.arrays()[name].tobytes(), name
+
+
+# sha256 (16 hex) of 2000 controls and updates of the paper config's maps, recorded with
+# the code before EKM+ (main at e2a9e04, /tmp/ekmplus_golden.py's loop) on an FMA machine
+GOLDEN_BEFORE_EKM_PLUS = {ek.FMA_FIRST: {"indirect": "51e59e04868825b5", "direct": "5b607425ad71a796"}}
+
+
+@pytest.mark.parametrize("method", ["indirect", "direct"])
+def test_ekm_plus_keys_at_default_give_the_old_numbers(method):
+    """Every EKM+ key at its default, the map computes what it computed before they
+    existed: the same commands, winners and weights, to the bit."""
+    import hashlib
+
+    if ek.MATMUL_MODE not in GOLDEN_BEFORE_EKM_PLUS:
+        pytest.skip("the recorded numbers are of a CPU whose matmul rounds with an FMA")
+    cfg = load_experiment(CONFIGS / "paper.yaml").ekm
+    ekm = EKM(cfg, method, 25.0, np.random.default_rng(1))
+    rng = np.random.default_rng(5)
+    h = hashlib.sha256()
+    for _ in range(2000):
+        alpha, d = (2.0 * rng.random() - 1.0) * math.pi, rng.random() * 0.6
+        c, k = ekm.control(alpha, d)
+        h.update(c.tobytes())
+        h.update(np.int64(k).tobytes())
+        ekm.train((2.0 * rng.random() - 1.0) * math.pi, rng.random() * 0.2, rng.normal(0.0, 8.0, 2))
+    for a in ekm.arrays().values():
+        h.update(a.tobytes())
+    assert h.hexdigest()[:16] == GOLDEN_BEFORE_EKM_PLUS[ek.MATMUL_MODE][method]

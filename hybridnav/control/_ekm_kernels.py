@@ -142,8 +142,11 @@ def winner(wa, wd, alpha, d, by_count, k, tol, gamma_alpha, gamma_d):
 
 
 # par, the map's settings as one array (fewer arguments: each costs a call ~0.1 us):
-# (by_count, K, tolerance [rad], gamma_alpha, gamma_d, s_alpha, s_d, c_star, cutoff, mode)
+# (by_count, K, tolerance [rad], gamma_alpha, gamma_d, s_alpha, s_d, c_star, cutoff, mode,
+# then EKM+'s (issue 27): rls (1: output_rule rls), rls_forgetting, stop_tolerance_m,
+# far_scale (1: on), far_clamp (1: on))
 BY_COUNT, K, TOL, GAMMA_ALPHA, GAMMA_D, S_ALPHA, S_D, C_STAR, CUTOFF, MODE = range(10)
+RLS, LAM, STOP_TOL, FAR_SCALE, FAR_CLAMP = range(10, 15)
 
 
 @njit
@@ -162,11 +165,18 @@ def control_indirect(wT, M, par, alpha, d):
     kw = winner_par(wT, par, alpha, d)
     if kw < 0:
         return 0.0, 0.0, kw
+    if d < par[STOP_TOL]:  # EKM+ stop tolerance (0: never)
+        return 0.0, 0.0, kw
+    if par[FAR_CLAMP] != 0.0 and d > wd[kw]:  # EKM+: a far target, clamped to d_k
+        d = wd[kw]
     u0, u1 = alpha * s_alpha, d * s_d
     c0 = _dot2(M[kw, 0, 0], M[kw, 0, 1], u0, u1, mode)
     c1 = _dot2(M[kw, 1, 0], M[kw, 1, 1], u0, u1, mode)
     if abs(c0) <= c_star and abs(c1) <= c_star:
         return c0, c1, kw
+    if par[FAR_SCALE] != 0.0:  # EKM+: M_k u_p scaled uniformly to c*
+        f = c_star / max(abs(c0), abs(c1))
+        return c0 * f, c1 * f, kw
     u0, u1 = wa[kw] * s_alpha, wd[kw] * s_d  # Eq. 5 fallback: M_k w_k
     return (_dot2(M[kw, 0, 0], M[kw, 0, 1], u0, u1, mode),
             _dot2(M[kw, 1, 0], M[kw, 1, 1], u0, u1, mode), kw)
@@ -174,13 +184,17 @@ def control_indirect(wT, M, par, alpha, d):
 
 @njit
 def train(wT, M, c, nbr_idx, nbr_d2, nbr_len, par, v_alpha, v_d, cp0, cp1, eta, coef,
-          learn_alpha):
+          learn_alpha, P, pin):
     """One online update (Eqs. 6-8) in place, as ``EKM._train_numpy``; returns the winner
     for v (or -1 as in ``winner``, with nothing changed).
 
     ``coef`` is -1 / (2 sigma²), so G(k, i) = exp(coef · |r_k - r_i|²); the neurons with
     G >= cutoff (a prefix of k's neighbour list, which is sorted by distance) move by
-    eta G. ``M`` is used when it has rows (indirect), else ``c`` (direct)."""
+    eta G. ``M`` is used when it has rows (indirect), else ``c`` (direct).
+
+    EKM+: ``pin`` (n,) bool, or empty: pinned neurons (the stop row) are never updated;
+    with ``par[RLS]`` the outputs follow recursive least squares (:func:`_rls_indirect`,
+    :func:`_rls_direct`) on the inverse covariances ``P`` (n, 2, 2) instead of Eq. 8."""
     wa, wd = wT[0], wT[1]
     cutoff, s_alpha, s_d, mode = par[CUTOFF], par[S_ALPHA], par[S_D], int(par[MODE])
     kw = winner_par(wT, par, v_alpha, v_d)
@@ -193,13 +207,24 @@ def train(wT, M, c, nbr_idx, nbr_d2, nbr_len, par, v_alpha, v_d, cp0, cp1, eta, 
             m += 1
     vs0, vs1 = v_alpha * s_alpha, v_d * s_d
     indirect = M.shape[0] > 0
+    pinned = pin.shape[0] > 0
+    rls = par[RLS] != 0.0
+    lam = par[LAM]
     for j in range(m):
         i = nbr_idx[kw, j]
-        eg = eta * math.exp(nbr_d2[kw, j] * coef)
+        if pinned and pin[i]:
+            continue
+        g = math.exp(nbr_d2[kw, j] * coef)
+        eg = eta * g
         if learn_alpha:
             wa[i] = wa[i] + eg * (v_alpha - wa[i])  # Eq. 6
         wd[i] = wd[i] + eg * (v_d - wd[i])
-        if indirect:  # Eq. 8: M_i += eta G (c_p - M_i v) v^T
+        if rls:
+            if indirect:
+                _rls_indirect(M, P, i, g, 1.0 - (1.0 - lam) * g, vs0, vs1, cp0, cp1, mode)
+            else:
+                _rls_direct(c, P, i, g, 1.0 - (1.0 - lam) * g, cp0, cp1)
+        elif indirect:  # Eq. 8: M_i += eta G (c_p - M_i v) v^T
             e0 = (cp0 - _dot2(M[i, 0, 0], M[i, 0, 1], vs0, vs1, mode)) * eg
             e1 = (cp1 - _dot2(M[i, 1, 0], M[i, 1, 1], vs0, vs1, mode)) * eg
             M[i, 0, 0] = M[i, 0, 0] + e0 * vs0
@@ -210,6 +235,38 @@ def train(wT, M, c, nbr_idx, nbr_d2, nbr_len, par, v_alpha, v_d, cp0, cp1, eta, 
             c[i, 0] = c[i, 0] + eg * (cp0 - c[i, 0])
             c[i, 1] = c[i, 1] + eg * (cp1 - c[i, 1])
     return kw
+
+
+@njit
+def _rls_indirect(M, P, i, g, lam_i, u0, u1, cp0, cp1, mode):
+    """Recursive least squares on neuron i's M_i for the sample (u, c_p) of weight g:
+    K = g P u / (lam_i + g uᵀ P u), M_i += (c_p - M_i u) Kᵀ, P_i = (P_i - K (P u)ᵀ) / lam_i
+    (as ``EKM._rls_numpy``)."""
+    e0 = cp0 - _dot2(M[i, 0, 0], M[i, 0, 1], u0, u1, mode)
+    e1 = cp1 - _dot2(M[i, 1, 0], M[i, 1, 1], u0, u1, mode)
+    pu0 = _dot2(P[i, 0, 0], P[i, 0, 1], u0, u1, mode)
+    pu1 = _dot2(P[i, 1, 0], P[i, 1, 1], u0, u1, mode)
+    den = lam_i + g * (u0 * pu0 + u1 * pu1)
+    k0, k1 = g * pu0 / den, g * pu1 / den
+    M[i, 0, 0] = M[i, 0, 0] + e0 * k0
+    M[i, 0, 1] = M[i, 0, 1] + e0 * k1
+    M[i, 1, 0] = M[i, 1, 0] + e1 * k0
+    M[i, 1, 1] = M[i, 1, 1] + e1 * k1
+    P[i, 0, 0] = (P[i, 0, 0] - k0 * pu0) / lam_i
+    P[i, 0, 1] = (P[i, 0, 1] - k0 * pu1) / lam_i
+    P[i, 1, 0] = (P[i, 1, 0] - k1 * pu0) / lam_i
+    P[i, 1, 1] = (P[i, 1, 1] - k1 * pu1) / lam_i
+
+
+@njit
+def _rls_direct(c, P, i, g, lam_i, cp0, cp1):
+    """The same with input 1 (the direct map's c_i: a forgetting weighted mean); the scalar
+    P is ``P[i, 0, 0]``."""
+    p = P[i, 0, 0]
+    k = g * p / (lam_i + g * p)
+    c[i, 0] = c[i, 0] + k * (cp0 - c[i, 0])
+    c[i, 1] = c[i, 1] + k * (cp1 - c[i, 1])
+    P[i, 0, 0] = (p - k * p) / lam_i
 
 
 MATMUL_MODE = matmul_mode()

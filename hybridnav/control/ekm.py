@@ -42,6 +42,7 @@ from hybridnav.core.errors import DataError
 
 Method = Literal["indirect", "direct"]
 _NO_M, _NO_C = np.zeros((0, 2, 2)), np.zeros((0, 2))  # for the kernels: the method's other output
+_NO_PIN = np.zeros(0, dtype=np.bool_)  # for the kernels: no pinned neuron (EKM+ stop_row off)
 _K = None  # hybridnav.control._ekm_kernels once a map first computes (see _kernels)
 
 
@@ -88,6 +89,27 @@ class EKMConfig:
     init_output_std: float = field(default=2.0, metadata=rng(min=0))  # "normal" [units]
     init_output_max: float = field(default=25.0, metadata=rng(min=0))  # "uniform" [units]
     learn_alpha_min_d_m: float = field(default=0.0, metadata=rng(min=0))  # displacements shorter than this do not train w's alpha [m]
+    # ---- EKM+ (issue 27): extensions beyond the paper. Each default is the paper's
+    # behaviour and is left out of the config's dict (fingerprints, snapshot headers) while
+    # it holds it; README "Decisions", "EKM+" says what each one is for.
+    # The output rule of the M_i (c_i): "lms", Eq. 8's gradient step; "rls", recursive least
+    # squares: each neuron's M_i becomes the exact minimiser of Eq. 7 summed over its
+    # samples, each weighted by G(k, i), older ones discounted by 1 - (1 - rls_forgetting) G.
+    output_rule: Literal["lms", "rls"] = field(default="lms", metadata=rng(omit_default=True))
+    rls_forgetting: float = field(default=0.99, metadata=rng(gt=0, max=1, omit_default=True))
+    rls_p0: float = field(default=10.0, metadata=rng(gt=0, omit_default=True))  # P_i at the start (x I)
+    # Structural stop: lattice row 0 is pinned at d_i = 0, alpha_i on the grid, zero output;
+    # it still competes by Eqs. 2-4 (and wins training moves), and is never updated.
+    stop_row: bool = field(default=False, metadata=rng(omit_default=True))
+    # Stop tolerance: c_p = 0 when the input's d is below this [m] (0: off), a goal checker.
+    stop_tolerance_m: float = field(default=0.0, metadata=rng(min=0, omit_default=True))
+    # Eq. 5 when M_k u_p is not realisable: False, the paper's fallback M_k w_k; True, M_k u_p
+    # scaled uniformly to the limit c* (the wheel ratio, hence the arc, kept).
+    far_scale: bool = field(default=False, metadata=rng(omit_default=True))
+    # A far target (d beyond the winner's d_k): False, Eq. 5 sees u_p = (alpha, d); True, it
+    # sees (alpha, d_k), the one-step move toward the target's bearing as far as the winner
+    # reaches (with far_scale, scaled to c* when beyond it).
+    far_clamp: bool = field(default=False, metadata=rng(omit_default=True))
 
 
 class EKM:
@@ -123,7 +145,15 @@ class EKM:
         else:
             s = config.init_output_std
             out = rng.normal(0.0, s, size=shape) if s > 0 else np.zeros(shape)
+        # EKM+ stop_row: row 0 pinned at d = 0 (the grid's first row) with zero output; the
+        # draw above is unchanged, so the other neurons start as without it
+        self._pin = (rr.ravel() == 0) if config.stop_row else _NO_PIN
+        if config.stop_row:
+            out[self._pin] = 0.0
         self.M, self.c = (out, None) if method == "indirect" else (None, out)
+        # EKM+ output_rule rls: each neuron's inverse input covariance (direct: P[i, 0, 0])
+        self.P = (np.tile(np.eye(2) * config.rls_p0, (n, 1, 1)) if config.output_rule == "rls"
+                  else _NO_M)
         self._scale = np.array([1.0 / config.alpha_scale_rad, 1.0 / config.d_scale_m])
         self._s_alpha, self._s_d = self._scale.tolist()  # the same, as floats (kernels)
         # Neighbours of each neuron within the widest Gaussian's cutoff radius: G(k, i) is
@@ -169,7 +199,9 @@ class EKM:
         if self._par_of != (cfg, self.c_star):
             self._par_arr = np.array([cfg.a_set == "count", cfg.a_set_k, cfg.alpha_tolerance_rad,
                                       cfg.gamma_alpha, cfg.gamma_d, self._s_alpha, self._s_d,
-                                      self.c_star, cfg.neighbourhood_cutoff, K.MATMUL_MODE],
+                                      self.c_star, cfg.neighbourhood_cutoff, K.MATMUL_MODE,
+                                      cfg.output_rule == "rls", cfg.rls_forgetting,
+                                      cfg.stop_tolerance_m, cfg.far_scale, cfg.far_clamp],
                                      dtype=float)
             self._par_of = (cfg, self.c_star)
         return self._par_arr
@@ -221,6 +253,8 @@ class EKM:
             return self._control_numpy(alpha, d)
         if self.method == "direct":
             k = self.winner(alpha, d)
+            if d < self.config.stop_tolerance_m:  # EKM+ stop tolerance
+                return np.zeros(2), k
             return self.c[k].copy(), k
         c0, c1, k = K.control_indirect(self._wT, self.M, self._par(K), float(alpha), float(d))
         if k < 0:
@@ -230,13 +264,19 @@ class EKM:
     def _control_numpy(self, alpha: float, d: float) -> tuple[np.ndarray, int]:
         """``control`` in numpy (the reference)."""
         k = self._winner_numpy(alpha, d)
+        if d < self.config.stop_tolerance_m:  # EKM+ stop tolerance
+            return np.zeros(2), k
         if self.method == "direct":
             return self.c[k].copy(), k
         Mk = self.M[k]
+        if self.config.far_clamp and d > self.w[k, 1]:  # EKM+: a far target, clamped to d_k
+            d = float(self.w[k, 1])
         u = np.array([alpha, d]) * self._scale
         c_p = Mk @ u
         if np.all(np.abs(c_p) <= self.c_star):
             return c_p, k
+        if self.config.far_scale:  # EKM+: M_k u_p scaled uniformly to c*
+            return c_p * (self.c_star / max(abs(float(c_p[0])), abs(float(c_p[1])))), k
         return Mk @ (self.w[k] * self._scale), k  # Eq. 5 fallback: M_k w_k
 
     # ------------------------------------------------------------------ Eqs. 6-8
@@ -263,7 +303,8 @@ class EKM:
         k = K.train(self._wT, self.M if self.method == "indirect" else _NO_M,
                     self.c if self.method == "direct" else _NO_C, self._nbr_idx, self._nbr_d2_pad,
                     self._nbr_len, self._par(K), v_alpha, v_d, float(cp0), float(cp1), eta,
-                    -0.5 / (sigma * sigma), v_d >= self.config.learn_alpha_min_d_m)
+                    -0.5 / (sigma * sigma), v_d >= self.config.learn_alpha_min_d_m, self.P,
+                    self._pin)
         if k < 0:
             raise ValueError(f"EKM winner: no neuron comparable with input ({v_alpha}, {v_d})")
         self.step += 1
@@ -276,14 +317,20 @@ class EKM:
         g = np.exp(self._nbr_d2[k] * (-0.5 / (sigma * sigma)))  # non-increasing
         m = int(np.count_nonzero(g >= self.config.neighbourhood_cutoff))  # g is sorted
         idx = self._nbr[k][:m]  # the neurons with G(k, i) >= neighbourhood_cutoff
-        eg = eta * g[:m]  # (m,)
+        g = g[:m]
+        if self._pin.size:  # EKM+ stop_row: pinned neurons are never updated
+            keep = ~self._pin[idx]
+            idx, g = idx[keep], g[keep]
+        eg = eta * g  # (m,)
         wa, wd = self._wa, self._wd
         if v_d >= self.config.learn_alpha_min_d_m:  # a near-zero move has no meaningful bearing
             wa_i = wa.take(idx)
             wa[idx] = wa_i + eg * (v_alpha - wa_i)  # Eq. 6
         wd_i = wd.take(idx)
         wd[idx] = wd_i + eg * (v_d - wd_i)
-        if self.method == "indirect":
+        if self.config.output_rule == "rls":
+            self._rls_numpy(idx, g, v_alpha * self._scale[0], v_d * self._scale[1], c_p)
+        elif self.method == "indirect":
             vs = np.array([v_alpha * self._scale[0], v_d * self._scale[1]])
             Mi = self.M.take(idx, axis=0)  # (m, 2, 2)
             err = np.asarray(c_p, dtype=float) - Mi @ vs  # (m, 2)
@@ -295,6 +342,30 @@ class EKM:
             self.c[idx] = c_i + eg[:, None] * (np.asarray(c_p, dtype=float) - c_i)
         self.step += 1
         return k
+
+    def _rls_numpy(self, idx, g, u0: float, u1: float, c_p) -> None:
+        """EKM+ output_rule rls (the kernels' ``_rls_indirect`` / ``_rls_direct``): each
+        neuron i of ``idx`` moves its output to the minimiser of Eq. 7 over its samples so
+        far, each of weight G(k, i) = ``g``, older ones discounted by
+        lam_i = 1 - (1 - rls_forgetting) G (a neighbour hardly in the update hardly forgets)."""
+        lam = self.config.rls_forgetting
+        cp = np.asarray(c_p, dtype=float)
+        u = np.array([u0, u1])
+        for gi, i in zip(g.tolist(), idx.tolist(), strict=True):
+            lam_i = 1.0 - (1.0 - lam) * gi
+            P = self.P[i]
+            if self.method == "direct":
+                p = float(P[0, 0])
+                k = gi * p / (lam_i + gi * p)
+                self.c[i] = self.c[i] + k * (cp - self.c[i])
+                P[0, 0] = (p - k * p) / lam_i
+                continue
+            e0, e1 = (cp - self.M[i] @ u).tolist()
+            pu0, pu1 = (P @ u).tolist()
+            den = lam_i + gi * (u0 * pu0 + u1 * pu1)
+            k0, k1 = gi * pu0 / den, gi * pu1 / den
+            self.M[i] = self.M[i] + np.array([[e0 * k0, e0 * k1], [e1 * k0, e1 * k1]])
+            P[:] = (P - np.array([[k0 * pu0, k0 * pu1], [k1 * pu0, k1 * pu1]])) / lam_i
 
     def skip(self) -> None:
         """A training step without an update (a move left out of Eqs. 6-8): the schedule
@@ -309,6 +380,8 @@ class EKM:
             out["M"] = self.M
         else:
             out["c"] = self.c
+        if self.config.output_rule == "rls":  # EKM+: training continues from a snapshot
+            out["P"] = self.P
         return out
 
     def save(self, path: str | Path, meta: dict | None = None) -> None:
@@ -351,6 +424,8 @@ class EKM:
                 ekm.M = np.array(arrays["M"], dtype=float).reshape(n, 2, 2)
             else:
                 ekm.c = np.array(arrays["c"], dtype=float).reshape(n, 2)
+            if "P" in arrays:
+                ekm.P = np.array(arrays["P"], dtype=float).reshape(n, 2, 2)
             ekm.step = int(header["step"])
         except DataError:
             raise
