@@ -289,7 +289,7 @@ def test_ekm_plus_keys_at_default_stay_out_of_the_config_dict():
     from hybridnav.experiments.config import load_experiment
 
     plus = {"output_rule", "rls_forgetting", "rls_p0", "stop_row", "stop_tolerance_m", "far_scale",
-            "far_clamp"}
+            "far_clamp", "output_offset"}
     assert not plus & set(to_dict(EKMConfig()))
     assert "stop_row" in to_dict(EKMConfig(stop_row=True))
     root = Path(__file__).resolve().parents[1]
@@ -377,3 +377,19 @@ def test_far_clamp_sees_the_target_at_the_winners_distance():
     ekm.w[:, 1] = 0.5
     near, k = ekm.control(0.5, 0.4)  # inside the winner's d: Eq. 5 as written
     assert near.tolist() == (ekm.M[k] @ (np.array([0.5, 0.4]) * ekm._scale)).tolist()
+
+
+def test_rls_offset_fits_an_affine_map_exactly():
+    """output_offset with rls: one neuron's (M_i, b_i) is the least-squares fit of
+    c = A u + b0 to its samples, which M_i u alone cannot match."""
+    cfg = EKMConfig(rows=1, cols=1, init_output_std=0.0, output_rule="rls", rls_forgetting=1.0,
+                    rls_p0=1e6, output_offset=True)
+    ekm = EKM(cfg, "indirect", 50.0, np.random.default_rng(0))
+    rng = np.random.default_rng(3)
+    A, b0 = np.array([[3.0, 12.0], [-3.0, 12.0]]), np.array([-4.0, 4.0])
+    for _ in range(40):
+        v = np.array([rng.uniform(-1, 1), rng.uniform(0.0, 0.1)])
+        ekm.train(v[0], v[1], A @ (v * ekm._scale) + b0)
+    assert np.allclose(ekm.M[0], A, atol=1e-4) and np.allclose(ekm.b[0], b0, atol=1e-4)
+    c, _ = ekm.control(0.2, 0.05)
+    assert np.allclose(c, A @ (np.array([0.2, 0.05]) * ekm._scale) + b0, atol=1e-4)

@@ -217,6 +217,8 @@ def test_advance_free_is_the_step_and_read_loop(robot_file, noise):
 EKM_PLUS = [{"output_rule": "rls"}, {"output_rule": "rls", "rls_forgetting": 1.0, "rls_p0": 1.0},
             {"stop_row": True}, {"stop_tolerance_m": 0.01}, {"far_scale": True},
             {"far_clamp": True}, {"far_clamp": True, "far_scale": True},
+            {"output_offset": True}, {"output_offset": True, "output_rule": "rls"},
+            {"output_offset": True, "output_rule": "rls", "stop_row": True, "far_scale": True},
             {"output_rule": "rls", "stop_row": True, "stop_tolerance_m": 0.002, "far_scale": True,
              "far_clamp": True}]
 

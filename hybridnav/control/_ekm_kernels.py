@@ -157,9 +157,10 @@ def winner_par(wT, par, alpha, d):
 
 
 @njit
-def control_indirect(wT, M, par, alpha, d):
+def control_indirect(wT, M, par, alpha, d, b):
     """(c_p left, c_p right, winner) of the indirect map (Eq. 5): M_k u, or M_k w_k when
-    M_k u is not realisable (|c| > c_star); winner -1 as in ``winner``."""
+    M_k u is not realisable (|c| > c_star); winner -1 as in ``winner``. EKM+: ``b`` (n, 2),
+    or empty: each neuron's output offset, c = M_k u + b_k (``output_offset``)."""
     wa, wd = wT[0], wT[1]
     s_alpha, s_d, c_star, mode = par[S_ALPHA], par[S_D], par[C_STAR], int(par[MODE])
     kw = winner_par(wT, par, alpha, d)
@@ -172,19 +173,25 @@ def control_indirect(wT, M, par, alpha, d):
     u0, u1 = alpha * s_alpha, d * s_d
     c0 = _dot2(M[kw, 0, 0], M[kw, 0, 1], u0, u1, mode)
     c1 = _dot2(M[kw, 1, 0], M[kw, 1, 1], u0, u1, mode)
+    offset = b.shape[0] > 0
+    if offset:
+        c0, c1 = c0 + b[kw, 0], c1 + b[kw, 1]
     if abs(c0) <= c_star and abs(c1) <= c_star:
         return c0, c1, kw
     if par[FAR_SCALE] != 0.0:  # EKM+: M_k u_p scaled uniformly to c*
         f = c_star / max(abs(c0), abs(c1))
         return c0 * f, c1 * f, kw
     u0, u1 = wa[kw] * s_alpha, wd[kw] * s_d  # Eq. 5 fallback: M_k w_k
-    return (_dot2(M[kw, 0, 0], M[kw, 0, 1], u0, u1, mode),
-            _dot2(M[kw, 1, 0], M[kw, 1, 1], u0, u1, mode), kw)
+    c0 = _dot2(M[kw, 0, 0], M[kw, 0, 1], u0, u1, mode)
+    c1 = _dot2(M[kw, 1, 0], M[kw, 1, 1], u0, u1, mode)
+    if offset:
+        return c0 + b[kw, 0], c1 + b[kw, 1], kw
+    return c0, c1, kw
 
 
 @njit
 def train(wT, M, c, nbr_idx, nbr_d2, nbr_len, par, v_alpha, v_d, cp0, cp1, eta, coef,
-          learn_alpha, P, pin):
+          learn_alpha, P, pin, b):
     """One online update (Eqs. 6-8) in place, as ``EKM._train_numpy``; returns the winner
     for v (or -1 as in ``winner``, with nothing changed).
 
@@ -194,7 +201,9 @@ def train(wT, M, c, nbr_idx, nbr_d2, nbr_len, par, v_alpha, v_d, cp0, cp1, eta, 
 
     EKM+: ``pin`` (n,) bool, or empty: pinned neurons (the stop row) are never updated;
     with ``par[RLS]`` the outputs follow recursive least squares (:func:`_rls_indirect`,
-    :func:`_rls_direct`) on the inverse covariances ``P`` (n, 2, 2) instead of Eq. 8."""
+    :func:`_rls_direct`) on the inverse covariances ``P`` (n, 2, 2) instead of Eq. 8; with
+    ``b`` (n, 2) not empty (``output_offset``) the indirect output is M_i u + b_i, trained
+    as the input (u, 1) (RLS: ``P`` (n, 3, 3), :func:`_rls_offset`)."""
     wa, wd = wT[0], wT[1]
     cutoff, s_alpha, s_d, mode = par[CUTOFF], par[S_ALPHA], par[S_D], int(par[MODE])
     kw = winner_par(wT, par, v_alpha, v_d)
@@ -210,6 +219,7 @@ def train(wT, M, c, nbr_idx, nbr_d2, nbr_len, par, v_alpha, v_d, cp0, cp1, eta, 
     pinned = pin.shape[0] > 0
     rls = par[RLS] != 0.0
     lam = par[LAM]
+    offset = b.shape[0] > 0
     for j in range(m):
         i = nbr_idx[kw, j]
         if pinned and pin[i]:
@@ -220,10 +230,21 @@ def train(wT, M, c, nbr_idx, nbr_d2, nbr_len, par, v_alpha, v_d, cp0, cp1, eta, 
             wa[i] = wa[i] + eg * (v_alpha - wa[i])  # Eq. 6
         wd[i] = wd[i] + eg * (v_d - wd[i])
         if rls:
-            if indirect:
+            if offset:
+                _rls_offset(M, b, P, i, g, 1.0 - (1.0 - lam) * g, vs0, vs1, cp0, cp1, mode)
+            elif indirect:
                 _rls_indirect(M, P, i, g, 1.0 - (1.0 - lam) * g, vs0, vs1, cp0, cp1, mode)
             else:
                 _rls_direct(c, P, i, g, 1.0 - (1.0 - lam) * g, cp0, cp1)
+        elif offset:  # Eq. 8 on (M_i, b_i) with the input (v, 1)
+            e0 = (cp0 - (_dot2(M[i, 0, 0], M[i, 0, 1], vs0, vs1, mode) + b[i, 0])) * eg
+            e1 = (cp1 - (_dot2(M[i, 1, 0], M[i, 1, 1], vs0, vs1, mode) + b[i, 1])) * eg
+            M[i, 0, 0] = M[i, 0, 0] + e0 * vs0
+            M[i, 0, 1] = M[i, 0, 1] + e0 * vs1
+            M[i, 1, 0] = M[i, 1, 0] + e1 * vs0
+            M[i, 1, 1] = M[i, 1, 1] + e1 * vs1
+            b[i, 0] = b[i, 0] + e0
+            b[i, 1] = b[i, 1] + e1
         elif indirect:  # Eq. 8: M_i += eta G (c_p - M_i v) v^T
             e0 = (cp0 - _dot2(M[i, 0, 0], M[i, 0, 1], vs0, vs1, mode)) * eg
             e1 = (cp1 - _dot2(M[i, 1, 0], M[i, 1, 1], vs0, vs1, mode)) * eg
@@ -256,6 +277,34 @@ def _rls_indirect(M, P, i, g, lam_i, u0, u1, cp0, cp1, mode):
     P[i, 0, 1] = (P[i, 0, 1] - k0 * pu1) / lam_i
     P[i, 1, 0] = (P[i, 1, 0] - k1 * pu0) / lam_i
     P[i, 1, 1] = (P[i, 1, 1] - k1 * pu1) / lam_i
+
+
+@njit
+def _rls_offset(M, b, P, i, g, lam_i, u0, u1, cp0, cp1, mode):
+    """``_rls_indirect`` with the input (u0, u1, 1) and the output (M_i | b_i), P_i 3 x 3
+    (as ``EKM._rls_numpy``)."""
+    e0 = cp0 - (_dot2(M[i, 0, 0], M[i, 0, 1], u0, u1, mode) + b[i, 0])
+    e1 = cp1 - (_dot2(M[i, 1, 0], M[i, 1, 1], u0, u1, mode) + b[i, 1])
+    pu0 = _dot2(P[i, 0, 0], P[i, 0, 1], u0, u1, mode) + P[i, 0, 2]
+    pu1 = _dot2(P[i, 1, 0], P[i, 1, 1], u0, u1, mode) + P[i, 1, 2]
+    pu2 = _dot2(P[i, 2, 0], P[i, 2, 1], u0, u1, mode) + P[i, 2, 2]
+    den = lam_i + g * (u0 * pu0 + u1 * pu1 + pu2)
+    k0, k1, k2 = g * pu0 / den, g * pu1 / den, g * pu2 / den
+    M[i, 0, 0] = M[i, 0, 0] + e0 * k0
+    M[i, 0, 1] = M[i, 0, 1] + e0 * k1
+    b[i, 0] = b[i, 0] + e0 * k2
+    M[i, 1, 0] = M[i, 1, 0] + e1 * k0
+    M[i, 1, 1] = M[i, 1, 1] + e1 * k1
+    b[i, 1] = b[i, 1] + e1 * k2
+    P[i, 0, 0] = (P[i, 0, 0] - k0 * pu0) / lam_i
+    P[i, 0, 1] = (P[i, 0, 1] - k0 * pu1) / lam_i
+    P[i, 0, 2] = (P[i, 0, 2] - k0 * pu2) / lam_i
+    P[i, 1, 0] = (P[i, 1, 0] - k1 * pu0) / lam_i
+    P[i, 1, 1] = (P[i, 1, 1] - k1 * pu1) / lam_i
+    P[i, 1, 2] = (P[i, 1, 2] - k1 * pu2) / lam_i
+    P[i, 2, 0] = (P[i, 2, 0] - k2 * pu0) / lam_i
+    P[i, 2, 1] = (P[i, 2, 1] - k2 * pu1) / lam_i
+    P[i, 2, 2] = (P[i, 2, 2] - k2 * pu2) / lam_i
 
 
 @njit

@@ -110,6 +110,11 @@ class EKMConfig:
     # sees (alpha, d_k), the one-step move toward the target's bearing as far as the winner
     # reaches (with far_scale, scaled to c* when beyond it).
     far_clamp: bool = field(default=False, metadata=rng(omit_default=True))
+    # Indirect only: each neuron's output is affine, c = M_i u + b_i (b_i from 0, trained with
+    # M_i as the input (u, 1) by the output rule): the local linear map of Ritter, Martinetz
+    # & Schulten, c_i + A_i (u - w_i). Eq. 1 has no offset; near d = 0 the exact command is a
+    # pivot affine in alpha (hybridnav/control/ideal.py), which M_i u matches at one alpha_i.
+    output_offset: bool = field(default=False, metadata=rng(omit_default=True))
 
 
 class EKM:
@@ -152,8 +157,11 @@ class EKM:
             out[self._pin] = 0.0
         self.M, self.c = (out, None) if method == "indirect" else (None, out)
         # EKM+ output_rule rls: each neuron's inverse input covariance (direct: P[i, 0, 0])
-        self.P = (np.tile(np.eye(2) * config.rls_p0, (n, 1, 1)) if config.output_rule == "rls"
+        offset = config.output_offset and method == "indirect"
+        dim = 3 if offset else 2  # RLS's input: (u, 1) with the offset
+        self.P = (np.tile(np.eye(dim) * config.rls_p0, (n, 1, 1)) if config.output_rule == "rls"
                   else _NO_M)
+        self.b = np.zeros((n, 2)) if offset else _NO_C  # EKM+ output_offset: b_i
         self._scale = np.array([1.0 / config.alpha_scale_rad, 1.0 / config.d_scale_m])
         self._s_alpha, self._s_d = self._scale.tolist()  # the same, as floats (kernels)
         # Neighbours of each neuron within the widest Gaussian's cutoff radius: G(k, i) is
@@ -256,7 +264,8 @@ class EKM:
             if d < self.config.stop_tolerance_m:  # EKM+ stop tolerance
                 return np.zeros(2), k
             return self.c[k].copy(), k
-        c0, c1, k = K.control_indirect(self._wT, self.M, self._par(K), float(alpha), float(d))
+        c0, c1, k = K.control_indirect(self._wT, self.M, self._par(K), float(alpha), float(d),
+                                       self.b)
         if k < 0:
             raise ValueError(f"EKM winner: no neuron comparable with input ({alpha}, {d})")
         return np.array([c0, c1]), k
@@ -273,10 +282,14 @@ class EKM:
             d = float(self.w[k, 1])
         u = np.array([alpha, d]) * self._scale
         c_p = Mk @ u
+        if self.b.size:  # EKM+ output_offset
+            c_p = c_p + self.b[k]
         if np.all(np.abs(c_p) <= self.c_star):
             return c_p, k
         if self.config.far_scale:  # EKM+: M_k u_p scaled uniformly to c*
             return c_p * (self.c_star / max(abs(float(c_p[0])), abs(float(c_p[1])))), k
+        if self.b.size:
+            return Mk @ (self.w[k] * self._scale) + self.b[k], k
         return Mk @ (self.w[k] * self._scale), k  # Eq. 5 fallback: M_k w_k
 
     # ------------------------------------------------------------------ Eqs. 6-8
@@ -304,7 +317,7 @@ class EKM:
                     self.c if self.method == "direct" else _NO_C, self._nbr_idx, self._nbr_d2_pad,
                     self._nbr_len, self._par(K), v_alpha, v_d, float(cp0), float(cp1), eta,
                     -0.5 / (sigma * sigma), v_d >= self.config.learn_alpha_min_d_m, self.P,
-                    self._pin)
+                    self._pin, self.b)
         if k < 0:
             raise ValueError(f"EKM winner: no neuron comparable with input ({v_alpha}, {v_d})")
         self.step += 1
@@ -333,10 +346,15 @@ class EKM:
         elif self.method == "indirect":
             vs = np.array([v_alpha * self._scale[0], v_d * self._scale[1]])
             Mi = self.M.take(idx, axis=0)  # (m, 2, 2)
-            err = np.asarray(c_p, dtype=float) - Mi @ vs  # (m, 2)
+            pred = Mi @ vs
+            if self.b.size:  # EKM+ output_offset: the input (v, 1)
+                pred = pred + self.b.take(idx, axis=0)
+            err = np.asarray(c_p, dtype=float) - pred  # (m, 2)
             err *= eg[:, None]
             Mi += err[:, :, None] * vs  # Eq. 8
             self.M[idx] = Mi
+            if self.b.size:
+                self.b[idx] = self.b.take(idx, axis=0) + err
         else:
             c_i = self.c.take(idx, axis=0)
             self.c[idx] = c_i + eg[:, None] * (np.asarray(c_p, dtype=float) - c_i)
@@ -360,6 +378,18 @@ class EKM:
                 self.c[i] = self.c[i] + k * (cp - self.c[i])
                 P[0, 0] = (p - k * p) / lam_i
                 continue
+            if self.b.size:  # the input (u, 1), P 3 x 3 (the kernels' _rls_offset)
+                e0, e1 = (cp - (self.M[i] @ u + self.b[i])).tolist()
+                top = P[:2, :2] @ u + P[:2, 2]
+                pu2 = float((np.array([P[2, :2], [0.0, 0.0]]) @ u)[0] + P[2, 2])  # a 2 x 2 matmul
+                pu0, pu1 = top.tolist()
+                den = lam_i + gi * (u0 * pu0 + u1 * pu1 + pu2)
+                k0, k1, k2 = gi * pu0 / den, gi * pu1 / den, gi * pu2 / den
+                self.M[i] = self.M[i] + np.array([[e0 * k0, e0 * k1], [e1 * k0, e1 * k1]])
+                self.b[i] = self.b[i] + np.array([e0 * k2, e1 * k2])
+                pu, kk = np.array([pu0, pu1, pu2]), np.array([k0, k1, k2])
+                P[:] = (P - kk[:, None] * pu[None, :]) / lam_i
+                continue
             e0, e1 = (cp - self.M[i] @ u).tolist()
             pu0, pu1 = (P @ u).tolist()
             den = lam_i + gi * (u0 * pu0 + u1 * pu1)
@@ -382,6 +412,8 @@ class EKM:
             out["c"] = self.c
         if self.config.output_rule == "rls":  # EKM+: training continues from a snapshot
             out["P"] = self.P
+        if self.b.size:
+            out["b"] = self.b
         return out
 
     def save(self, path: str | Path, meta: dict | None = None) -> None:
@@ -425,7 +457,9 @@ class EKM:
             else:
                 ekm.c = np.array(arrays["c"], dtype=float).reshape(n, 2)
             if "P" in arrays:
-                ekm.P = np.array(arrays["P"], dtype=float).reshape(n, 2, 2)
+                ekm.P = np.array(arrays["P"], dtype=float).reshape(ekm.P.shape)
+            if "b" in arrays:
+                ekm.b = np.array(arrays["b"], dtype=float).reshape(n, 2)
             ekm.step = int(header["step"])
         except DataError:
             raise

@@ -33,6 +33,9 @@ TOL = 0.002  # [m] the stop tolerance of the ablation rows (the issue's probe)
 SWITCHES = {"rls": {"output_rule": "rls"}, "stop_row": {"stop_row": True},
             "tolerance": {"stop_tolerance_m": TOL}, "far_scale": {"far_scale": True},
             "far_clamp": {"far_clamp": True}}
+# output_offset was added after the first 16 rows (far_travel.py: early and imprecise
+# stops), so the ablation with it is the "all6" family
+SWITCHES6 = {**SWITCHES, "offset": {"output_offset": True}}
 
 
 def settings() -> dict[str, dict]:
@@ -43,6 +46,16 @@ def settings() -> dict[str, dict]:
     out["all"] = every
     for name, keys in SWITCHES.items():
         out[f"all-{name}"] = {k: v for k, v in every.items() if k not in keys}
+    every6 = {**every, "output_offset": True}
+    out["offset"] = {"output_offset": True}
+    out["all6"] = every6
+    for name, keys in SWITCHES6.items():
+        out[f"all6-{name}"] = {k: v for k, v in every6.items() if k not in keys}
+    out["rls+offset"] = {"output_rule": "rls", "output_offset": True}
+    out["rls+offset+tolerance+far_scale"] = {"output_rule": "rls", "output_offset": True,
+                                             "stop_tolerance_m": TOL, "far_scale": True}
+    out["rls+offset+stop_row+far_scale"] = {"output_rule": "rls", "output_offset": True,
+                                            "stop_row": True, "far_scale": True}
     out["rls+tolerance+far_scale"] = {"output_rule": "rls", "stop_tolerance_m": TOL, "far_scale": True}
     out["rls+tolerance5+far_scale"] = {"output_rule": "rls", "stop_tolerance_m": 0.005, "far_scale": True}
     out["rls+stop_row+far_scale"] = {"output_rule": "rls", "stop_row": True, "far_scale": True}
@@ -52,7 +65,8 @@ def settings() -> dict[str, dict]:
 
 
 def n_extensions(keys: dict) -> int:
-    return sum(1 for k in ("output_rule", "stop_row", "stop_tolerance_m", "far_scale", "far_clamp")
+    return sum(1 for k in ("output_rule", "stop_row", "stop_tolerance_m", "far_scale", "far_clamp",
+                           "output_offset")
                if k in keys and keys[k] not in ("lms", False, 0.0))
 
 
@@ -115,7 +129,7 @@ def verdicts(path: Path):
 
     d = pd.read_csv(path)
     d = d[(d.method == "indirect") & (d.set == "validation") & (d.seeds == json.dumps(SEEDS))]
-    d = d.drop_duplicates("setting", keep="last").reset_index(drop=True)
+    d = d.drop_duplicates("keys", keep="last").reset_index(drop=True)
     for m in ("E", "T10", "stopped"):
         d[f"_{m}"] = d[f"{m}_by_seed"].map(json.loads)
     d["verdict"] = ""
