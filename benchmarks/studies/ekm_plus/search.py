@@ -9,8 +9,8 @@ results.csv (means and per-seed values).
     nice python benchmarks/studies/ekm_plus/search.py --setting rls            # one setting
     nice python benchmarks/studies/ekm_plus/search.py --all                    # every setting not yet in the CSV
     python benchmarks/studies/ekm_plus/search.py --verdicts                    # the rule
-    nice python benchmarks/studies/ekm_plus/search.py --setting rls --set test --seeds 0 1 2 3 4 \\
-        --out test_results.csv                                                  # a table row only
+    nice python benchmarks/studies/ekm_plus/search.py --setting rls --seeds 0 1 2 3 4 \\
+        --set test holdout --out test_results.csv                               # table rows only
 """
 
 from __future__ import annotations
@@ -77,9 +77,9 @@ def config(keys: dict, config_path: Path):
     return dataclasses.replace(cfg, ekm=dataclasses.replace(cfg.ekm, **keys))
 
 
-def one(job) -> dict:
-    """Train and test one seed; the summary of its table."""
-    keys, seed, target_set, method, config_path = job
+def one(job) -> list[dict]:
+    """Train one seed, test the final map on each target set; the summary of each table."""
+    keys, seed, target_sets, method, config_path = job
     from hybridnav.analysis import metrics
     from hybridnav.control.ekm import EKM
     from hybridnav.experiments import protocols
@@ -88,10 +88,14 @@ def one(job) -> dict:
     with TemporaryDirectory() as tmp:
         paths = protocols.train(cfg, method, seed, tmp, show_progress=False)
         ekm, _ = EKM.load(paths[-1])
-    df = protocols.evaluate(cfg, ekm, getattr(cfg, target_set), seed=seed)
-    s = metrics.summary(df, [0.01, 0.05])
-    return {"E_mm": s["E_m"] * 1e3, "stopped": s["stopped_frac"], "P10": s["P_10mm"],
-            "T10": s["T_10mm"], "T50": s["T_50mm"], "far_end_mm": float(df.final_error_m.max()) * 1e3}
+    out = []
+    for target_set in target_sets:
+        df = protocols.evaluate(cfg, ekm, getattr(cfg, target_set), seed=seed)
+        s = metrics.summary(df, [0.01, 0.05])
+        out.append({"E_mm": s["E_m"] * 1e3, "stopped": s["stopped_frac"], "P10": s["P_10mm"],
+                    "T10": s["T_10mm"], "T50": s["T_50mm"],
+                    "far_end_mm": float(df.final_error_m.max()) * 1e3})
+    return out
 
 
 FIELDS = ["setting", "keys", "n_ext", "method", "set", "steps", "E_mm", "stopped", "P10", "T10",
@@ -99,10 +103,16 @@ FIELDS = ["setting", "keys", "n_ext", "method", "set", "steps", "E_mm", "stopped
           "T10_by_seed", "T50_by_seed", "far_end_by_seed"]
 
 
-def run(name: str, keys: dict, seeds, target_set: str, method: str, out: Path, jobs: int,
-        config_path: Path) -> dict:
+def run(name: str, keys: dict, seeds, target_sets, method: str, out: Path, jobs: int,
+        config_path: Path) -> None:
     with ProcessPoolExecutor(jobs) as ex:
-        per = list(ex.map(one, [(keys, s, target_set, method, config_path) for s in seeds]))
+        by_seed = list(ex.map(one, [(keys, s, target_sets, method, config_path) for s in seeds]))
+    for j, target_set in enumerate(target_sets):
+        write_row(name, keys, seeds, target_set, method, out, config_path, [b[j] for b in by_seed])
+
+
+def write_row(name, keys, seeds, target_set, method, out, config_path, per) -> dict:
+    """Append one setting's row (means, per-seed lists) for one target set."""
     row = {"setting": name, "keys": json.dumps(keys, sort_keys=True), "n_ext": n_extensions(keys),
            "method": method, "set": target_set, "steps": config(keys, config_path).training.steps,
            "seeds": json.dumps(list(seeds))}
@@ -118,7 +128,7 @@ def run(name: str, keys: dict, seeds, target_set: str, method: str, out: Path, j
         if new:
             w.writeheader()
         w.writerow(row)
-    print(f"{name}: E {row['E_mm']:.2f} mm, stopped {row['stopped']:.3f}, P10 {row['P10']:.3f}, "
+    print(f"{name} ({method}, {target_set}): E {row['E_mm']:.2f} mm, stopped {row['stopped']:.3f}, P10 {row['P10']:.3f}, "
           f"T10 {row['T10']:.2f}, T50 {row['T50']:.2f}, farthest {row['far_end_mm']:.0f} mm", flush=True)
     return row
 
@@ -165,7 +175,9 @@ def main(argv=None) -> int:
     ap.add_argument("--all", action="store_true", help="every named setting not yet in --out")
     ap.add_argument("--verdicts", action="store_true")
     ap.add_argument("--seeds", type=int, nargs="+", default=SEEDS)
-    ap.add_argument("--set", default="validation", choices=["validation", "test", "holdout"])
+    ap.add_argument("--set", nargs="+", default=["validation"],
+                    choices=["validation", "test", "holdout"],
+                    help="target sets (one training per seed, a row per set); only validation chooses")
     ap.add_argument("--method", default="indirect", choices=["indirect", "direct"])
     ap.add_argument("--config", type=Path, default=ROOT / "configs" / "paper.yaml")
     ap.add_argument("--jobs", type=int, default=2)
@@ -203,7 +215,7 @@ def main(argv=None) -> int:
             with a.out.open() as f:
                 done = {(r["setting"], r["set"], r["method"], r["seeds"]) for r in csv.DictReader(f)}
         todo += [(n, k) for n, k in named.items()
-                 if (n, a.set, a.method, json.dumps(a.seeds)) not in done]
+                 if (n, a.set[0], a.method, json.dumps(a.seeds)) not in done]
     from hybridnav.core.errors import UserError
 
     for name, keys in todo:  # a bad key fails here, in one line, before any training
@@ -212,7 +224,7 @@ def main(argv=None) -> int:
         except (UserError, TypeError) as e:
             ap.error(f"setting {name}: {e}")
     for name, keys in todo:
-        run(name, keys, a.seeds, a.set, a.method, a.out, a.jobs, a.config)
+        run(name, keys, a.seeds, list(dict.fromkeys(a.set)), a.method, a.out, a.jobs, a.config)
     return 0
 
 
