@@ -135,9 +135,16 @@ def test_ekm_kernels_are_the_numpy_code(method, a_set):
     """3000 steps of control and training: the kernels' winners, commands and weights are
     the numpy reference's, bit for bit (as are the snapshot bytes)."""
     fast, ref = maps(method, a_set)
+    drive_against_reference(fast, ref, 3000, 0.2)
+
+
+def drive_against_reference(fast, ref, steps: int, d_max: float) -> None:
+    """``steps`` random controls (d up to ``d_max`` [m]) and updates of two equal maps, one
+    through the kernels and one through the numpy reference: the same winners, commands
+    and final arrays, bit for bit."""
     rng = np.random.default_rng(5)
-    for _ in range(3000):
-        alpha, d = (2.0 * rng.random() - 1.0) * math.pi, rng.random() * 0.2
+    for _ in range(steps):
+        alpha, d = (2.0 * rng.random() - 1.0) * math.pi, rng.random() * d_max
         c_fast, k_fast = fast.control(alpha, d)
         c_ref, k_ref = ref._control_numpy(alpha, d)
         assert k_fast == k_ref and c_fast.tolist() == c_ref.tolist()
@@ -230,17 +237,7 @@ def test_ekm_plus_kernels_are_the_numpy_code(method, keys):
     reference's, bit for bit, over control inputs out to 0.6 m (Eq. 5's far branch)."""
     cfg = dataclasses.replace(load_experiment(CONFIGS / "paper.yaml").ekm, **keys)
     fast, ref = (EKM(cfg, method, 25.0, np.random.default_rng(1)) for _ in range(2))
-    rng = np.random.default_rng(5)
-    for _ in range(2000):
-        alpha, d = (2.0 * rng.random() - 1.0) * math.pi, rng.random() * 0.6
-        c_fast, k_fast = fast.control(alpha, d)
-        c_ref, k_ref = ref._control_numpy(alpha, d)
-        assert k_fast == k_ref and c_fast.tolist() == c_ref.tolist()
-        v_alpha, v_d = (2.0 * rng.random() - 1.0) * math.pi, rng.random() * 0.2
-        c_p = rng.normal(0.0, 8.0, 2)
-        assert fast.train(v_alpha, v_d, c_p) == ref._train_numpy(v_alpha, v_d, c_p)
-    for name, a in fast.arrays().items():
-        assert a.tobytes() == ref.arrays()[name].tobytes(), name
+    drive_against_reference(fast, ref, 2000, 0.6)
 
 
 # sha256 (16 hex) of 2000 controls and updates of the paper config's maps, recorded with
