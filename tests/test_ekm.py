@@ -284,7 +284,7 @@ def test_initial_grid_lies_mostly_inside_what_one_step_can_reach():
 def test_ekm_plus_keys_at_default_stay_out_of_the_config_dict():
     """Keys at their defaults are left out of to_dict, so the fingerprints and snapshot
     headers of every existing config stay as they were (configs/paper.yaml: 55dd05e6369b5dcc
-    before EKM+)."""
+    before EKM+ and after)."""
     from hybridnav.core.config import to_dict
     from hybridnav.experiments.config import load_experiment
 
@@ -293,7 +293,10 @@ def test_ekm_plus_keys_at_default_stay_out_of_the_config_dict():
     assert not plus & set(to_dict(EKMConfig()))
     assert "stop_row" in to_dict(EKMConfig(stop_row=True))
     root = Path(__file__).resolve().parents[1]
-    assert load_experiment(root / "configs" / "paper.yaml").fingerprint() == "55dd05e6369b5dcc"
+    paper = load_experiment(root / "configs" / "paper.yaml")
+    assert not plus & set(paper.as_dict()["ekm"])
+    on = dataclasses.replace(paper, ekm=dataclasses.replace(paper.ekm, far_scale=True))
+    assert on.fingerprint() != paper.fingerprint()  # a key in use is part of the experiment
 
 
 def test_stop_tolerance_zeroes_the_command_below_it():

@@ -240,8 +240,8 @@ def test_ekm_plus_kernels_are_the_numpy_code(method, keys):
     drive_against_reference(fast, ref, 2000, 0.6)
 
 
-# sha256 (16 hex) of 2000 controls and updates of the paper config's maps, recorded with
-# the code before EKM+ (main at e2a9e04, /tmp/ekmplus_golden.py's loop) on an FMA machine
+# sha256 (16 hex) of the loop below (2000 controls and updates of the paper config's maps),
+# recorded with the code before EKM+ (main at e2a9e04) on a CPU whose matmul rounds with an FMA
 GOLDEN_BEFORE_EKM_PLUS = {ek.FMA_FIRST: {"indirect": "51e59e04868825b5", "direct": "5b607425ad71a796"}}
 
 
