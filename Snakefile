@@ -3,7 +3,8 @@
 # train {method} x {seed} -> evaluate every snapshot -> scenarios (first seed's final map)
 # -> aggregate -> figures -> check table -> REPORT.md -> check (final target, exit code).
 # Named targets beyond the paper: `baselines` (the baseline controllers on the same test
-# and scenarios) and `sweeps` (configs/sweeps.yaml); both add their sections to REPORT.md.
+# and scenarios), `sweeps` (configs/sweeps.yaml) and `benchmark` (configs/benchmark.yaml:
+# every controller on generated worlds); each adds its section to REPORT.md.
 # Seeds, methods and scenarios come from the config, so `--config seeds=[0,1,...,19]` or
 # `--configfile configs/ci_small.yaml` rescales the study. See workflow/README.md.
 
@@ -28,6 +29,10 @@ if isinstance(config.get("scenario_variants"), str) and config["scenario_variant
     config["scenario_variants"] = int(config["scenario_variants"])
 
 
+# `--config benchmark=FILE`: the benchmark's own config file (workflow/rules/benchmark.smk),
+# not a key of the experiment config.
+BENCHMARK_FILE = str(config.pop("benchmark", "configs/benchmark.yaml"))
+
 validate(config, "workflow/schemas/config.schema.yaml")
 
 
@@ -40,6 +45,7 @@ include: "workflow/rules/scenarios.smk"
 include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/baselines.smk"
 include: "workflow/rules/sweeps.smk"
+include: "workflow/rules/benchmark.smk"
 include: "workflow/rules/report.smk"
 
 

@@ -13,7 +13,7 @@ import sys
 
 COMMANDS = [
     "train", "evaluate", "scenario", "aggregate", "figures", "report", "check", "inspect", "bench",
-    "compare", "sweep", "plot",
+    "compare", "sweep", "plot", "worlds",
 ]
 
 

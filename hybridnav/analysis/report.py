@@ -402,7 +402,8 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
                  benchmarks: str | Path | None = None, notes: str | Path | None = None,
                  baselines: str | Path | None = None, baselines_figures: str | Path | None = None,
                  sweeps: str | Path | None = None, sweeps_file: str | Path | None = None,
-                 sweeps_spec=None, notes_reference: str | Path = "results/reference") -> Path:
+                 sweeps_spec=None, notes_reference: str | Path = "results/reference",
+                 benchmark: str | Path | None = None) -> Path:
     """Write REPORT.md to ``out`` (see the module docstring); ``sweeps_spec`` is the loaded
     ``sweeps_file`` (:func:`hybridnav.experiments.sweeps.load_sweeps`), needed with ``sweeps``.
     The numbers ``notes`` marks as quoted from the reference run are filled in from
@@ -441,6 +442,10 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
         if sweeps_file is None or sweeps_spec is None:
             raise DataError("--sweeps needs --sweeps-file (the sweeps file the run used)")
         extras.append(sweeps_section(sweeps, sweeps_spec, sweeps_file, out))
+    if benchmark is not None:  # hybridnav worlds leaderboard (snakemake -j2 benchmark)
+        from hybridnav.analysis.benchmark import benchmark_section
+
+        extras.append(benchmark_section(benchmark, out))
     text = render(metrics, checks, _read_csv(aggregate / "scenarios.csv"), figures, out,
                   bands_by_name(targets), prov, notes_text, extras)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -29,6 +29,8 @@ def configure(p) -> None:
     p.add_argument("--baselines-figures", default=None, help="hybridnav compare's figure directory")
     p.add_argument("--sweeps", default=None, help="the sweeps' directory (results/sweeps): add their section")
     p.add_argument("--sweeps-file", default=None, help="the sweeps file the sweeps ran")
+    p.add_argument("--benchmark", default=None,
+                   help="hybridnav worlds leaderboard's directory: add the benchmark's section")
     p.add_argument("--out", default="results/REPORT.md")
 
 
@@ -46,7 +48,7 @@ def run(args) -> int:
                        targets=args.targets, benchmarks=args.benchmarks, notes=args.notes,
                        baselines=args.baselines, baselines_figures=args.baselines_figures,
                        sweeps=args.sweeps, sweeps_file=args.sweeps_file, sweeps_spec=spec,
-                       notes_reference=args.notes_reference)
+                       notes_reference=args.notes_reference, benchmark=args.benchmark)
     print(f"wrote {out}")
     return 0
 

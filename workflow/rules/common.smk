@@ -200,7 +200,8 @@ def out_dir(wildcards, output):
 
 
 def report_extras(wildcards):
-    return (BASELINE_OUTPUTS if requested("baselines") else []) + (SWEEP_OUTPUTS if requested("sweeps") else [])
+    return ((BASELINE_OUTPUTS if requested("baselines") else []) + (SWEEP_OUTPUTS if requested("sweeps") else [])
+            + (BENCH_BOARD if requested("benchmark") else []))
 
 
 def report_extra_args(wildcards, reference=False):
@@ -209,6 +210,8 @@ def report_extra_args(wildcards, reference=False):
         args.append(f"--baselines {BASE}/aggregate --baselines-figures {BASE}/figures")
     if requested("sweeps"):
         args.append(f"--sweeps {SW}" + ("" if reference else f" --sweeps-file {SWEEPS_FILE}"))
+    if requested("benchmark") and not reference:
+        args.append(f"--benchmark {BENCH}")
     return " ".join(args)
 
 
