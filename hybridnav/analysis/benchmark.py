@@ -87,7 +87,7 @@ def run_rows(suite: str | Path, runs: str | Path, controllers: list[str],
         for w in sorted(worlds, key=lambda r: r["world"]):
             p = Path(runs) / c / w["world"] / "summary.json"
             if not p.is_file():
-                raise DataError(f"{p}: run not found (hybridnav worlds run --controller {c})")
+                raise DataError(f"{p}: run not found (hybridnav worlds run ... --out {Path(runs) / c})")
             try:
                 s = json.loads(p.read_text())
             except ValueError as e:
