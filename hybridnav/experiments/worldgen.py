@@ -159,19 +159,25 @@ class _Drawer:
             L = math.dist(a, b)
             n_doors = 2 if (rng.random() < FAMILY["second_doorway_p"] or interior == extra_door_wall) else 1
             interior += 1
-            gaps = []
-            for _ in range(n_doors):
-                w = _u(rng, FAMILY["doorway_width_m"])
-                # the centre where a checkpoint beside it keeps the clearance from the walls
-                # it meets; the gap between the wall centre lines is the width plus the
-                # thickness (each wall end extends by half of it)
-                # and a jamb of at least middle_jamb_m at the corner
-                edge = max(self.clearance + t, (w + t) / 2 + FAMILY["middle_jamb_m"])
-                s = _u(rng, (edge, L - edge))
-                gaps.append((_r(s - (w + t) / 2), _r(s + (w + t) / 2)))
-            gaps.sort()
-            if n_doors == 2 and gaps[1][0] - gaps[0][1] < FAMILY["middle_jamb_m"] + t:
-                gaps = gaps[:1]  # no wall between them: the first only
+            # each doorway's centre where a checkpoint beside it keeps the clearance from
+            # the walls it meets, with a jamb of at least middle_jamb_m at a corner; the gap
+            # between the wall centre lines is the width plus the thickness (each wall end
+            # extends by half of it). A second doorway is drawn after the first, beyond a
+            # middle jamb of at least middle_jamb_m; where the wall is too short for both,
+            # it has the first only.
+            jamb = FAMILY["middle_jamb_m"]
+            widths = [_u(rng, FAMILY["doorway_width_m"]) for _ in range(n_doors)]
+            edges = [max(self.clearance + t, (w + t) / 2 + jamb) for w in widths]
+            if n_doors == 2:
+                sep = (widths[0] + widths[1]) / 2 + t + jamb
+                if L - edges[1] - sep < edges[0]:
+                    widths, edges = widths[:1], edges[:1]
+            if len(widths) == 2:
+                s1 = _u(rng, (edges[0], L - edges[1] - sep))
+                centres = [s1, _u(rng, (s1 + sep, L - edges[1]))]
+            else:
+                centres = [_u(rng, (edges[0], L - edges[0]))]
+            gaps = [(_r(c - (w + t) / 2), _r(c + (w + t) / 2)) for c, w in zip(centres, widths, strict=True)]
             ux, uy = (b[0] - a[0]) / L, (b[1] - a[1]) / L
 
             def pt(s: float, a=a, ux=ux, uy=uy) -> XY:

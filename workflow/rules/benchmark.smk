@@ -23,11 +23,6 @@ wildcard_constraints:
     shard=r"\d+",
 
 
-def bench_controller_args(wildcards, input):
-    c = wildcards.controller
-    return f"--model {input.snapshot[0]}" if c in ("indirect", "direct") else f"--baseline {c}"
-
-
 rule benchmark_suite:
     """The suite: validated worlds with their difficulty metrics, ordered in suite.csv."""
     input:
@@ -38,8 +33,9 @@ rule benchmark_suite:
         BENCH_SUITE,
         f"{BENCH}/suite/suite.csv",
     params:
-        out=f"{BENCH}/suite",
+        out=out_dir,
         seed=int(BENCH_SPEC["seed"]),
+        worlds=BENCH_WORLDS,
     log:
         f"{RESULTS}/logs/benchmark/suite.log",
     benchmark:
@@ -51,7 +47,7 @@ rule benchmark_suite:
         mem_mb=1000,
         runtime=15,
     shell:
-        "hybridnav worlds generate --config {input.config} --count {BENCH_WORLDS} --seed {params.seed} "
+        "hybridnav worlds generate --config {input.config} --count {params.worlds} --seed {params.seed} "
         "--out {params.out} > {log} 2>&1"
 
 
@@ -67,10 +63,11 @@ rule benchmark_run:
         f"{BENCH}/runs/{{controller}}/shard{{shard}}.json",
     params:
         args=bench_controller_args,
-        suite=f"{BENCH}/suite",
+        suite=up("suite", 1),
         out=out_dir,
         seed=int(BENCH_SPEC.get("noise_seed", 0)),
         max_time=f"--max-time {BENCH_MAX_TIME}" if BENCH_MAX_TIME else "",
+        shards=BENCH_SHARDS,
     log:
         f"{RESULTS}/logs/benchmark/{{controller}}/shard{{shard}}.log",
     benchmark:
@@ -83,7 +80,7 @@ rule benchmark_run:
         runtime=30,
     shell:
         "hybridnav worlds run --config {input.config} --suite {params.suite} {params.args} "
-        "--shard {wildcards.shard}/{BENCH_SHARDS} --seed {params.seed} {params.max_time} "
+        "--shard {wildcards.shard}/{params.shards} --seed {params.seed} {params.max_time} "
         "--out {params.out} > {log} 2>&1"
 
 
@@ -96,10 +93,10 @@ rule benchmark_leaderboard:
     output:
         BENCH_BOARD,
     params:
-        suite=f"{BENCH}/suite",
-        runs=f"{BENCH}/runs",
+        suite=up("suite", 1),
+        runs=up("runs", 2),
         controllers=",".join(BENCH_CONTROLLERS),
-        out=BENCH,
+        out=out_dir,
     log:
         f"{RESULTS}/logs/benchmark/leaderboard.log",
     benchmark:

@@ -215,6 +215,13 @@ def report_extra_args(wildcards, reference=False):
     return " ".join(args)
 
 
+def bench_controller_args(wildcards, input):
+    """`hybridnav worlds run`'s controller arguments (benchmark.smk): an EKM's snapshot, or
+    the baseline's name."""
+    c = wildcards.controller
+    return f"--model {input.snapshot[0]}" if c in ("indirect", "direct") else f"--baseline {c}"
+
+
 def sweeps_target(wildcards):
     """The `sweeps` target's inputs; a sweeps file that failed to load fails it, named."""
     if SWEEP_ERROR is not None:
