@@ -153,6 +153,10 @@ def test_difficulty_rank_orders_by_the_oriented_metrics():
     out = WM.rank([hard, easy])
     assert [r["world"] for r in out] == ["a", "b"] and [r["difficulty_rank"] for r in out] == [1, 2]
     assert out[0]["difficulty"] < out[1]["difficulty"]
+    # a metric a world lacks (a world without doorways) counts as the middle, neither end
+    none = {**base, "world": "c", "dco_m": 0.1, "movers": 1, "narrowest_doorway_m": None}
+    three = {r["world"]: r for r in WM.rank([hard, easy, none])}
+    assert three["c"]["difficulty"] == pytest.approx(0.5)
 
 
 def test_the_score_is_barn_style():

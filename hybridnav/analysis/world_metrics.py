@@ -82,8 +82,9 @@ class OccupancyGrid:
 
     @classmethod
     def of(cls, world: WorldConfig, closed: Collection[str] = (), res: float = RESOLUTION_M) -> OccupancyGrid:
-        """The grid of ``world``: walls, every enabled box and cylinder, doors in ``closed``
-        (or closed at t = 0 and not toggled open... as ``closed`` names them)."""
+        """The grid of ``world``: walls, every enabled box and cylinder (known to the planner
+        or not) and the doors named in ``closed``, which are exactly the closed ones (a door
+        closed at t = 0 and not named counts as opened)."""
         import shapely
 
         from hybridnav.planning.cells import obstacles
@@ -303,8 +304,9 @@ def _rounded(m: dict) -> dict:
 
 def rank(rows: list[dict]) -> list[dict]:
     """The rows (one per world) with ``difficulty`` (the mean oriented percentile rank of
-    :data:`DIFFICULTY_PARTS` over the rows, in [0, 1]) and ``difficulty_rank`` (1 = the
-    easiest), ordered by difficulty (ties: by world name)."""
+    :data:`DIFFICULTY_PARTS` over the rows, in [0, 1]; a metric a world lacks, or one all
+    but one world lack, counts 0.5) and ``difficulty_rank`` (1 = the easiest), ordered by
+    difficulty (ties: by world name)."""
     from scipy.stats import rankdata
 
     n = len(rows)
@@ -313,8 +315,11 @@ def rank(rows: list[dict]) -> list[dict]:
     parts = []
     for key, sign in DIFFICULTY_PARTS:
         v = np.array([np.nan if r.get(key) is None else float(r[key]) for r in rows])
-        v = np.where(np.isfinite(v), sign * v, np.nanmax(sign * v) if np.isfinite(v).any() else 0.0)
-        parts.append((rankdata(v, method="average") - 1) / max(n - 1, 1))
+        ok = np.isfinite(v)
+        part = np.full(n, 0.5)  # a metric a world lacks (no doorway, no path) counts as the middle
+        if ok.sum() > 1:
+            part[ok] = (rankdata(sign * v[ok], method="average") - 1) / (ok.sum() - 1)
+        parts.append(part)
     score = np.mean(parts, axis=0)
     out = [{**r, "difficulty": round(float(s), 6)} for r, s in zip(rows, score, strict=True)]
     out.sort(key=lambda r: (r["difficulty"], str(r.get("world"))))
