@@ -27,8 +27,8 @@ architecture:
   checkpoint_reach_m: 0.005         # [m] §3.2
 
 # EKM hyper-parameters: not in the paper; the same for both methods. Chosen by the
-# recorded search in benchmarks/tune_ekm.py on the validation targets (seed below),
-# never on the test targets; result table in benchmarks/tune_ekm_results.csv.
+# recorded search in benchmarks/studies/ekm_search/tune_ekm.py on the validation targets (seed below),
+# never on the test targets; result table in benchmarks/studies/ekm_search/tune_ekm_results.csv.
 ekm:
   rows: 15                  # 15 x 15 neurons (§3.1)
   cols: 15
@@ -39,7 +39,7 @@ ekm:
                             # grid leaves 12 (tests/test_ekm.py; docs/findings.md item 3a)
   alpha_scale_rad: 1.0      # [rad] input scaling of the linear model M (Eq. 1 sees alpha / this).
                             # Eq. 8 moves M's bearing column in proportion to it: with pi the turn
-                            # was not learned (benchmarks/ideal_map_results.md §4); phase Q
+                            # was not learned (benchmarks/studies/ideal_map/ideal_map_results.md §4); phase Q
   d_scale_m: 0.16           # [m] (phase K: 0.08 and 0.05 stop less often: worse)
   gamma_alpha: 1.0          # [1/rad^2] Eq. 3
   gamma_d: 100.0            # [1/m^2] Eq. 3 (search: 100 beat 400 on validation E and T)
@@ -47,14 +47,14 @@ ekm:
   a_set_k: 8                # §10; phase H: better than "within 0.05 rad", which holds 1-2
   alpha_tolerance_rad: 0.05 # neurons where the map is sparse); tolerance used only by "tolerance"
   eta_start: 0.1            # learning rate, exponential decay to eta_end over schedule_steps;
-  eta_end: 0.03             # (phases C-D; 0.03: phase Q, benchmarks/tune_ekm_results.md)
+  eta_end: 0.03             # (phases C-D; 0.03: phase Q, benchmarks/studies/ekm_search/tune_ekm_results.md)
   sigma_start: 0.7          # Gaussian neighbourhood width [lattice units], same decay;
                             # wider starts collapse every d_i to small moves (DESIGN.md §9;
   sigma_end: 0.3            # phase J: sigma_start 2 leaves the direct map at d_max 4 mm)
   schedule_steps: 100000
   neighbourhood_cutoff: 0.001
   init_output_dist: normal  # every entry of M_i (or c_i) ~ N(0, init_output_std^2) from the seed.
-  init_output_std: 10.0     # [speed units] The selection rule (benchmarks/tune_ekm_results.md, "The
+  init_output_std: 10.0     # [speed units] The selection rule (benchmarks/studies/ekm_search/tune_ekm_results.md, "The
                             # selection rule"): the lowest mean validation E of the indirect map
                             # over seeds 10-14. With this draw and zero steps executed (phase N,
                             # 4.66 mm), then alpha_scale_rad 1 and eta_end 0.03 (phase Q, 2.81 mm).
@@ -91,7 +91,7 @@ training:
   attributable_within_units: 0.0  # not in the paper, which trains at every step: > 0 skips
                             # the moves whose wheels started further than this [speed
                             # units] from their command (coasting, reversing). Off; search
-                            # phase E in benchmarks/tune_ekm_results.md has it on.
+                            # phase E in benchmarks/studies/ekm_search/tune_ekm_results.md has it on.
   zero_step: execute        # a step whose command rounds to zero is carried out and trained, as
                             # the paper trains "at each time step after the robot had made a move";
                             # "next_checkpoint" (the next checkpoint's command replaces it at once,
