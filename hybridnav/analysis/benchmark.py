@@ -35,6 +35,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from hybridnav.analysis.aggregate import _read_json
 from hybridnav.analysis.intervals import mean_ci
 from hybridnav.core.errors import DataError
 
@@ -88,10 +89,7 @@ def run_rows(suite: str | Path, runs: str | Path, controllers: list[str],
             p = Path(runs) / c / w["world"] / "summary.json"
             if not p.is_file():
                 raise DataError(f"{p}: run not found (hybridnav worlds run ... --out {Path(runs) / c})")
-            try:
-                s = json.loads(p.read_text())
-            except ValueError as e:
-                raise DataError(f"{p}: not valid JSON ({e})") from None
+            s = _read_json(p)
             ot = w.get("optimal_time_s") or None
             op = w.get("optimal_path_m") or None
             reached = s.get("time_to_goal_s")
