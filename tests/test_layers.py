@@ -26,8 +26,9 @@ LAYERS = {
     "architecture": 2, "analysis": 2,
     "experiments": 3,
     "figures": 4,
-    "commands": 5,
-    "cli": 6,
+    "envs": 5,
+    "commands": 6,
+    "cli": 7,
 }
 PURE = ("control", "planning")  # rule 2
 

@@ -83,32 +83,22 @@ def _keywords_taken(fn, names) -> list[str]:
             and params[n].kind in (params[n].POSITIONAL_OR_KEYWORD, params[n].KEYWORD_ONLY)]
 
 
-def load_controller(spec: str, architecture, robot=None):
-    """A target-reaching module of one's own from ``FILE.py:NAME`` or ``package.module:NAME``
-    (importable from the current directory or an installed package). NAME is a class or
-    factory, or a ready object; either way the result must have ``control(alpha, d)``
-    returning a (left, right) command and a winner index
-    (hybridnav.architecture.TargetReaching; docs/extending.md). A class or factory is
-    called without arguments, except that a ``beta``, ``period_s`` or ``unit_m_s``
-    parameter (or ``**kwargs``: all three) gets the run's value
-    (:func:`hybridnav.architecture.run_parameters`: ``architecture`` is the run's
-    :class:`~hybridnav.architecture.ArchitectureConfig`, ``robot`` its robot file), so that
-    it fuses, times and scales its commands as the run does; a ready object is used as it
-    is. A FILE.py can import
-    modules beside it. Any failure is a one-line UserError naming the spec."""
+def load_object(spec: str, option: str = "--controller"):
+    """The object NAME of ``FILE.py:NAME`` or ``package.module:NAME`` (importable from the
+    current directory or an installed package; a FILE.py can import modules beside it).
+    Any failure is a one-line UserError naming ``option`` and the spec."""
     import hashlib
     import importlib
     import importlib.util
-    import math
     import sys
 
     where, sep, name = spec.rpartition(":")
     if not sep or not where or not name.isidentifier():
-        raise UserError(f"--controller {spec!r}: expected FILE.py:NAME or package.module:NAME")
+        raise UserError(f"{option} {spec!r}: expected FILE.py:NAME or package.module:NAME")
 
     def failed(what: str, e: BaseException) -> UserError:
         msg = f"{type(e).__name__}: {e}".splitlines()[0]
-        return UserError(f"--controller {spec!r}: {what} ({msg})")
+        return UserError(f"{option} {spec!r}: {what} ({msg})")
 
     dont_write = sys.dont_write_bytecode
     sys.dont_write_bytecode = True  # leave no __pycache__ beside the user's file
@@ -116,7 +106,7 @@ def load_controller(spec: str, architecture, robot=None):
         if where.endswith(".py"):
             path = Path(where)
             if not path.is_file():
-                raise UserError(f"--controller {spec!r}: file {where} not found")
+                raise UserError(f"{option} {spec!r}: file {where} not found")
             folder = str(path.resolve().parent)
             if folder not in sys.path:
                 sys.path.insert(0, folder)  # so that it can import its neighbours
@@ -141,9 +131,34 @@ def load_controller(spec: str, architecture, robot=None):
     finally:
         sys.dont_write_bytecode = dont_write
     missing = object()
-    factory = getattr(module, name, missing)
-    if factory is missing:
-        raise UserError(f"--controller {spec!r}: {where} has no {name!r}")
+    obj = getattr(module, name, missing)
+    if obj is missing:
+        raise UserError(f"{option} {spec!r}: {where} has no {name!r}")
+    return obj
+
+
+def load_controller(spec: str, architecture, robot=None):
+    """A target-reaching module of one's own from ``FILE.py:NAME`` or ``package.module:NAME``
+    (importable from the current directory or an installed package). NAME is a class or
+    factory, or a ready object; either way the result must have ``control(alpha, d)``
+    returning a (left, right) command and a winner index
+    (hybridnav.architecture.TargetReaching; docs/extending.md). A class or factory is
+    called without arguments, except that a ``beta``, ``period_s`` or ``unit_m_s``
+    parameter (or ``**kwargs``: all three) gets the run's value
+    (:func:`hybridnav.architecture.run_parameters`: ``architecture`` is the run's
+    :class:`~hybridnav.architecture.ArchitectureConfig`, ``robot`` its robot file), so that
+    it fuses, times and scales its commands as the run does; a ready object is used as it
+    is. A FILE.py can import
+    modules beside it. Any failure is a one-line UserError naming the spec."""
+    import math
+
+    factory = load_object(spec, "--controller")
+    name = spec.rpartition(":")[2]
+
+    def failed(what: str, e: BaseException) -> UserError:
+        msg = f"{type(e).__name__}: {e}".splitlines()[0]
+        return UserError(f"--controller {spec!r}: {what} ({msg})")
+
     if callable(getattr(factory, "control", None)) and not isinstance(factory, type):
         obj = factory  # a ready object
     else:
@@ -166,6 +181,50 @@ def load_controller(spec: str, architecture, robot=None):
     except (Exception, SystemExit) as e:
         raise failed("control(0.3, 0.1) must return ((left, right), winner index)", e) from None
     return obj
+
+
+def load_policy(spec: str, kwargs_json: str | None, cfg):
+    """``--policy MODULE:CALLABLE`` (``--policy-kwargs JSON``) as a target-reaching module
+    (hybridnav.envs.policy.PolicyController). CALLABLE is a policy of TargetReaching-v0 (a
+    callable from its observation, (alpha [rad], d [m]), to its action, the (left, right)
+    command in speed units), or a class or factory that returns one when called with the
+    JSON object's keywords. One trial call checks the action; any failure is a one-line
+    UserError naming the spec."""
+    import json
+    import math
+
+    kwargs = {}
+    if kwargs_json is not None:
+        try:
+            kwargs = json.loads(kwargs_json)
+        except json.JSONDecodeError as e:
+            raise UserError(f"--policy-kwargs: not JSON ({e.msg} at character {e.pos})") from None
+        if not isinstance(kwargs, dict):
+            raise UserError("--policy-kwargs: must be a JSON object of keyword arguments")
+    obj = load_object(spec, "--policy")
+
+    def failed(what: str, e: BaseException) -> UserError:
+        msg = f"{type(e).__name__}: {e}".splitlines()[0]
+        return UserError(f"--policy {spec!r}: {what} ({msg})")
+
+    if isinstance(obj, type) or kwargs:
+        try:
+            obj = obj(**kwargs)
+        except (Exception, SystemExit) as e:
+            raise failed(f"{spec.rpartition(':')[2]}(**{kwargs!r}) failed", e) from None
+    if not callable(obj):
+        raise UserError(f"--policy {spec!r}: not callable (expected a policy: observation -> action)")
+    from hybridnav.envs.common import c_star
+    from hybridnav.envs.policy import PolicyController
+    from hybridnav.envs.target_reaching import observation
+
+    try:  # one trial call: a wrong action fails here, not mid-run
+        a = [float(v) for v in obj(observation(0.3, 0.1))]
+        if len(a) != 2 or not all(math.isfinite(v) for v in a):
+            raise ValueError(f"got {a!r}")
+    except (Exception, SystemExit) as e:
+        raise failed("the action for the observation (0.3, 0.1) must be 2 finite speeds", e) from None
+    return PolicyController(obj, c_star(cfg))
 
 
 def not_ready(name: str, issue: str) -> int:

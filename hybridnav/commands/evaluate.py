@@ -10,6 +10,7 @@ from hybridnav.commands.common import (
     live_server,
     load_config,
     load_controller,
+    load_policy,
 )
 
 HELP = "run the fixed target test on a snapshot (no learning); per-target traces to parquet"
@@ -24,6 +25,10 @@ def configure(p) -> None:
     which.add_argument("--controller", metavar="FILE.py:NAME",
                        help="a target-reaching module of one's own instead of an EKM, e.g. "
                             "examples/proportional_controller.py:Proportional (docs/extending.md)")
+    which.add_argument("--policy", metavar="MODULE:CALLABLE",
+                       help="a policy of the Gymnasium env TargetReaching-v0 (observation -> "
+                            "action; FILE.py:NAME works too), e.g. hybridnav.envs.ppo:Policy "
+                            "with --policy-kwargs '{\"path\": \"model.zip\"}' (docs/gym.md)")
     which.add_argument("--baseline", metavar="NAME",
                        help="a registered baseline controller (proportional, oracle, oracle_2step, "
                             "dwa; hybridnav/experiments/baselines.py)")
@@ -41,6 +46,9 @@ def configure(p) -> None:
     p.add_argument("--full-log", action="store_true",
                    help="log every avoidance tick (pose, IR scan) even in a world without "
                         "obstacles, where by default the log keeps the target-reaching ticks")
+    p.add_argument("--policy-kwargs", metavar="JSON", default=None,
+                   help="with --policy: keyword arguments (a JSON object) for CALLABLE when it "
+                        "is a class or factory")
     add_live(p)
 
 
@@ -57,6 +65,8 @@ def run(args) -> int:
         if value is not None and len(snapshots) > 1 and "{step}" not in value:
             raise UserError(f"{opt}: {value!r} must contain {{step}} when several snapshots "
                             "are given (one output per snapshot)")
+    if args.policy_kwargs is not None and args.policy is None:
+        raise UserError("--policy-kwargs: only with --policy")
     cfg = load_config(args)
     # every snapshot is read before any test runs: a bad one fails before anything is written
     maps = [None if s is None else EKM.load(existing_file(s, "snapshot")) for s in snapshots]
@@ -89,6 +99,9 @@ def _module(args, cfg):
             f"baseline {args.baseline}"
     from hybridnav.experiments.scenarios import model_info
 
+    if args.policy is not None:
+        ekm = load_policy(args.policy, args.policy_kwargs, cfg)
+        return ekm, {"method": ekm.method, "step": None, "meta": {}}, None, args.policy
     ekm = load_controller(args.controller, cfg.architecture, cfg.load_robot())
     info = model_info(ekm)
     return ekm, {"method": info["method"], "step": info["step"], "meta": {}}, None, args.controller

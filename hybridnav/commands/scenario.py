@@ -10,6 +10,7 @@ from hybridnav.commands.common import (
     live_server,
     load_config,
     load_controller,
+    load_policy,
 )
 
 HELP = "run a scenario (static_obstacle, moving_obstacle, changed_environment, or custom --world FILE)"
@@ -24,6 +25,10 @@ def configure(p) -> None:
     which.add_argument("--controller", metavar="FILE.py:NAME",
                        help="a target-reaching module of one's own instead of an EKM, e.g. "
                             "examples/proportional_controller.py:Proportional (docs/extending.md)")
+    which.add_argument("--policy", metavar="MODULE:CALLABLE",
+                       help="a policy of the Gymnasium env TargetReaching-v0 (observation -> "
+                            "action; FILE.py:NAME works too), e.g. hybridnav.envs.ppo:Policy "
+                            "with --policy-kwargs '{\"path\": \"model.zip\"}' (docs/gym.md)")
     which.add_argument("--baseline", metavar="NAME",
                        help="a registered baseline controller with its avoidance (proportional, "
                             "oracle, oracle_2step, dwa; hybridnav/experiments/baselines.py)")
@@ -34,6 +39,9 @@ def configure(p) -> None:
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--variants", type=int, default=0,
                    help="run K seeded variants and write DIR/variants.json (default: one run)")
+    p.add_argument("--policy-kwargs", metavar="JSON", default=None,
+                   help="with --policy: keyword arguments (a JSON object) for CALLABLE when it "
+                        "is a class or factory")
     add_live(p)
 
 
@@ -90,6 +98,8 @@ def run(args) -> int:
         ekm, avoidance = make_baseline(cfg, args.baseline)
     elif args.controller is not None:
         ekm = load_controller(args.controller, cfg.architecture, cfg.load_robot())
+    elif args.policy is not None:
+        ekm = load_policy(args.policy, args.policy_kwargs, cfg)
     else:
         ekm, _header = EKM.load(existing_file(args.model, "snapshot"))
     if args.world is not None:
