@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import tempfile
 from pathlib import Path
 
@@ -27,6 +28,12 @@ def experiment(config) -> ExperimentConfig:
 def c_star(cfg: ExperimentConfig) -> float:
     """The bound of c_p [speed units]: beta c* is the motor limit (Eq. 5, as protocols.new_ekm)."""
     return cfg.load_robot().speed_limit_units / cfg.architecture.beta
+
+
+def max_distance_m(world) -> float:
+    """The largest distance between two points of the world [m]: the diagonal of its bounds."""
+    xmin, ymin, xmax, ymax = world.bounds
+    return math.hypot(xmax - xmin, ymax - ymin)
 
 
 def plot_image(draw) -> np.ndarray:

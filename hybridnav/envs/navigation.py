@@ -18,7 +18,7 @@ from hybridnav.analysis import metrics
 from hybridnav.core.kinematics import bearing_distance
 from hybridnav.core.world import WorldConfig, load_world
 from hybridnav.envs._loop import Loop, command, mm
-from hybridnav.envs.common import DEFAULT_CONFIG, c_star, experiment, plot_image
+from hybridnav.envs.common import DEFAULT_CONFIG, c_star, experiment, max_distance_m, plot_image
 from hybridnav.experiments import scenarios as S
 
 AVOIDANCE = ("fused", "policy")
@@ -70,8 +70,8 @@ class NavigationEnv(gym.Env):
         robot = self.cfg.load_robot()
         n_ir = len(robot.ir.positions_deg)
         self.action_space = spaces.Box(-self.c_star, self.c_star, (2,), np.float64)
-        self.observation_space = spaces.Box(np.r_[-math.pi, 0.0, np.zeros(n_ir)],
-                                            np.r_[math.pi, np.inf, np.full(n_ir, np.inf)],
+        high = np.r_[math.pi, max_distance_m(base), np.full(n_ir, robot.ir.max_reading)]
+        self.observation_space = spaces.Box(np.r_[-math.pi, 0.0, np.zeros(n_ir)], high,
                                             (2 + n_ir,), np.float64)
         self._loop: Loop | None = None
         self._pending = None

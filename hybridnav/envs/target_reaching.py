@@ -17,7 +17,7 @@ from gymnasium import spaces
 
 from hybridnav.core.kinematics import bearing_distance
 from hybridnav.envs._loop import Loop, command, mm
-from hybridnav.envs.common import DEFAULT_CONFIG, c_star, experiment, plot_image
+from hybridnav.envs.common import DEFAULT_CONFIG, c_star, experiment, max_distance_m, plot_image
 from hybridnav.experiments import protocols
 
 TARGET_SETS = ("test", "validation", "holdout")
@@ -66,7 +66,8 @@ class TargetReachingEnv(gym.Env):
         self.render_mode = render_mode
         self.c_star = c_star(self.cfg)
         self.action_space = spaces.Box(-self.c_star, self.c_star, (2,), np.float64)
-        self.observation_space = spaces.Box(np.array([-math.pi, 0.0]), np.array([math.pi, np.inf]),
+        d_max = max_distance_m(self.cfg.load_train_world())
+        self.observation_space = spaces.Box(np.array([-math.pi, 0.0]), np.array([math.pi, d_max]),
                                             (2,), np.float64)
         self._loop: Loop | None = None
         self._pending = None  # the run's next tick (the next target's first), or None
