@@ -4,6 +4,7 @@
 # -> aggregate -> figures -> check table -> REPORT.md -> check (final target, exit code).
 # Named targets beyond the paper: `baselines` (the baseline controllers on the same test
 # and scenarios) and `sweeps` (configs/sweeps.yaml); both add their sections to REPORT.md.
+# `rl` (PPO on the Gymnasium env, workflow/rules/rl.smk) needs the `rl` extra.
 # Seeds, methods and scenarios come from the config, so `--config seeds=[0,1,...,19]` or
 # `--configfile configs/ci_small.yaml` rescales the study. See workflow/README.md.
 
@@ -41,6 +42,7 @@ include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/baselines.smk"
 include: "workflow/rules/sweeps.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/rl.smk"
 
 
 rule all:

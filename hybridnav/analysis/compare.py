@@ -114,6 +114,26 @@ def nav_summary(g: pd.DataFrame) -> dict[str, float]:
     return d
 
 
+def controller_row(c: str, kind: str, n_seeds: int, pt: pd.DataFrame,
+                   runs_df: pd.DataFrame) -> dict[str, Any]:
+    """One controller's row of controllers.csv: E, stopped, P and T at the headline epsilons
+    over its seeds (``pt``, of :func:`test_tables`) and its scenario runs' navigation summary."""
+    d: dict[str, Any] = {"kind": kind, "n_seeds": float(n_seeds)}
+    g = pt[pt["controller"] == c].drop_duplicates("seed")
+    _put(d, "E", mean_ci(g["E_m"]), "_m")
+    _put(d, "E_stopped", mean_ci(g["E_stopped_m"]), "_m")
+    _put(d, "stopped_frac", mean_ci(g["stopped_frac"]))
+    for eps in HEADLINE_EPS_M:
+        h = pt[(pt["controller"] == c) & np.isclose(pt["eps_m"], eps)]
+        if len(h):
+            _put(d, f"P_{eps_key(eps)}", mean_ci(h["P"]))
+            _put(d, f"T_{eps_key(eps)}", mean_ci(h["T"]))
+    r = runs_df[runs_df["controller"] == c]
+    if len(r):
+        d.update(nav_summary(r))
+    return d
+
+
 def aggregate_controllers(cfg, evals: Path, scenarios: Path, baselines: Path, out: Path,
                           final_step: int | None = None) -> dict[str, Path]:
     """Read every controller's test and scenario runs; write the tables into ``out``."""
@@ -141,20 +161,7 @@ def aggregate_controllers(cfg, evals: Path, scenarios: Path, baselines: Path, ou
     per_scen_df = pd.DataFrame(per_scen)
     table: dict[str, dict[str, Any]] = {}
     for c in ekms + bases:
-        d: dict[str, Any] = {"kind": "ekm" if c in ekms else "baseline", "n_seeds": float(len(seeds))}
-        g = pt[pt["controller"] == c].drop_duplicates("seed")
-        _put(d, "E", mean_ci(g["E_m"]), "_m")
-        _put(d, "E_stopped", mean_ci(g["E_stopped_m"]), "_m")
-        _put(d, "stopped_frac", mean_ci(g["stopped_frac"]))
-        for eps in HEADLINE_EPS_M:
-            h = pt[(pt["controller"] == c) & np.isclose(pt["eps_m"], eps)]
-            if len(h):
-                _put(d, f"P_{eps_key(eps)}", mean_ci(h["P"]))
-                _put(d, f"T_{eps_key(eps)}", mean_ci(h["T"]))
-        r = runs_df[runs_df["controller"] == c]
-        if len(r):
-            d.update(nav_summary(r))
-        table[c] = d
+        table[c] = controller_row(c, "ekm" if c in ekms else "baseline", len(seeds), pt, runs_df)
     controllers = pd.DataFrame([{"controller": c, **d} for c, d in table.items()])
     out.mkdir(parents=True, exist_ok=True)
     written = {}
