@@ -100,6 +100,7 @@ class TargetReachingEnv(gym.Env):
 
         self._loop = Loop(run, inner)
         self._pending = self._loop.start()
+        self._hooks, self._send = self._loop.hooks, self._loop.send
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -114,10 +115,9 @@ class TargetReachingEnv(gym.Env):
     def step(self, action):
         if self._pending is None or self._pending[0] != "tick":
             raise RuntimeError("step() before reset(), or after the episode ended: call reset()")
-        c_p = command(action, self.c_star)
-        msg = self._loop.send(c_p)
+        msg = self._send(command(action, self.c_star))
         self._steps += 1
-        hooks = self._loop.hooks
+        hooks = self._hooks
         if hooks.ended:  # the target ended at this tick (a stop, or the step cap)
             rec = hooks.ended.pop()
             self.records.append(rec)
@@ -132,12 +132,12 @@ class TargetReachingEnv(gym.Env):
             info = {**self._info(alpha, d), "record": record(rec)}
         else:
             _, alpha, d = msg
-            reward = mm(self._d - d) - self.step_cost_mm
+            reward = 1000.0 * (self._d - d) - self.step_cost_mm  # mm
             terminated = truncated = False
             self._pending = msg
             info = {"distance_m": d, "steps": self._steps}
         self._d = d
-        return observation(alpha, d), reward, terminated, truncated, info
+        return np.array((alpha, d)), reward, terminated, truncated, info  # = observation()
 
     def _info(self, alpha, d) -> dict:
         """The info at a reset and at an episode's end: the target's (alpha, d), the steps,
