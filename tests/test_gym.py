@@ -289,3 +289,22 @@ def test_ppo_trains_and_runs_on_the_protocol(tmp_path):
                  "hybridnav.envs.ppo:Policy", "--policy-kwargs",
                  f'{{"path": "{tmp_path / "m" / "model.zip"}"}}', "--out",
                  str(tmp_path / "e.parquet"), "--no-mcap"]) == 0
+
+
+def test_the_learning_rate_rule(tmp_path, cfg, ctrl):
+    """results/reference/rl/README.md's rule: the lower validation E, a difference under
+    0.5 mm going to the default (3e-4); it needs no RL library."""
+    from hybridnav.envs.ppo import CANDIDATES, select
+
+    good = protocols.evaluate(cfg, ctrl, cfg.validation)
+    worse = good.assign(final_error_m=good["final_error_m"] + 0.002)
+    near = good.assign(final_error_m=good["final_error_m"] + 0.0004)
+    for name, df in (("good", good), ("worse", worse), ("near", near)):
+        df.to_parquet(tmp_path / f"{name}.parquet")
+    default, other = CANDIDATES
+    assert select({default: tmp_path / "worse.parquet", other: tmp_path / "good.parquet"})[
+        "learning_rate"] == other
+    assert select({default: tmp_path / "near.parquet", other: tmp_path / "good.parquet"})[
+        "learning_rate"] == default
+    assert select({default: tmp_path / "good.parquet", other: tmp_path / "worse.parquet"})[
+        "learning_rate"] == default

@@ -47,12 +47,13 @@ def train(steps: int, seed: int, out: str | Path, config=DEFAULT_CONFIG, **hyper
     env = Monitor(make_env(config))
     env.reset(seed=seed)
     model = PPO("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **params)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=int(steps))
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     model.save(out / "model.zip")
     rewards = [float(r) for r in env.get_episode_rewards()]
-    info = {"steps": int(steps), "seed": int(seed), "wall_s": round(wall, 1), "hyper": params,
+    info = {"steps": int(steps), "seed": int(seed), "wall_s": round(wall, 1),
+            "cpu_s": round(cpu, 1), "hyper": params,
             "episodes": len(rewards),
             "last_100_episode_reward_mean": float(np.mean(rewards[-100:])) if rewards else None,
             "torch": torch.__version__, "stable_baselines3": __import__("stable_baselines3").__version__}
