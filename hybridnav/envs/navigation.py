@@ -168,6 +168,7 @@ class NavigationEnv(gym.Env):
                                   [(c.x, c.y) for c in arch.mission.history if c.handed_at_s == 0.0], arch.mission,
                                   arch, sim, traj, probe.min_clearance, "running", 0.0,
                                   events=list(arch.events))
+            summary["scenario"] = f"{self.name} so far (t = {sim.t:.1f} s, the outcome if it ended now)"
 
         def draw(d):
             S.write_json(summary, d / "summary.json")
