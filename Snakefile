@@ -5,6 +5,7 @@
 # Named targets beyond the paper: `baselines` (the baseline controllers on the same test
 # and scenarios), `sweeps` (configs/sweeps.yaml) and `benchmark` (configs/benchmark.yaml:
 # every controller on generated worlds); each adds its section to REPORT.md.
+# `rl` (PPO on the Gymnasium env, workflow/rules/rl.smk) needs the `rl` extra.
 # Seeds, methods and scenarios come from the config, so `--config seeds=[0,1,...,19]` or
 # `--configfile configs/ci_small.yaml` rescales the study. See workflow/README.md.
 
@@ -47,6 +48,7 @@ include: "workflow/rules/baselines.smk"
 include: "workflow/rules/sweeps.smk"
 include: "workflow/rules/benchmark.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/rl.smk"
 
 
 rule all:
