@@ -136,3 +136,12 @@ def test_the_proportional_controllers_circler_contacts_are_not_at_fault(tmp_path
         log = read_topic(tmp_path / f"variant_{v['variant']:03d}" / "run.mcap", "/log")
         lines = " ".join(log["message"].astype(str))
         assert "contact with circler" in lines and "not at fault" in lines
+
+
+def test_the_heading_is_interpolated_across_the_wrap():
+    # the robot faces -x (theta ±π, wrapping between samples); the mover closes from +x:
+    # behind it, so active_rear (a plain interpolation of ±π would give ~0: active_front)
+    traj = track(robot_v=(-0.02, 0.0), mover_v=(-0.05, 0.0), mover_at=(0.06, 0.0))
+    traj["theta"] = np.where(np.arange(len(traj)) % 2, -3.13, 3.13)
+    c = contacts.classify(traj, 0.448, "circler", {"circler"}, UNIT)  # midway between samples
+    assert c["class"] == "active_rear" and c["at_fault"] is False

@@ -98,10 +98,20 @@ def closer(traj, t_s: float, body: str | None, movers: Iterable[str]) -> str:
         return "?"
     if body not in set(movers):
         return "robot"
-    v = speeds(traj, t_s, body)
-    if v is None:
-        return "?"
-    return "robot" if v[0] >= v[1] else "obstacle"
+    return _who(speeds(traj, t_s, body))
+
+
+def _who(v: tuple[float, float] | None) -> str:
+    """The closer of :func:`speeds`' result: the robot on a tie, "?" without speeds."""
+    return "?" if v is None else ("robot" if v[0] >= v[1] else "obstacle")
+
+
+def heading_at(traj, t_s: float) -> float | None:
+    """The robot's heading [rad] at ``t_s``, interpolated in the unwrapped ``theta`` column
+    (a plain interpolation across ±π would turn the robot round); None without it."""
+    if traj is None or not len(traj) or "theta" not in traj.columns:
+        return None
+    return float(np.interp(t_s, traj["t_s"].to_numpy(float), np.unwrap(traj["theta"].to_numpy(float))))
 
 
 def classify(traj, t_s: float, body: str | None, movers: Iterable[str],
@@ -122,7 +132,7 @@ def classify(traj, t_s: float, body: str | None, movers: Iterable[str],
         (x0, y0), (x1, y1) = position_at(traj, t_s - WINDOW_S), position_at(traj, t_s)
         robot_speed = math.hypot(x1 - x0, y1 - y0) / WINDOW_S
     v = speeds(traj, t_s, body)
-    who = "?" if v is None else ("robot" if v[0] >= v[1] else "obstacle")
+    who = _who(v)
     out.update(closer=who, robot_speed_m_s=robot_speed,
                obstacle_speed_m_s=None if v is None else v[1])
     if robot_speed is not None and robot_speed < stationary_m_s:
@@ -130,7 +140,7 @@ def classify(traj, t_s: float, body: str | None, movers: Iterable[str],
         return out
     out["class"] = "active_lateral"
     (x, y), (mx, my) = position_at(traj, t_s), position_at(traj, t_s, (f"{body}_x", f"{body}_y"))
-    theta = position_at(traj, t_s, ("theta", "theta"))[0] if "theta" in traj.columns else None
+    theta = heading_at(traj, t_s)
     if None not in (x, mx, theta):
         b = abs((math.degrees(math.atan2(my - y, mx - x) - theta) + 180.0) % 360.0 - 180.0)
         out["class"] = ("active_front" if b < FRONT_DEG else "active_rear" if b > REAR_DEG
