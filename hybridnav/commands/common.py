@@ -83,6 +83,12 @@ def _keywords_taken(fn, names) -> list[str]:
             and params[n].kind in (params[n].POSITIONAL_OR_KEYWORD, params[n].KEYWORD_ONLY)]
 
 
+def _failed(option: str, spec: str, what: str, e: BaseException) -> UserError:
+    """The one-line error of a plug-in ``spec`` given to ``option`` that failed at ``what``."""
+    msg = f"{type(e).__name__}: {e}".splitlines()[0]
+    return UserError(f"{option} {spec!r}: {what} ({msg})")
+
+
 def load_object(spec: str, option: str = "--controller"):
     """The object NAME of ``FILE.py:NAME`` or ``package.module:NAME`` (importable from the
     current directory or an installed package; a FILE.py can import modules beside it).
@@ -97,8 +103,7 @@ def load_object(spec: str, option: str = "--controller"):
         raise UserError(f"{option} {spec!r}: expected FILE.py:NAME or package.module:NAME")
 
     def failed(what: str, e: BaseException) -> UserError:
-        msg = f"{type(e).__name__}: {e}".splitlines()[0]
-        return UserError(f"{option} {spec!r}: {what} ({msg})")
+        return _failed(option, spec, what, e)
 
     dont_write = sys.dont_write_bytecode
     sys.dont_write_bytecode = True  # leave no __pycache__ beside the user's file
@@ -156,8 +161,7 @@ def load_controller(spec: str, architecture, robot=None):
     name = spec.rpartition(":")[2]
 
     def failed(what: str, e: BaseException) -> UserError:
-        msg = f"{type(e).__name__}: {e}".splitlines()[0]
-        return UserError(f"--controller {spec!r}: {what} ({msg})")
+        return _failed("--controller", spec, what, e)
 
     if callable(getattr(factory, "control", None)) and not isinstance(factory, type):
         obj = factory  # a ready object
@@ -204,8 +208,7 @@ def load_policy(spec: str, kwargs_json: str | None, cfg):
     obj = load_object(spec, "--policy")
 
     def failed(what: str, e: BaseException) -> UserError:
-        msg = f"{type(e).__name__}: {e}".splitlines()[0]
-        return UserError(f"--policy {spec!r}: {what} ({msg})")
+        return _failed("--policy", spec, what, e)
 
     if isinstance(obj, type) or kwargs:
         try:
