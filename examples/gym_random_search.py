@@ -19,7 +19,6 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import hybridnav.envs  # noqa: F401 - registers the envs
 from hybridnav.analysis import metrics
 
 

@@ -65,3 +65,47 @@ def test_the_table_of_every_controller(tmp_path):
     assert set(pt["controller"]) == {"indirect", "oracle"} and len(pt) == 2 * 3
     text = baselines_section(out, tmp_path / "figs", tmp_path / "REPORT.md")
     assert "| oracle | 1 [1, 1] |" in text and "75 [" in text
+
+
+def _rl_runs(root: Path) -> Path:
+    """A results/rl tree as `snakemake -j2 rl` leaves it, from the committed reference."""
+    ref = ROOT / "results" / "reference" / "rl"
+    rl = root / "rl"
+    (rl / "report").mkdir(parents=True)
+    for name in ("controllers.csv", "ppo_runs.csv", "ppo_vs_steps.png", "ppo_vs_steps.json"):
+        (rl / "report" / name).write_bytes((ref / name).read_bytes())
+    (rl / "select" / "lr1e-3").mkdir(parents=True)
+    (rl / "select" / "choice.json").write_text((ref / "select" / "choice.json").read_text())
+    (rl / "select" / "lr1e-3" / "train.json").write_text((ref / "select" / "train_lr1e-3.json").read_text())
+    (rl / "ppo_100000" / "seed0").mkdir(parents=True)
+    (rl / "ppo_100000" / "seed0" / "train.json").write_text(
+        (ref / "ppo_100000" / "train_seed0.json").read_text())
+    return rl
+
+
+def test_the_ppo_section_and_its_reference_copy(tmp_path):
+    from hybridnav.analysis.beyond_paper import rl_section
+    from hybridnav.analysis.check import update_reference_extras
+    from hybridnav.core.errors import DataError
+
+    rl = _rl_runs(tmp_path)
+    table = pd.read_csv(rl / "report" / "controllers.csv")
+    text = rl_section(rl / "report", tmp_path / "REPORT.md")
+    for _, r in table.iterrows():  # every controller, PPO in bold with its steps and wall time
+        name = f"**{r['controller']}**" if r["kind"] == "ppo" else r["controller"]
+        line = next(x for x in text.splitlines() if x.startswith(f"| {name} |"))
+        assert f"| {r['E_mean_m'] * 1000:.3g} [" in line
+        if r["kind"] == "ppo":
+            assert f"| {int(r['training_steps']):,} | {r['training_wall_s_mean'] / 60:.3g} min |" in line
+    assert "(rl/report/ppo_vs_steps.png)" in text
+    with pytest.raises(DataError, match="PPO table not found"):
+        rl_section(tmp_path / "nowhere", tmp_path / "REPORT.md")
+    written = update_reference_extras(tmp_path / "ref", rl=rl)
+    got = sorted(str(p.relative_to(tmp_path / "ref")) for p in written)
+    assert got == sorted(["rl/controllers.csv", "rl/ppo_runs.csv", "rl/ppo_vs_steps.png",
+                          "rl/ppo_vs_steps.json", "rl/select/choice.json",
+                          "rl/select/train_lr1e-3.json", "rl/ppo_100000/train_seed0.json"])
+    (rl / "select" / "choice.json").unlink()  # a missing file: named, and nothing written
+    with pytest.raises(DataError, match="choice.json: not found"):
+        update_reference_extras(tmp_path / "ref2", rl=rl)
+    assert not (tmp_path / "ref2").exists()

@@ -5,6 +5,7 @@ and the PPO trainer when stable-baselines3 is installed."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -57,10 +58,31 @@ def run_targets(env, policy, n, seed=0):
 def test_make_registers_both_ids():
     for env_id in hybridnav.envs.ENV_IDS:
         assert gym.spec(env_id).entry_point.startswith("hybridnav.envs.")
-    code = ("import gymnasium as gym; e = gym.make('hybridnav.envs:hybridnav/TargetReaching-v0'); "
-            "o, _ = e.reset(seed=1); print(o.shape)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd="/")
-    assert out.returncode == 0 and out.stdout.strip() == "(2,)", out.stderr
+    for env_id in ("hybridnav.envs:hybridnav/TargetReaching-v0", "hybridnav/TargetReaching-v0",
+                   "hybridnav/Navigation-v0"):
+        # a fresh interpreter, nothing of hybridnav imported: the installed hybridnav-gym.pth
+        # registers the envs on `import gymnasium` (hybridnav/gym_plugin.py)
+        code = (f"import gymnasium as gym; e = gym.make({env_id!r}); "
+                "o, _ = e.reset(seed=1); print(type(o).__name__)")
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd="/")
+        assert out.returncode == 0 and out.stdout.strip().splitlines()[-1] in ("ndarray", "dict"), (
+            env_id, out.stderr[-2000:])
+
+
+def test_the_start_up_hook_registers_on_import_and_imports_no_env():
+    code = ("import sys; import hybridnav.gym_plugin as p; p.install(); p.install(); "
+            "n = sum(type(f).__name__ == '_AfterGymnasium' for f in sys.meta_path); "
+            "import gymnasium as gym; "
+            "print(n, 'hybridnav/Navigation-v0' in gym.registry, 'hybridnav.envs' in sys.modules, "
+            "sum(type(f).__name__ == '_AfterGymnasium' for f in sys.meta_path))")
+    env = {**os.environ, "HYBRIDNAV_NO_GYM_HOOK": ""}
+    out = subprocess.run([sys.executable, "-S", "-c", code], capture_output=True, text=True,
+                         env={**env, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert out.returncode == 0 and out.stdout.split() == ["1", "True", "False", "0"], out.stderr
+    off = subprocess.run([sys.executable, "-c", "import gymnasium as gym; "
+                          "print('hybridnav/TargetReaching-v0' in gym.registry)"],
+                         capture_output=True, text=True, env={**env, "HYBRIDNAV_NO_GYM_HOOK": "1"})
+    assert off.returncode == 0 and off.stdout.strip() == "False", off.stderr
 
 
 # check_env's two warnings that are by design: the action is the wheel command in speed

@@ -21,7 +21,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "hybridnav"
 
 # bottom (0) to top; one entry per sub-package or top-level module of hybridnav
 LAYERS = {
-    "core": 0,
+    "core": 0, "gym_plugin": 0,
     "sim": 1, "control": 1, "planning": 1, "recording": 1,
     "architecture": 2, "analysis": 2,
     "experiments": 3,

@@ -139,3 +139,49 @@ def sweeps_section(sweeps_dir: str | Path, sw, sweeps_file: str | Path, out: str
                      f"{ci(d, 'T_10mm_s_per_m')} | {ci(d, 'stopped_frac')} |")
         L.append("")
     return "\n".join(L)
+
+
+def rl_section(rl_dir: str | Path, out: str | Path) -> str:
+    """PPO beside the EKMs and the baselines (``snakemake -j2 rl``; hybridnav/envs/ppo.py's
+    ``report``): its ``controllers.csv`` (the baselines' table with a row per PPO budget,
+    training steps and wall time) and ``ppo_vs_steps.png``."""
+    rl_dir, out = Path(rl_dir), Path(out)
+    path = rl_dir / "controllers.csv"
+    if not path.is_file():
+        raise DataError(f"{path}: the PPO table not found (snakemake -j2 rl writes it)")
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    need = {"controller", "kind", "training_steps", "training_wall_s_mean", "E_mean_m"}
+    if not rows or not need <= set(rows[0]):
+        raise DataError(f"{path}: not a PPO controllers table (columns {', '.join(sorted(need))})")
+
+    def steps(r: dict) -> str:
+        n = _f(r.get("training_steps"))
+        return f"{int(n):,}" if math.isfinite(n) else "–"
+
+    def wall(r: dict) -> str:
+        w = _f(r.get("training_wall_s_mean"))
+        return f"{w / 60:.3g} min" if math.isfinite(w) else "–"
+
+    L = ["## PPO beside the EKM (Gymnasium, `snakemake -j2 rl`)", "",
+         "Stable-baselines3's PPO trained on `hybridnav/TargetReaching-v0` (docs/gym.md; "
+         "hyper-parameter rule and runs in results/reference/rl/README.md), tested as the EKMs are: "
+         "the same 50-target test (noise seed 0, every training seed), the holdout set, and the "
+         "first seed's policy in the 20 variants of each scenario with the fused avoidance. "
+         "Training wall time is the mean over seeds of one run on one core (torch on one thread); "
+         "the EKMs' training steps are the paper's 100,000 (their wall time is in the provenance above).",
+         "",
+         "| Controller | Training steps | Training wall | E [mm] | Stopped | P(10 mm) | T(10 mm) | "
+         "Holdout E [mm] | Scenario success | At fault per run |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        name = f"**{r['controller']}**" if r.get("kind") == "ppo" else r["controller"]
+        L.append(f"| {name} | {steps(r)} | {wall(r)} | {ci(r, 'E', 1000, unit_suffix='_m')} | "
+                 f"{pct(r, 'stopped_frac')} | {ci(r, 'P_10mm')} | {ci(r, 'T_10mm')} | "
+                 f"{ci(r, 'holdout_E', 1000, unit_suffix='_m')} | {pct(r, 'success_rate')} | "
+                 f"{ci(r, 'contacts_at_fault')} |")
+    png = rl_dir / "ppo_vs_steps.png"
+    L += ["", "### E and T(10 mm) against training steps", "",
+          f"![PPO and the EKMs against training steps]({_rel(png, out)})" if png.is_file()
+          else f"(missing: {_rel(png, out)})", ""]
+    return "\n".join(L)

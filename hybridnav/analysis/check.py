@@ -519,11 +519,22 @@ def update_reference(dest: str | Path, aggregate: str | Path, figures: str | Pat
 
 def update_reference_extras(dest: str | Path, baselines: str | Path | None = None,
                             baselines_figures: str | Path | None = None,
-                            sweeps: str | Path | None = None) -> list[Path]:
+                            sweeps: str | Path | None = None, rl: str | Path | None = None) -> list[Path]:
     """Copy the runs beyond the paper into dest/: ``baselines/`` (hybridnav compare's CSVs,
-    metrics.json and baselines_pt.png) and ``sweeps/`` (every sweep's CSVs and PNG)."""
+    metrics.json and baselines_pt.png), ``sweeps/`` (every sweep's CSVs and PNG) and ``rl/``
+    (``snakemake -j2 rl``'s report, its selection and every run's train.json; the models
+    themselves are not kept)."""
     dest = Path(dest)
     pairs: list[tuple[Path, Path]] = []
+    if rl is not None:
+        r = Path(rl)
+        pairs += [(r / "report" / n, dest / "rl" / n) for n in
+                  ("controllers.csv", "ppo_runs.csv", "ppo_vs_steps.png", "ppo_vs_steps.json")]
+        pairs.append((r / "select" / "choice.json", dest / "rl" / "select" / "choice.json"))
+        pairs += [(p, dest / "rl" / "select" / f"train_{p.parent.name}.json")
+                  for p in sorted(r.glob("select/lr*/train.json"))]
+        pairs += [(p, dest / "rl" / p.parent.parent.name / f"train_{p.parent.name}.json")
+                  for p in sorted(r.glob("ppo_*/seed*/train.json"))]
     if baselines is not None:
         b = Path(baselines)
         pairs += [(p, dest / "baselines" / p.name) for p in sorted(b.glob("*.csv")) + [b / "metrics.json"]]
@@ -532,4 +543,4 @@ def update_reference_extras(dest: str | Path, baselines: str | Path | None = Non
     if sweeps is not None:
         s = Path(sweeps)
         pairs += [(p, dest / "sweeps" / p.name) for p in sorted(s.glob("*.csv")) + sorted(s.glob("*.png"))]
-    return _copy_all(pairs, "run the target first: snakemake -j2 baselines / sweeps")
+    return _copy_all(pairs, "run the target first: snakemake -j2 baselines / sweeps / rl")

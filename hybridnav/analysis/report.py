@@ -404,7 +404,7 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
                  baselines: str | Path | None = None, baselines_figures: str | Path | None = None,
                  sweeps: str | Path | None = None, sweeps_file: str | Path | None = None,
                  sweeps_spec=None, notes_reference: str | Path = "results/reference",
-                 benchmark: str | Path | None = None) -> Path:
+                 benchmark: str | Path | None = None, rl: str | Path | None = None) -> Path:
     """Write REPORT.md to ``out`` (see the module docstring); ``sweeps_spec`` is the loaded
     ``sweeps_file`` (:func:`hybridnav.experiments.sweeps.load_sweeps`), needed with ``sweeps``.
     The numbers ``notes`` marks as quoted from the reference run are filled in from
@@ -447,6 +447,10 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
         from hybridnav.analysis.benchmark import benchmark_section
 
         extras.append(benchmark_section(benchmark, out))
+    if rl is not None:  # PPO (snakemake -j2 rl; hybridnav/envs/ppo.py report)
+        from hybridnav.analysis.beyond_paper import rl_section
+
+        extras.append(rl_section(rl, out))
     text = render(metrics, checks, _read_csv(aggregate / "scenarios.csv"), figures, out,
                   bands_by_name(targets), prov, notes_text, extras)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -34,6 +34,8 @@ def configure(p) -> None:
     g.add_argument("--baselines", default=None, help="also copy hybridnav compare's tables (DIR/baselines/)")
     g.add_argument("--baselines-figures", default=None, help="... and its figure")
     g.add_argument("--sweeps", default=None, help="also copy the sweeps' tables and figures (DIR/sweeps/)")
+    g.add_argument("--rl", default=None, metavar="DIR",
+                   help="also copy the PPO runs' report and training records (results/rl -> DIR/rl/)")
 
 
 def paper_fingerprint(path: str | None) -> tuple[str | None, str]:
@@ -61,7 +63,7 @@ def run(args) -> int:
     if args.update_reference:
         written = check.update_reference(args.update_reference, args.aggregate, args.figures, args.report)
         written += check.update_reference_extras(args.update_reference, args.baselines,
-                                                 args.baselines_figures, args.sweeps)
+                                                 args.baselines_figures, args.sweeps, args.rl)
         print(f"wrote {len(written)} files to {args.update_reference}")
         return 0
     metrics = check.load_json(args.metrics, "metrics")

@@ -31,6 +31,8 @@ def configure(p) -> None:
     p.add_argument("--sweeps-file", default=None, help="the sweeps file the sweeps ran")
     p.add_argument("--benchmark", default=None,
                    help="hybridnav worlds leaderboard's directory: add the benchmark's section")
+    p.add_argument("--rl", default=None, metavar="DIR",
+                   help="the PPO report's directory (results/rl/report, snakemake -j2 rl): add its section")
     p.add_argument("--out", default="results/REPORT.md")
 
 
@@ -48,7 +50,8 @@ def run(args) -> int:
                        targets=args.targets, benchmarks=args.benchmarks, notes=args.notes,
                        baselines=args.baselines, baselines_figures=args.baselines_figures,
                        sweeps=args.sweeps, sweeps_file=args.sweeps_file, sweeps_spec=spec,
-                       notes_reference=args.notes_reference, benchmark=args.benchmark)
+                       notes_reference=args.notes_reference, benchmark=args.benchmark,
+                       rl=args.rl)
     print(f"wrote {out}")
     return 0
 

@@ -1,26 +1,18 @@
 """Gymnasium environments of the paper's task and scenarios (issue 29; docs/gym.md).
 
-Importing this package registers ``hybridnav/TargetReaching-v0`` and
-``hybridnav/Navigation-v0``; ``gymnasium.make("hybridnav.envs:hybridnav/TargetReaching-v0")``
-imports it first (Gymnasium 1.x's way to register a third-party env on ``make``).
+After the README's install line, ``gymnasium.make("hybridnav/TargetReaching-v0")`` works
+with no import first: ``hybridnav-gym.pth`` registers the envs on ``import gymnasium``
+(hybridnav/gym_plugin.py). Importing this package registers them too, which is what an
+interpreter started with ``HYBRIDNAV_NO_GYM_HOOK=1`` (or without site-packages) needs.
 """
 
 from __future__ import annotations
 
-from gymnasium.envs.registration import register, registry
-
 from hybridnav.envs.target_reaching import TargetReachingEnv
+from hybridnav.gym_plugin import ENVS
+from hybridnav.gym_plugin import register as register_envs
 
-ENV_IDS = ("hybridnav/TargetReaching-v0", "hybridnav/Navigation-v0")
-
-
-def register_envs() -> None:
-    """Register both envs (idempotent)."""
-    if ENV_IDS[0] not in registry:
-        register(ENV_IDS[0], entry_point="hybridnav.envs.target_reaching:TargetReachingEnv")
-    if ENV_IDS[1] not in registry:
-        register(ENV_IDS[1], entry_point="hybridnav.envs.navigation:NavigationEnv")
-
+ENV_IDS = tuple(ENVS)
 
 register_envs()
 

@@ -154,6 +154,13 @@ def report(runs: str | Path, reference: str | Path, out: str | Path, config=DEFA
                      "holdout_E_ci_high_m": h["ci_high"], "seeds": " ".join(map(str, seeds))})
     ref = pd.read_csv(reference / "baselines" / "controllers.csv")
     ref.loc[ref["kind"] == "ekm", "training_steps"] = cfg.training.steps
+    holdout_ref = json.loads((reference / "metrics.json").read_text()).get("holdout", {})
+    for method, h in holdout_ref.items():  # the EKMs' holdout E, as the reference reports it
+        at = ref["controller"] == method
+        for col, key in (("holdout_E_mean_m", "E_m"), ("holdout_E_ci_low_m", "E_ci_low_m"),
+                         ("holdout_E_ci_high_m", "E_ci_high_m")):
+            if key in h:
+                ref.loc[at, col] = float(h[key])
     table = pd.concat([ref, pd.DataFrame(rows)], ignore_index=True)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "ppo_runs.csv", pd.DataFrame(per_run).to_csv(index=False, float_format="%.9g",

@@ -201,7 +201,7 @@ def out_dir(wildcards, output):
 
 def report_extras(wildcards):
     return ((BASELINE_OUTPUTS if requested("baselines") else []) + (SWEEP_OUTPUTS if requested("sweeps") else [])
-            + (BENCH_BOARD if requested("benchmark") else []))
+            + (BENCH_BOARD if requested("benchmark") else []) + (RL_REPORT if requested("rl") else []))
 
 
 def report_extra_args(wildcards, reference=False):
@@ -212,6 +212,8 @@ def report_extra_args(wildcards, reference=False):
         args.append(f"--sweeps {SW}" + ("" if reference else f" --sweeps-file {SWEEPS_FILE}"))
     if requested("benchmark") and not reference:
         args.append(f"--benchmark {BENCH}")
+    if requested("rl"):
+        args.append(f"--rl {RL}/report" if not reference else f"--rl {RL}")
     return " ".join(args)
 
 

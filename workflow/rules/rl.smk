@@ -5,12 +5,15 @@
 # the choice, tested on the test and holdout sets (noise seed 0), the first seed of each
 # budget also in the scenarios' variants (fused avoidance), and `report` puts them beside
 # the reference's controllers (results/rl/report/controllers.csv, ppo_vs_steps.png).
+# `snakemake -j2 all rl` also puts them into results/REPORT.md (the section "PPO beside the EKM").
 
 RL = f"{RESULTS}/rl"
 RL_BUDGETS = {100000: [0, 1, 2, 3, 4], 1000000: [0, 1, 2]}  # env steps: training seeds
 RL_SELECT_STEPS, RL_SELECT_SEED, RL_CANDIDATES = 100000, 100, ["3e-4", "1e-3"]
 RL_MODELS = [f"{RL}/ppo_{b}/seed{s}" for b, seeds in RL_BUDGETS.items() for s in seeds]
 RL_SCENARIO_MODELS = [f"{RL}/ppo_{b}/seed{seeds[0]}" for b, seeds in RL_BUDGETS.items()]
+# what `snakemake -j2 all rl` adds to results/REPORT.md's inputs (common.smk: report_extras)
+RL_REPORT = [f"{RL}/report/controllers.csv", f"{RL}/report/ppo_vs_steps.png"]
 RL_POLICY = "--policy hybridnav.envs.ppo:Policy --policy-kwargs '{{\"path\": \"{input.model}\", \"config\": \"{input.config}\"}}'"
 
 
