@@ -118,6 +118,17 @@ class EKMConfig:
     # & Schulten, c_i + A_i (u - w_i). Eq. 1 has no offset; near d = 0 the exact command is a
     # pivot affine in alpha (hybridnav/control/ideal.py), which M_i u matches at one alpha_i.
     output_offset: bool = field(default=False, metadata=rng(omit_default=True))
+    # No stop far from the target: with the stop tolerance as the goal checker, a command whose
+    # larger wheel is below this [speed units] while d >= stop_tolerance_m (so that beta c_p
+    # would round to the paper's stop there) is scaled up uniformly to it, the wheel ratio
+    # kept (0: off, the paper's stop wherever the command rounds to zero). 1.25 = one speed
+    # unit after Eq. 10's beta 0.8. Needs stop_tolerance_m > 0, or the map would never stop.
+    min_command_units: float = field(default=0.0, metadata=rng(min=0, omit_default=True))
+
+    def __post_init__(self) -> None:
+        if self.min_command_units > 0 and self.stop_tolerance_m <= 0:
+            raise ValueError("ekm.min_command_units needs ekm.stop_tolerance_m > 0 (the only stop left "
+                             "is the tolerance's)")
 
 
 class EKM:
@@ -266,15 +277,34 @@ class EKM:
             k = self.winner(alpha, d)
             if d < self.config.stop_tolerance_m:  # EKM+ stop tolerance
                 return np.zeros(2), k
+            if self.config.min_command_units:
+                return self._no_far_stop(self.c[k].copy(), d), k
             return self.c[k].copy(), k
         c0, c1, k = K.control_indirect(self._wT, self.M, self._par(K), float(alpha), float(d),
                                        self.b)
         if k < 0:
             raise ValueError(f"EKM winner: no neuron comparable with input ({alpha}, {d})")
+        if self.config.min_command_units:
+            return self._no_far_stop(np.array([c0, c1]), d), k
         return np.array([c0, c1]), k
+
+    def _no_far_stop(self, c_p: np.ndarray, d: float) -> np.ndarray:
+        """EKM+ ``min_command_units``: far from the target (d >= the stop tolerance), a
+        non-zero command below the floor scaled up to it, wheel ratio kept."""
+        floor = self.config.min_command_units
+        big = max(abs(float(c_p[0])), abs(float(c_p[1])))
+        if d >= self.config.stop_tolerance_m and 0.0 < big < floor:
+            return c_p * (floor / big)
+        return c_p
 
     def _control_numpy(self, alpha: float, d: float) -> tuple[np.ndarray, int]:
         """``control`` in numpy (the reference)."""
+        c_p, k = self._control_numpy_map(alpha, d)
+        if self.config.min_command_units:
+            return self._no_far_stop(c_p, d), k
+        return c_p, k
+
+    def _control_numpy_map(self, alpha: float, d: float) -> tuple[np.ndarray, int]:
         k = self._winner_numpy(alpha, d)
         if d < self.config.stop_tolerance_m:  # EKM+ stop tolerance
             return np.zeros(2), k

@@ -61,12 +61,30 @@ def settings() -> dict[str, dict]:
     out["rls+stop_row+far_scale"] = {"output_rule": "rls", "stop_row": True, "far_scale": True}
     out["rls(0.999)+tolerance+far_scale"] = {"output_rule": "rls", "rls_forgetting": 0.999,
                                              "stop_tolerance_m": TOL, "far_scale": True}
+    # phase 2 (README, "Phase 2"): min_command_units, no stop far from the target
+    for name, keys in list(PHASE2_BASES.items()):
+        out[f"{name}+floor"] = {**keys, "min_command_units": FLOOR}
     return out
+
+
+FLOOR = 1.25  # one speed unit after Eq. 10's beta 0.8
+PHASE2_BASES = {
+    "tolerance": {"stop_tolerance_m": TOL},
+    "rls+tolerance": {"output_rule": "rls", "stop_tolerance_m": TOL},
+    "rls+tolerance+far_scale": {"output_rule": "rls", "stop_tolerance_m": TOL, "far_scale": True},
+    "rls+offset+tolerance": {"output_rule": "rls", "output_offset": True, "stop_tolerance_m": TOL},
+    "rls+offset+tolerance+far_scale": {"output_rule": "rls", "output_offset": True,
+                                       "stop_tolerance_m": TOL, "far_scale": True},
+    "rls+stop_row+tolerance+far_scale": {"output_rule": "rls", "stop_row": True,
+                                         "stop_tolerance_m": TOL, "far_scale": True},
+    "all6": {"output_rule": "rls", "stop_row": True, "stop_tolerance_m": TOL, "far_scale": True,
+             "far_clamp": True, "output_offset": True},
+}
 
 
 def n_extensions(keys: dict) -> int:
     return sum(1 for k in ("output_rule", "stop_row", "stop_tolerance_m", "far_scale", "far_clamp",
-                           "output_offset")
+                           "output_offset", "min_command_units")
                if k in keys and keys[k] not in ("lms", False, 0.0))
 
 
