@@ -1,10 +1,13 @@
 # EKM+ (issue 27): configs/paper.yaml with the EKM+ keys that the rule of
-# benchmarks/studies/ekm_plus/README.md picked on the validation targets (seeds 10-14):
-# no setting had mean E <= 2 mm with >= 95 % stopped, so the rule's fallback chose the lowest
-# E among those stopped on >= 95 %: rls + offset + stop tolerance 2 mm + far scaling (E 2.82 mm,
-# stopped 1.000, T(10 mm) 21.3 on validation; benchmarks/studies/ekm_plus/results.csv).
+# benchmarks/studies/ekm_plus/README.md picked on the validation targets (seeds 10-14).
+# No setting has mean E <= 2 mm with >= 95 % stopped, so the rule's fallback chose the lowest
+# E among those stopped on >= 95 % (phase 2, with min_command_units): rls + offset + stop
+# tolerance 2 mm + no stop far from the target (E 2.21 mm, stopped 0.992, T(10 mm) 11.2 on
+# validation; benchmarks/studies/ekm_plus/results.csv). Phase 1's pick, the same with far
+# scaling in place of the floor, had E 2.82 mm, T 21.3.
 # Every other key is the paper config's. The same values serve both maps; the direct map
-# uses those that apply to it (output_rule, stop_tolerance_m; the others are indirect only).
+# uses those that apply to it (output_rule, stop_tolerance_m, min_command_units; the others
+# are indirect only). `snakemake -j2` runs it beside the faithful run (results/extended/).
 # The experiment of the paper (§3.1-3.2). Paths are relative to this file.
 # Every key is validated (hybridnav/experiments/config.py); `snakemake -j2` reads this too.
 robot: robots/khepera.yaml
@@ -71,8 +74,10 @@ ekm:
   output_offset: true       # indirect: c = M_i u + b_i (the local linear map), so the pivot near
                             # d = 0, affine in alpha, is matched (Eq. 1 has no offset)
   stop_tolerance_m: 0.002   # [m] c_p = 0 once the target is nearer than this (a goal checker)
-  far_scale: true           # an unrealisable M_k u_p is scaled uniformly to c* (wheel ratio kept)
-                            # instead of Eq. 5's fallback M_k w_k
+  min_command_units: 1.25   # no stop far from the target: a command that would round to the stop
+                            # while d >= the tolerance is scaled up to 1.25 units (one speed unit
+                            # after Eq. 10's beta 0.8), wheel ratio kept
+  far_scale: false          # M_k u_p scaled to c* when unrealisable: not picked (phase 2)
   stop_row: false           # the structural stop (row 0 pinned at d = 0, zero output): not picked
   far_clamp: false          # far targets seen at the winner's d_k: not picked
 

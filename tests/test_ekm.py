@@ -289,7 +289,7 @@ def test_ekm_plus_keys_at_default_stay_out_of_the_config_dict():
     from hybridnav.experiments.config import load_experiment
 
     plus = {"output_rule", "rls_forgetting", "rls_p0", "stop_row", "stop_tolerance_m", "far_scale",
-            "far_clamp", "output_offset"}
+            "far_clamp", "output_offset", "min_command_units"}
     assert not plus & set(to_dict(EKMConfig()))
     assert "stop_row" in to_dict(EKMConfig(stop_row=True))
     root = Path(__file__).resolve().parents[1]
@@ -308,6 +308,33 @@ def test_stop_tolerance_zeroes_the_command_below_it():
     direct.c[:] = 3.0
     assert direct.control(0.0, 0.001)[0].tolist() == [0.0, 0.0]
     assert direct.control(0.0, 0.01)[0].tolist() == [3.0, 3.0]
+
+
+@pytest.mark.parametrize("method", ["indirect", "direct"])
+def test_min_command_units_leaves_no_stop_far_from_the_target(method):
+    """A command that would round to the stop is scaled up to the floor, wheel ratio kept,
+    where the target is at least the stop tolerance away; nearer, the tolerance stops it."""
+    ekm = tiny(method, stop_tolerance_m=0.002, min_command_units=1.25)
+    small = np.array([0.2, -0.5])
+    if method == "indirect":
+        ekm.M[:] = 0.0
+        ekm.b = np.tile(small, (len(ekm.M), 1))  # an affine output of 0.2, -0.5 everywhere
+        ekm.config = dataclasses.replace(ekm.config, output_offset=True)
+    else:
+        ekm.c[:] = small
+    c, _ = ekm.control(1.5, 0.15)
+    assert max(abs(c)) == pytest.approx(1.25) and c[0] / c[1] == pytest.approx(small[0] / small[1])
+    assert ekm.control(1.5, 0.0019)[0].tolist() == [0.0, 0.0]  # the tolerance: the stop
+    off = tiny(method, stop_tolerance_m=0.002)  # the key at 0: the paper's stop where c rounds to 0
+    if method == "indirect":
+        off.M[:] = 0.0
+        off.b = ekm.b
+        off.config = dataclasses.replace(off.config, output_offset=True)
+    else:
+        off.c[:] = small
+    assert off.control(1.5, 0.15)[0].tolist() == small.tolist()
+    with pytest.raises(ValueError, match="needs ekm.stop_tolerance_m"):
+        EKMConfig(min_command_units=1.25)
 
 
 def test_stop_row_is_pinned_at_zero_and_still_competes():

@@ -227,7 +227,10 @@ EKM_PLUS = [{"output_rule": "rls"}, {"output_rule": "rls", "rls_forgetting": 1.0
             {"output_offset": True}, {"output_offset": True, "output_rule": "rls"},
             {"output_offset": True, "output_rule": "rls", "stop_row": True, "far_scale": True},
             {"output_rule": "rls", "stop_row": True, "stop_tolerance_m": 0.002, "far_scale": True,
-             "far_clamp": True}]
+             "far_clamp": True},
+            {"stop_tolerance_m": 0.002, "min_command_units": 1.25},
+            {"output_rule": "rls", "output_offset": True, "stop_tolerance_m": 0.002, "far_scale": True,
+             "min_command_units": 1.25}]
 
 
 @pytest.mark.parametrize("keys", EKM_PLUS, ids=lambda k: ",".join(f"{a}={b}" for a, b in k.items()))
