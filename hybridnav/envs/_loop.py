@@ -110,13 +110,15 @@ class Loop:
 def command(action, c_star: float) -> np.ndarray:
     """An action -> c_p: a finite (left, right) pair in speed units, clipped to +-c*."""
     try:
-        left, right = action.tolist() if isinstance(action, np.ndarray) else action
+        left, right = action.tolist() if type(action) is np.ndarray else action
         left, right = float(left), float(right)
     except (TypeError, ValueError):
         raise ValueError(f"action must be 2 wheel commands (speed units), got {action!r}") from None
+    if -c_star <= left <= c_star and -c_star <= right <= c_star:  # the usual case: no clip
+        return np.array((left, right))
     if not (math.isfinite(left) and math.isfinite(right)):
         raise ValueError(f"action must be finite, got {action!r}")
-    return np.array([min(max(left, -c_star), c_star), min(max(right, -c_star), c_star)])
+    return np.array((min(max(left, -c_star), c_star), min(max(right, -c_star), c_star)))
 
 
 def mm(x_m: float) -> float:
