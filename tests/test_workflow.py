@@ -134,6 +134,40 @@ def test_report_opens_with_the_scorecard_and_fills_in_the_findings(run_dir):
     assert rendered.strip() in text
 
 
+def test_ekm_plus_runs_beside_the_faithful_run_with_its_section(run_dir):
+    """EKM+ (configs/extended.yaml's ekm block over the run's config) through the same rules
+    into results/extended/, and its section after the faithful scorecard and findings."""
+    import yaml
+
+    res = run_dir / "results"
+    ext = yaml.safe_load((res / "extended" / "config.yaml").read_text())
+    faithful = yaml.safe_load((res / "config.yaml").read_text())
+    shipped = yaml.safe_load((ROOT / "configs" / "extended.yaml").read_text())["ekm"]
+    assert ext["ekm"] == {**faithful["ekm"], **shipped} and ext["ekm"] != faithful["ekm"]
+    same = ("ekm", "robot", "train_world", "scenario_world")  # paths: relative to results/extended/
+    assert {k: v for k, v in ext.items() if k not in same} == \
+        {k: v for k, v in faithful.items() if k not in same + ("baselines", "sweeps")}
+    m_ext = json.loads((res / "extended" / "aggregate" / "metrics.json").read_text())
+    m = json.loads((res / "aggregate" / "metrics.json").read_text())
+    assert m_ext["meta"]["config_fingerprint"] != m["meta"]["config_fingerprint"]
+    for n in range(1, 10):
+        assert (res / "extended" / "figures" / f"fig{n}.png").is_file()
+    assert (res / "extended" / "check.txt").is_file()  # the EKM+ gate ran, and passed
+    text = (res / "REPORT.md").read_text()
+    sections = [ln for ln in text.splitlines() if ln.startswith("## ")]
+    assert sections[:3] == [sections[0], sections[1], "## Beyond the paper: EKM+"], sections
+    assert "### Issue 27's bars (indirect EKM+)" in text
+    assert "![EKM+: the static-obstacle run](extended/figures/fig7.png)" in text
+
+
+def test_extended_none_leaves_ekm_plus_out(run_dir):
+    r = subprocess.run(["snakemake", "-n", "--configfile", "configs/ci_small.yaml", "--config", "extended=none",
+                        "-R", "report_md"], cwd=run_dir, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    counts = job_counts(r.stdout + r.stderr)
+    assert counts.get("report_md") == 1 and not any(k.startswith("ekm_plus") for k in counts), counts
+
+
 def test_dry_run_after_completion_has_nothing_but_the_check(run_dir):
     r = subprocess.run(["snakemake", "-n", "--configfile", "configs/ci_small.yaml"], cwd=run_dir,
                        capture_output=True, text=True)

@@ -185,3 +185,99 @@ def rl_section(rl_dir: str | Path, out: str | Path) -> str:
           f"![PPO and the EKMs against training steps]({_rel(png, out)})" if png.is_file()
           else f"(missing: {_rel(png, out)})", ""]
     return "\n".join(L)
+
+
+EKM_PLUS_STUDY = Path("benchmarks/studies/ekm_plus")
+
+
+def _farthest_ends(ext: Path, final_step: int) -> dict[str, float]:
+    """The largest final error [m] over every target of every seed, per method and target
+    set (the final map's test and its holdout run; issue 27's "no target left far")."""
+    import pandas as pd
+
+    out: dict[str, float] = {}
+    for which, name in (("test", f"step{final_step}.parquet"), ("holdout", "holdout.parquet")):
+        for p in sorted(ext.glob(f"eval/*/seed*/{name}")):
+            err = pd.read_parquet(p, columns=["final_error_m"])["final_error_m"].max()
+            key = f"{p.parent.parent.name} {which}"
+            out[key] = max(out.get(key, 0.0), float(err))
+    return out
+
+
+def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Path,
+                     study: str | Path = EKM_PLUS_STUDY) -> str:
+    """"Beyond the paper: EKM+" (``snakemake -j2 ekm_plus``, workflow/rules/ekm_plus.smk):
+    EKM+'s own scorecard against the paper's numbers (its run's metrics and check table),
+    issue 27's bars as measured, the ablation of the study (``study``/results.csv, validation;
+    test_results*.csv, the test set) and EKM+'s figures."""
+    from hybridnav.analysis.report import scorecard
+
+    ext, out, study = Path(ext_dir), Path(out), Path(study)
+    metrics = _load(ext / "aggregate" / "metrics.json", "EKM+ metrics")
+    checks = _load(ext / "check.json", "EKM+ check table")
+    if not isinstance(checks, list):
+        raise DataError(f"{ext / 'check.json'}: not a check list")
+    meta = metrics.get("meta", {})
+    ekm = {}
+    cfg_path = ext / "config.yaml"
+    if cfg_path.is_file():
+        import yaml
+
+        ekm = (yaml.safe_load(cfg_path.read_text()) or {}).get("ekm", {})
+    keys = ("output_rule", "rls_forgetting", "rls_p0", "output_offset", "stop_row", "stop_tolerance_m",
+            "far_scale", "far_clamp")
+    shown = ", ".join(f"`{k}: {ekm[k]}`" for k in keys if k in ekm) or "(config not found)"
+    L = ["## Beyond the paper: EKM+", "",
+         "The paper's EKM with the named extensions of `configs/extended.yaml` (DESIGN.md, README "
+         "\"EKM+\"), each one key of the `ekm` block whose default is the paper's behaviour, picked on "
+         "validation targets by the rule written before its rows ran "
+         f"([{study}/README.md]({_rel(study / 'README.md', out)})): {shown}. The same DAG as the "
+         "faithful run (workflow/rules/ekm_plus.smk), with its own reference "
+         "(`results/reference/extended/`). Reported beside the faithful result, never in its place.",
+         f"Seeds {meta.get('seeds')}, training steps {meta.get('final_step')}.", ""]
+    card = scorecard(metrics, checks, bands)
+    L += ["### EKM+ against the paper's numbers", ""] + card[3:]
+    ind = metrics.get("methods", {}).get("indirect", {})
+
+    def g(key, scale=1.0, digits=3):
+        v = _f(ind.get(key))
+        return f"{v * scale:.{digits}g}" if math.isfinite(v) else "–"
+
+    far = _farthest_ends(ext, int(meta.get("final_step") or 0))
+    hold = metrics.get("holdout", {}).get("indirect", {})
+    scen = [f"{g(f'scenario_success_rate_{s}', 100)} %" for s in
+            ("static_obstacle", "moving_obstacle", "changed_environment")]
+    L += ["### Issue 27's bars (indirect EKM+)", "",
+          "| Bar | Measured (test set) | Holdout set |", "|---|---|---|",
+          f"| E ≤ 2 mm with ≥ 95 % stopped | E {g('E_final_m', 1000)} mm, stopped "
+          f"{g('stopped_frac_final', 100)} % | E {_f(hold.get('E_m')) * 1000:.3g} mm, stopped "
+          f"{_f(hold.get('stopped_frac')) * 100:.3g} % |",
+          f"| P(10 mm) ≥ 0.99 | {g('P_10mm')} | {_f(hold.get('P_10mm')):.3g} |",
+          f"| T(10 mm) ≤ 10.0 steps/m | {g('T_10mm')} | {_f(hold.get('T_10mm')):.3g} |",
+          "| No target ends farther than 25 mm | "
+          + "; ".join(f"{k} {v * 1000:.3g} mm" for k, v in far.items() if k.endswith("test"))
+          + " | " + "; ".join(f"{k} {v * 1000:.3g} mm" for k, v in far.items() if k.endswith("holdout")) + " |",
+          f"| ≥ 90 % of the variants of each scenario (static / moving / changed) | {' / '.join(scen)} | – |",
+          ""]
+    rows = []
+    for name in ("results.csv", "test_results.csv", "test_results_b.csv"):
+        p = study / name
+        if p.is_file():
+            with p.open(newline="") as f:
+                rows += list(csv.DictReader(f))
+    if rows:
+        L += ["### The ablation (the study's rows: validation seeds 10–14; test and holdout seeds 0–4)", "",
+              "| Setting | Extensions | Method | Set | E [mm] | Stopped | P(10 mm) | T(10 mm) | "
+              "Farthest end [mm] |", "|---|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            L.append(f"| {r['setting']} | {r['n_ext']} | {r['method']} | {r['set']} | {r['E_mm']} | "
+                     f"{r['stopped']} | {r['P10']} | {r['T10']} | {r['far_end_mm']} |")
+        L.append("")
+    figs = ext / "figures"
+    L += ["### EKM+'s figures (the paper's figures, drawn for EKM+)", ""]
+    for n, what in ((2, "E over training"), (4, "P(ε)"), (5, "T(ε)"), (6, "the map"),
+                    (7, "the static-obstacle run"), (8, "the moving-obstacle run"),
+                    (9, "the changed-environment run")):
+        png = figs / f"fig{n}.png"
+        L += [f"![EKM+: {what}]({_rel(png, out)})" if png.is_file() else f"(missing: {_rel(png, out)})", ""]
+    return "\n".join(L)

@@ -509,9 +509,12 @@ def _copy_all(pairs: list[tuple[Path, Path]], hint: str) -> list[Path]:
 
 def update_reference(dest: str | Path, aggregate: str | Path, figures: str | Path,
                      report: str | Path) -> list[Path]:
-    """Copy a run into dest/: metrics.json, REPORT.md, aggregate/*.csv, figures/fig*.png."""
-    dest, aggregate, figures, report = Path(dest), Path(aggregate), Path(figures), Path(report)
-    pairs = [(aggregate / "metrics.json", dest / "metrics.json"), (report, dest / "REPORT.md")]
+    """Copy a run into dest/: metrics.json, REPORT.md, aggregate/*.csv, figures/fig*.png.
+    ``report`` None (``--report none``): no REPORT.md (the EKM+ run's is the main one's)."""
+    dest, aggregate, figures = Path(dest), Path(aggregate), Path(figures)
+    pairs = [(aggregate / "metrics.json", dest / "metrics.json")]
+    if report is not None and str(report).lower() != "none":
+        pairs.append((Path(report), dest / "REPORT.md"))
     pairs += [(p, dest / "aggregate" / p.name) for p in sorted(aggregate.glob("*.csv"))]
     pairs += [(p, dest / "figures" / p.name) for p in sorted(figures.glob("fig*.png"))]
     return _copy_all(pairs, "run the DAG first: snakemake -j2")

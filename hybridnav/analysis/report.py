@@ -276,7 +276,7 @@ def bands_by_name(targets: str | Path | None) -> dict[str, dict]:
 
 def render(metrics: dict, checks: list[dict], scenarios: list[dict], figures: Path, out: Path,
            bands: dict[str, dict], provenance: dict[str, Any], notes: str = "",
-           extra_sections: list[str] = ()) -> str:
+           extra_sections: list[str] = (), after_scorecard: list[str] = ()) -> str:
     """REPORT.md: the scorecard, the findings (``notes``, already rendered), the other
     checks, the headline metrics, the scenarios, the figures, ``extra_sections`` and the
     provenance. ``bands``: the targets file's bands by name (their wording and units)."""
@@ -293,6 +293,8 @@ def render(metrics: dict, checks: list[dict], scenarios: list[dict], figures: Pa
 
     if notes.strip():
         L += [notes.strip(), ""]
+    for section in after_scorecard:  # beyond the paper, after the faithful scorecard and its findings: EKM+
+        L += [section.rstrip(), ""]
 
     other = [c for c in checks if c["name"].partition(":")[0] in ("regression", "metric", "ordering_ci")]
     if other:
@@ -404,7 +406,8 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
                  baselines: str | Path | None = None, baselines_figures: str | Path | None = None,
                  sweeps: str | Path | None = None, sweeps_file: str | Path | None = None,
                  sweeps_spec=None, notes_reference: str | Path = "results/reference",
-                 benchmark: str | Path | None = None, rl: str | Path | None = None) -> Path:
+                 benchmark: str | Path | None = None, rl: str | Path | None = None,
+                 extended: str | Path | None = None) -> Path:
     """Write REPORT.md to ``out`` (see the module docstring); ``sweeps_spec`` is the loaded
     ``sweeps_file`` (:func:`hybridnav.experiments.sweeps.load_sweeps`), needed with ``sweeps``.
     The numbers ``notes`` marks as quoted from the reference run are filled in from
@@ -451,8 +454,13 @@ def write_report(config: str | Path, aggregate: str | Path, figures: str | Path,
         from hybridnav.analysis.beyond_paper import rl_section
 
         extras.append(rl_section(rl, out))
+    after = []
+    if extended is not None:  # EKM+ (snakemake -j2 ekm_plus), right after the faithful scorecard
+        from hybridnav.analysis.beyond_paper import ekm_plus_section
+
+        after.append(ekm_plus_section(extended, bands_by_name(targets), out))
     text = render(metrics, checks, _read_csv(aggregate / "scenarios.csv"), figures, out,
-                  bands_by_name(targets), prov, notes_text, extras)
+                  bands_by_name(targets), prov, notes_text, extras, after)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     tmp.write_text(text)

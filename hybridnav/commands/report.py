@@ -31,6 +31,9 @@ def configure(p) -> None:
     p.add_argument("--sweeps-file", default=None, help="the sweeps file the sweeps ran")
     p.add_argument("--benchmark", default=None,
                    help="hybridnav worlds leaderboard's directory: add the benchmark's section")
+    p.add_argument("--extended", default=None, metavar="DIR",
+                   help="the EKM+ run's directory (results/extended, snakemake -j2 ekm_plus): add its "
+                        "section after the scorecard")
     p.add_argument("--rl", default=None, metavar="DIR",
                    help="the PPO report's directory (results/rl/report, snakemake -j2 rl): add its section")
     p.add_argument("--out", default="results/REPORT.md")
@@ -51,7 +54,7 @@ def run(args) -> int:
                        baselines=args.baselines, baselines_figures=args.baselines_figures,
                        sweeps=args.sweeps, sweeps_file=args.sweeps_file, sweeps_spec=spec,
                        notes_reference=args.notes_reference, benchmark=args.benchmark,
-                       rl=args.rl)
+                       rl=args.rl, extended=args.extended)
     print(f"wrote {out}")
     return 0
 

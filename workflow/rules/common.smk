@@ -16,7 +16,7 @@ import copy
 import yaml
 from snakemake.exceptions import WorkflowError
 
-RESULTS = "results"
+RESULTS = RESULTS_DIR  # "results"; "results/extended" in the EKM+ module (ekm_plus.smk)
 DAG_KEYS = ("seeds", "methods", "scenarios", "scenario_methods", "scenario_variants", "baselines", "sweeps")
 PATH_KEYS = ("robot", "train_world", "scenario_world")
 
@@ -145,11 +145,11 @@ AGGREGATE_CSVS = [
 ]
 AGGREGATE = AGGREGATE_CSVS + [f"{RESULTS}/aggregate/metrics.json"]
 FIGURE_NUMBERS = list(range(1, 10))
-REFERENCE_METRICS = f"{RESULTS}/reference/metrics.json"
+REFERENCE_METRICS = f"{REFERENCE_DIR}/metrics.json"
 TARGETS = "configs/paper_targets.yaml"
 # The shipped paper config: `hybridnav check` takes a run with its fingerprint for the paper
 # run, which needs a reference of the same fingerprint (hybridnav/analysis/check.py).
-PAPER_CONFIG = "configs/paper.yaml"
+PAPER_CONFIG = SHIPPED_CONFIG  # configs/extended.yaml in the EKM+ module
 # The hand-written findings and the reference files whose numbers they quote: REPORT.md
 # fills those numbers in from the reference (hybridnav/analysis/findings.py). Like the
 # reference metrics above, a file that is not there is no input: report_md then fails
@@ -195,13 +195,40 @@ def out_dir(wildcards, output):
     return os.path.dirname(output[0])
 
 
+# EKM+ (ekm_plus.smk): the module's outputs and reference
+EKM_PLUS = f"{RESULTS}/extended"
+EKM_PLUS_REFERENCE = f"{REFERENCE_DIR}/extended"
+
+
+def _ekm_plus_config():
+    """The module's config, or None when EKM+ is left out (`extended=none`, or a copy of the
+    workflow without the file)."""
+    if IN_MODULE or EXTENDED_FILE.lower() == "none" or not os.path.exists(EXTENDED_FILE):
+        return None
+    try:
+        with open(EXTENDED_FILE) as f:
+            ekm = (yaml.safe_load(f) or {}).get("ekm")
+    except (OSError, yaml.YAMLError, AttributeError) as e:
+        raise WorkflowError(f"{EXTENDED_FILE}: cannot read the EKM+ config ({e})")
+    if not isinstance(ekm, dict):
+        raise WorkflowError(f"{EXTENDED_FILE}: no `ekm` mapping to lay over the run's config")
+    c = copy.deepcopy(dict(config))
+    c["ekm"] = {**c.get("ekm", {}), **ekm}
+    c.update(_results_dir=EKM_PLUS, _reference_dir=EKM_PLUS_REFERENCE,
+             _shipped_config=EXTENDED_FILE, _module=True, extended="none")
+    for k in ("baselines", "sweeps"):  # the targets beyond the paper stay the faithful run's
+        c.pop(k, None)
+    return c
+
+
 # Functions of the targets beyond the paper (baselines.smk, sweeps.smk, report.smk): the
 # names they use are defined there, looked up when the DAG is built.
 
 
 def report_extras(wildcards):
     return ((BASELINE_OUTPUTS if requested("baselines") else []) + (SWEEP_OUTPUTS if requested("sweeps") else [])
-            + (BENCH_BOARD if requested("benchmark") else []) + (RL_REPORT if requested("rl") else []))
+            + (BENCH_BOARD if requested("benchmark") else []) + (RL_REPORT if requested("rl") else [])
+            + EKM_PLUS_OUTPUTS)
 
 
 def report_extra_args(wildcards, reference=False):
@@ -212,6 +239,8 @@ def report_extra_args(wildcards, reference=False):
         args.append(f"--sweeps {SW}" + ("" if reference else f" --sweeps-file {SWEEPS_FILE}"))
     if requested("benchmark") and not reference:
         args.append(f"--benchmark {BENCH}")
+    if EKM_PLUS_OUTPUTS and not reference:
+        args.append(f"--extended {EKM_PLUS}")
     if requested("rl"):
         args.append(f"--rl {RL}/report" if not reference else f"--rl {RL}")
     return " ".join(args)
