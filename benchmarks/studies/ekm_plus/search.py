@@ -79,6 +79,9 @@ PHASE2_BASES = {
                                          "stop_tolerance_m": TOL, "far_scale": True},
     "all6": {"output_rule": "rls", "stop_row": True, "stop_tolerance_m": TOL, "far_scale": True,
              "far_clamp": True, "output_offset": True},
+    # phase 3 (README, "Phase 3"): the pick with far_clamp
+    "rls+offset+tolerance+far_clamp": {"output_rule": "rls", "output_offset": True,
+                                       "stop_tolerance_m": TOL, "far_clamp": True},
 }
 
 
