@@ -258,10 +258,12 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
           + "; ".join(f"{k} {v * 1000:.3g} mm" for k, v in far.items() if k.endswith("test"))
           + " | " + "; ".join(f"{k} {v * 1000:.3g} mm" for k, v in far.items() if k.endswith("holdout")) + " |",
           f"| ≥ 90 % of the variants of each scenario (static / moving / changed) | {' / '.join(scen)} | – |",
+          "| All three nominal runs succeed (static / moving / changed) | "
+          + " / ".join({1.0: "succeeds", 0.0: "fails"}.get(_f(ind.get(f"scenario_success_{s}")), "–")
+                       for s in ("static_obstacle", "moving_obstacle", "changed_environment")) + " | – |",
           ""]
     rows = []
-    for name in ("results.csv", "test_results.csv", "test_results_b.csv"):
-        p = study / name
+    for p in [study / "results.csv", *sorted(study.glob("test_results*.csv"))]:
         if p.is_file():
             with p.open(newline="") as f:
                 rows += list(csv.DictReader(f))
@@ -275,9 +277,9 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
         L.append("")
     figs = ext / "figures"
     L += ["### EKM+'s figures (the paper's figures, drawn for EKM+)", ""]
-    for n, what in ((2, "E over training"), (4, "P(ε)"), (5, "T(ε)"), (6, "the map"),
-                    (7, "the static-obstacle run"), (8, "the moving-obstacle run"),
-                    (9, "the changed-environment run")):
+    for n, what in ((4, "E against training steps"), (5, "P(ε) and T(ε) after training"),
+                    (6, "the neurons' (α_i, d_i), the map"), (7, "the static-obstacle run"),
+                    (8, "the moving-obstacle run"), (9, "the changed-environment run")):
         png = figs / f"fig{n}.png"
         L += [f"![EKM+: {what}]({_rel(png, out)})" if png.is_file() else f"(missing: {_rel(png, out)})", ""]
     return "\n".join(L)
