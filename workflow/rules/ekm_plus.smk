@@ -42,7 +42,7 @@ if EKM_PLUS_CONFIG is not None:
         output:
             f"{EKM_PLUS}/check.txt",
         params:
-            reference=EKM_PLUS_REFERENCE,
+            reference=lambda wc: EKM_PLUS_REFERENCE,
         log:
             f"{RESULTS}/logs/ekm_plus_check.log",
         conda:
@@ -61,7 +61,7 @@ if EKM_PLUS_CONFIG is not None:
         output:
             touch(f"{EKM_PLUS}/.reference_written"),
         params:
-            dest=EKM_PLUS_REFERENCE,
+            dest=lambda wc: EKM_PLUS_REFERENCE,
             aggregate=up("metrics", 1),
             figures=up("figures", 1),
         log:
