@@ -109,3 +109,22 @@ def test_the_ppo_section_and_its_reference_copy(tmp_path):
     with pytest.raises(DataError, match="choice.json: not found"):
         update_reference_extras(tmp_path / "ref2", rl=rl)
     assert not (tmp_path / "ref2").exists()
+
+
+def test_the_ppo_table_has_ekm_plus_beside_the_ekms():
+    """The PPO table (hybridnav/envs/ppo.py report) takes EKM+'s rows from the reference's
+    EKM+ run (results/reference/extended/metrics.json), its numbers as that run reports them."""
+    from hybridnav.envs.ppo import _ekm_plus_rows
+
+    cfg = load_experiment(ROOT / "configs" / "paper.yaml")
+    ref = ROOT / "results" / "reference"
+    rows = {r["controller"]: r for r in _ekm_plus_rows(ref, cfg)}
+    m = json.loads((ref / "extended" / "metrics.json").read_text())
+    assert set(rows) == {f"ekm_plus_{k}" for k in m["methods"]}
+    d, r = m["methods"]["indirect"], rows["ekm_plus_indirect"]
+    assert (r["E_mean_m"], r["stopped_frac_mean"], r["T_10mm_mean"], r["training_steps"]) == \
+        (d["E_final_m"], d["stopped_frac_final"], d["T_10mm"], 100000)
+    assert r["holdout_E_mean_m"] == m["holdout"]["indirect"]["E_m"]
+    rates = [d[f"scenario_success_rate_{s}"] for s in ("changed_environment", "moving_obstacle", "static_obstacle")]
+    assert r["success_rate_mean"] == pytest.approx(sum(rates) / 3)
+    assert _ekm_plus_rows(ROOT / "configs", cfg) == []  # a reference without an EKM+ run

@@ -161,14 +161,53 @@ def report(runs: str | Path, reference: str | Path, out: str | Path, config=DEFA
                          ("holdout_E_ci_high_m", "E_ci_high_m")):
             if key in h:
                 ref.loc[at, col] = float(h[key])
-    table = pd.concat([ref, pd.DataFrame(rows)], ignore_index=True)
+    table = pd.concat([ref, pd.DataFrame(_ekm_plus_rows(reference, cfg)), pd.DataFrame(rows)],
+                      ignore_index=True)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "ppo_runs.csv", pd.DataFrame(per_run).to_csv(index=False, float_format="%.9g",
                                                                      lineterminator="\n"))
     p = out / "controllers.csv"
     write_atomic(p, table.to_csv(index=False, float_format="%.9g", lineterminator="\n"))
-    _figure(pd.DataFrame(per_run), pd.read_csv(reference / "aggregate" / "E.csv"), out)
+    ekm = pd.read_csv(reference / "aggregate" / "E.csv")
+    plus = reference / "extended" / "aggregate" / "E.csv"
+    if plus.is_file():  # EKM+ beside the EKMs
+        ekm = pd.concat([ekm, pd.read_csv(plus).assign(method=lambda t: "+ " + t["method"])],
+                        ignore_index=True)
+    _figure(pd.DataFrame(per_run), ekm, out)
     return p
+
+
+def _ekm_plus_rows(reference: Path, cfg) -> list[dict]:
+    """EKM+'s rows (``reference/extended/metrics.json``, the DAG's EKM+ run) in the
+    controllers table's columns; none when the reference has no EKM+ run. Its scenario
+    success is over every variant of the three scenarios (the mean of the three rates, each
+    of the same number of variants), without an interval."""
+    path = reference / "extended" / "metrics.json"
+    if not path.is_file():
+        return []
+    m = json.loads(path.read_text())
+    out = []
+    for method, d in m.get("methods", {}).items():
+        h = m.get("holdout", {}).get(method, {})
+        row = {"controller": f"ekm_plus_{method}", "kind": "ekm_plus",
+               "n_seeds": m.get("meta", {}).get("n_seeds"), "training_steps": cfg.training.steps,
+               "E_mean_m": d.get("E_final_m"), "E_ci_low_m": d.get("E_final_ci_low_m"),
+               "E_ci_high_m": d.get("E_final_ci_high_m"),
+               "stopped_frac_mean": d.get("stopped_frac_final"),
+               "stopped_frac_ci_low": d.get("stopped_frac_final_ci_low"),
+               "stopped_frac_ci_high": d.get("stopped_frac_final_ci_high"),
+               "holdout_E_mean_m": h.get("E_m"), "holdout_E_ci_low_m": h.get("E_ci_low_m"),
+               "holdout_E_ci_high_m": h.get("E_ci_high_m")}
+        for eps in ("5mm", "10mm", "25mm"):
+            for q in ("P", "T"):
+                row[f"{q}_{eps}_mean"] = d.get(f"{q}_{eps}")
+                row[f"{q}_{eps}_ci_low"] = d.get(f"{q}_{eps}_ci_low")
+                row[f"{q}_{eps}_ci_high"] = d.get(f"{q}_{eps}_ci_high")
+        rates = [d[k] for k in sorted(d) if k.startswith("scenario_success_rate_")]
+        if rates:
+            row["success_rate_mean"] = sum(rates) / len(rates)
+        out.append(row)
+    return out
 
 
 def _figure(ppo, ekm, out: Path) -> dict:
@@ -183,7 +222,8 @@ def _figure(ppo, ekm, out: Path) -> dict:
         for method, g in ekm.groupby("method", sort=False):
             g = g[g["snapshot_step"] > 0].groupby("snapshot_step")[col]
             x, m = g.mean().index.to_numpy(), g.mean().to_numpy() * scale
-            ax.plot(x, m, marker=".", label=f"EKM {method}")
+            ax.plot(x, m, marker=".", label=f"EKM {method}" if not method.startswith("+ ")
+                    else f"EKM+ {method[2:]}", linestyle="-" if not method.startswith("+ ") else "--")
             ax.fill_between(x, g.min().to_numpy() * scale, g.max().to_numpy() * scale, alpha=0.15)
             numbers["ekm"].setdefault(method, {})[col] = {"steps": x, "mean": m}
         t = ppo[ppo["set"] == "test"]
