@@ -333,8 +333,23 @@ def test_min_command_units_leaves_no_stop_far_from_the_target(method):
     else:
         off.c[:] = small
     assert off.control(1.5, 0.15)[0].tolist() == small.tolist()
-    with pytest.raises(ValueError, match="needs ekm.stop_tolerance_m"):
-        EKMConfig(min_command_units=1.25)
+    with pytest.raises(ValueError, match="min_command_units: 1.25 needs stop_tolerance_m > 0"):
+        EKM(EKMConfig(min_command_units=1.25), method, 20.0, np.random.default_rng(0))
+
+
+def test_min_command_units_without_a_tolerance_is_a_one_line_config_error(tmp_path):
+    from hybridnav.core.errors import ConfigError
+    from hybridnav.experiments.config import load_experiment
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "configs" / "paper.yaml").read_text().replace(
+        "ekm:\n", "ekm:\n  min_command_units: 1.25\n", 1)
+    for d in ("robots/", "worlds/"):  # the paths, relative to configs/, made absolute
+        text = text.replace(f": {d}", f": {root / 'configs' / d}")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    with pytest.raises(ConfigError, match=r"bad.yaml: ekm.min_command_units: 1.25 needs stop_tolerance_m > 0"):
+        load_experiment(bad)
 
 
 def test_stop_row_is_pinned_at_zero_and_still_competes():

@@ -70,15 +70,20 @@ def test_make_registers_both_ids():
 
 
 def test_the_start_up_hook_registers_on_import_and_imports_no_env():
-    code = ("import sys; import hybridnav.gym_plugin as p; p.install(); p.install(); "
-            "n = sum(type(f).__name__ == '_AfterGymnasium' for f in sys.meta_path); "
+    """_hybridnav_gym (what hybridnav-gym.pth runs): idempotent, not used up by a probe of
+    the spec, gone from sys.meta_path after the import, nothing of hybridnav imported before
+    it and no env module after it; off with HYBRIDNAV_NO_GYM_HOOK."""
+    code = ("import sys, importlib.util; import _hybridnav_gym as h; h.install(); h.install(); "
+            "n = sum(type(f).__name__ == 'Finder' for f in sys.meta_path); "
+            "before = 'hybridnav' in sys.modules; importlib.util.find_spec('gymnasium'); "
             "import gymnasium as gym; "
-            "print(n, 'hybridnav/Navigation-v0' in gym.registry, 'hybridnav.envs' in sys.modules, "
-            "sum(type(f).__name__ == '_AfterGymnasium' for f in sys.meta_path))")
-    env = {**os.environ, "HYBRIDNAV_NO_GYM_HOOK": ""}
-    out = subprocess.run([sys.executable, "-S", "-c", code], capture_output=True, text=True,
-                         env={**env, "PYTHONPATH": os.pathsep.join(sys.path)})
-    assert out.returncode == 0 and out.stdout.split() == ["1", "True", "False", "0"], out.stderr
+            "print(n, before, 'hybridnav/Navigation-v0' in gym.registry, 'hybridnav.envs' in sys.modules, "
+            "sum(type(f).__name__ == 'Finder' for f in sys.meta_path), type(gym.__loader__).__name__)")
+    env = {**os.environ, "HYBRIDNAV_NO_GYM_HOOK": "",
+           "PYTHONPATH": os.pathsep.join([str(ROOT), *sys.path])}
+    out = subprocess.run([sys.executable, "-S", "-c", code], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["1", "False", "True", "False", "0", "SourceFileLoader"], out.stdout
     off = subprocess.run([sys.executable, "-c", "import gymnasium as gym; "
                           "print('hybridnav/TargetReaching-v0' in gym.registry)"],
                          capture_output=True, text=True, env={**env, "HYBRIDNAV_NO_GYM_HOOK": "1"})

@@ -167,7 +167,7 @@ def rl_section(rl_dir: str | Path, out: str | Path) -> str:
          "Stable-baselines3's PPO trained on `hybridnav/TargetReaching-v0` (docs/gym.md; "
          "hyper-parameter rule and runs in results/reference/rl/README.md), tested as the EKMs are: "
          "the same 50-target test (noise seed 0, every training seed), the holdout set, and the "
-         "first seed's policy in the 20 variants of each scenario with the fused avoidance. "
+         "first seed's policy in the variants of each scenario with the fused avoidance. "
          "Training wall time is the mean over seeds of one run on one core (torch on one thread); "
          "the EKMs' training steps are the paper's 100,000 (their wall time is in the provenance above).",
          "",
@@ -225,8 +225,12 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
 
         ekm = (yaml.safe_load(cfg_path.read_text()) or {}).get("ekm", {})
     keys = ("output_rule", "rls_forgetting", "rls_p0", "output_offset", "stop_row", "stop_tolerance_m",
-            "far_scale", "far_clamp")
-    shown = ", ".join(f"`{k}: {ekm[k]}`" for k in keys if k in ekm) or "(config not found)"
+            "far_scale", "far_clamp", "min_command_units")
+
+    def yaml_value(v):
+        return str(v).lower() if isinstance(v, bool) else str(v)
+
+    shown = ", ".join(f"`{k}: {yaml_value(ekm[k])}`" for k in keys if k in ekm) or "(config not found)"
     L = ["## Beyond the paper: EKM+", "",
          "The paper's EKM with the named extensions of `configs/extended.yaml` (DESIGN.md, README "
          "\"EKM+\"), each one key of the `ekm` block whose default is the paper's behaviour, picked on "
@@ -245,15 +249,19 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
 
     far = _farthest_ends(ext, int(meta.get("final_step") or 0))
     hold = metrics.get("holdout", {}).get("indirect", {})
+
+    def h(key, scale=1.0):
+        v = _f(hold.get(key))
+        return f"{v * scale:.3g}" if math.isfinite(v) else "–"
+
     scen = [f"{g(f'scenario_success_rate_{s}', 100)} %" for s in
             ("static_obstacle", "moving_obstacle", "changed_environment")]
     L += ["### Issue 27's bars (indirect EKM+)", "",
           "| Bar | Measured (test set) | Holdout set |", "|---|---|---|",
           f"| E ≤ 2 mm with ≥ 95 % stopped | E {g('E_final_m', 1000)} mm, stopped "
-          f"{g('stopped_frac_final', 100)} % | E {_f(hold.get('E_m')) * 1000:.3g} mm, stopped "
-          f"{_f(hold.get('stopped_frac')) * 100:.3g} % |",
-          f"| P(10 mm) ≥ 0.99 | {g('P_10mm')} | {_f(hold.get('P_10mm')):.3g} |",
-          f"| T(10 mm) ≤ 10.0 steps/m | {g('T_10mm')} | {_f(hold.get('T_10mm')):.3g} |",
+          f"{g('stopped_frac_final', 100)} % | E {h('E_m', 1000)} mm, stopped {h('stopped_frac', 100)} % |",
+          f"| P(10 mm) ≥ 0.99 | {g('P_10mm')} | {h('P_10mm')} |",
+          f"| T(10 mm) ≤ 10.0 steps/m | {g('T_10mm')} | {h('T_10mm')} |",
           "| No target ends farther than 25 mm | "
           + "; ".join(f"{k} {v * 1000:.3g} mm" for k, v in far.items() if k.endswith("test"))
           + " | " + "; ".join(f"{k} {v * 1000:.3g} mm" for k, v in far.items() if k.endswith("holdout")) + " |",
@@ -272,8 +280,9 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
               "| Setting | Extensions | Method | Set | E [mm] | Stopped | P(10 mm) | T(10 mm) | "
               "Farthest end [mm] |", "|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
-            L.append(f"| {r['setting']} | {r['n_ext']} | {r['method']} | {r['set']} | {r['E_mm']} | "
-                     f"{r['stopped']} | {r['P10']} | {r['T10']} | {r['far_end_mm']} |")
+            L.append(f"| {r.get('setting')} | {r.get('n_ext')} | {r.get('method')} | {r.get('set')} | "
+                     f"{r.get('E_mm')} | {r.get('stopped')} | {r.get('P10')} | {r.get('T10')} | "
+                     f"{r.get('far_end_mm')} |")
         L.append("")
     figs = ext / "figures"
     L += ["### EKM+'s figures (the paper's figures, drawn for EKM+)", ""]

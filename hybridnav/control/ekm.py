@@ -125,10 +125,18 @@ class EKMConfig:
     # unit after Eq. 10's beta 0.8. Needs stop_tolerance_m > 0, or the map would never stop.
     min_command_units: float = field(default=0.0, metadata=rng(min=0, omit_default=True))
 
-    def __post_init__(self) -> None:
+    def problem(self) -> str | None:
+        """What is inconsistent between the keys (None: nothing)."""
         if self.min_command_units > 0 and self.stop_tolerance_m <= 0:
-            raise ValueError("ekm.min_command_units needs ekm.stop_tolerance_m > 0 (the only stop left "
-                             "is the tolerance's)")
+            return (f"min_command_units: {self.min_command_units} needs stop_tolerance_m > 0 (the "
+                    "tolerance is then the only stop)")
+        return None
+
+    def validate(self, where: str) -> None:  # called by the config loader (core/config.from_dict)
+        from hybridnav.core.errors import ConfigError
+
+        if (p := self.problem()) is not None:
+            raise ConfigError(f"{where}.{p}")
 
 
 class EKM:
@@ -144,6 +152,8 @@ class EKM:
     def __init__(self, config: EKMConfig, method: Method, c_star: float, rng: np.random.Generator):
         if method not in ("indirect", "direct"):
             raise ValueError(f"method must be 'indirect' or 'direct', got {method!r}")
+        if (p := config.problem()) is not None:
+            raise ValueError(f"ekm.{p}")
         self.config = config
         self.method = method
         self.c_star = float(c_star)

@@ -200,20 +200,32 @@ EKM_PLUS = f"{RESULTS}/extended"
 EKM_PLUS_REFERENCE = f"{REFERENCE_DIR}/extended"
 
 
-def _ekm_plus_config():
-    """The module's config, or None when EKM+ is left out (`extended=none`, or a copy of the
-    workflow without the file)."""
-    if IN_MODULE or EXTENDED_FILE.lower() == "none" or not os.path.exists(EXTENDED_FILE):
-        return None
+def _ekm_block(path):
     try:
-        with open(EXTENDED_FILE) as f:
+        with open(path) as f:
             ekm = (yaml.safe_load(f) or {}).get("ekm")
     except (OSError, yaml.YAMLError, AttributeError) as e:
-        raise WorkflowError(f"{EXTENDED_FILE}: cannot read the EKM+ config ({e})")
+        raise WorkflowError(f"{path}: cannot read the config's `ekm` block ({e})")
     if not isinstance(ekm, dict):
-        raise WorkflowError(f"{EXTENDED_FILE}: no `ekm` mapping to lay over the run's config")
+        raise WorkflowError(f"{path}: no `ekm` mapping")
+    return ekm
+
+
+def _ekm_plus_config():
+    """The module's config, or None when EKM+ is left out (`extended=none`, or a copy of the
+    workflow without the default file; a file named by `--config extended=` must exist).
+    What is laid over the run's `ekm` block is what the EKM+ file changes in the shipped
+    paper config's (its EKM+ keys), so a run config's own `ekm` values stay in both runs."""
+    if IN_MODULE or EXTENDED_FILE.lower() == "none":
+        return None
+    if not os.path.exists(EXTENDED_FILE):
+        if EXTENDED_FILE == "configs/extended.yaml":
+            return None
+        raise WorkflowError(f"extended={EXTENDED_FILE}: file not found (extended=none leaves EKM+ out)")
+    ekm = _ekm_block(EXTENDED_FILE)
+    paper = _ekm_block("configs/paper.yaml") if os.path.exists("configs/paper.yaml") else {}
     c = copy.deepcopy(dict(config))
-    c["ekm"] = {**c.get("ekm", {}), **ekm}
+    c["ekm"] = {**c.get("ekm", {}), **{k: v for k, v in ekm.items() if paper.get(k, object()) != v}}
     c.update(_results_dir=EKM_PLUS, _reference_dir=EKM_PLUS_REFERENCE,
              _shipped_config=EXTENDED_FILE, _module=True, extended="none")
     for k in ("baselines", "sweeps"):  # the targets beyond the paper stay the faithful run's

@@ -58,8 +58,6 @@ if EKM_PLUS_CONFIG is not None:
             metrics=f"{EKM_PLUS}/aggregate/metrics.json",
             figures=expand(f"{EKM_PLUS}/figures/fig{{n}}.png", n=FIGURE_NUMBERS),
             check=f"{EKM_PLUS}/check.json",
-        output:
-            touch(f"{EKM_PLUS}/.reference_written"),
         params:
             dest=lambda wc: EKM_PLUS_REFERENCE,
             aggregate=up("metrics", 1),

@@ -135,6 +135,10 @@ rule rl_report:
         tables=[f"{m}/{s}.parquet" for m in RL_MODELS for s in ("test", "holdout")],
         scenarios=[f"{m}/scenarios/{sc}/variants/variants.json" for m in RL_SCENARIO_MODELS
                    for sc in SCENARIOS],
+        # what the table and figure read of the committed reference (EKM+'s when it has one)
+        reference=[f"{REFERENCE_DIR}/{f}" for f in ("baselines/controllers.csv", "metrics.json",
+                   "aggregate/E.csv", "extended/metrics.json", "extended/aggregate/E.csv")
+                   if os.path.exists(f"{REFERENCE_DIR}/{f}")],
     output:
         f"{RL}/report/controllers.csv",
         f"{RL}/report/ppo_runs.csv",
@@ -143,12 +147,13 @@ rule rl_report:
         runs=lambda wc, output: os.path.dirname(os.path.dirname(output[0])),
         out=lambda wc, output: os.path.dirname(output[0]),
         config=CONFIG_RUN,
+        reference=lambda wc: REFERENCE_DIR,
     log:
         f"{RESULTS}/logs/rl/report.log",
     conda:
         "../envs/hybridnav_rl.yaml"
     shell:
-        "python -m hybridnav.envs.ppo report --runs {params.runs} --reference results/reference "
+        "python -m hybridnav.envs.ppo report --runs {params.runs} --reference {params.reference} "
         "--out {params.out} --config {params.config} > {log} 2>&1"
 
 
