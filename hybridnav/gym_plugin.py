@@ -26,4 +26,7 @@ def register() -> None:
 
     for env_id, entry_point in ENVS.items():
         if env_id not in registry:
-            gym_register(env_id, entry_point=entry_point)
+            # order_enforce=False: the envs enforce the order themselves (step() before reset()
+            # raises, tests/test_gym.py), so make() leaves out the OrderEnforcing layer, one
+            # wrapper call a step less (benchmarks/perf/gym_overhead.py)
+            gym_register(env_id, entry_point=entry_point, order_enforce=False)

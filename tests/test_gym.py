@@ -240,6 +240,10 @@ def test_bad_actions_and_order():
     env = TargetReachingEnv(CONFIG)
     with pytest.raises(RuntimeError):
         env.step(np.zeros(2))
+    made = gym.make("hybridnav/TargetReaching-v0", config=CONFIG)  # no OrderEnforcing layer:
+    assert "OrderEnforcing" not in str(made)  # the env enforces the order itself
+    with pytest.raises(RuntimeError, match="before reset"):
+        made.step(np.zeros(2))
     env.reset(seed=0)
     for bad in ([1.0], [np.nan, 0.0], "ab"):
         with pytest.raises(ValueError):
