@@ -182,8 +182,10 @@ def test_every_cluster_rule_ran_as_a_slurm_job(runs):
     assert len(blocks) == stats > 0, (len(blocks), stats)
     assert {b["rule"] for b in blocks if b["local"]} == LOCAL_RULES
     cluster_blocks = [b for b in blocks if not b["local"]]
-    assert {b["rule"] for b in cluster_blocks} == {"train", "evaluate", "scenario", "scenario_variants",
-                                                   "aggregate", "figures", "check_table", "check"}
+    faithful = {"train", "evaluate", "scenario", "scenario_variants", "aggregate", "figures", "check_table"}
+    # EKM+ (workflow/rules/ekm_plus.smk): the same rules from the Snakefile loaded as a module
+    assert {b["rule"] for b in cluster_blocks} == faithful | {f"ekm_plus_{r}" for r in faithful} | {
+        "check", "ekm_plus_check"}
     for b in blocks:
         if b["local"]:
             assert b["jobid"] not in submitted, b
@@ -214,6 +216,8 @@ def _strip_key(obj, key):
 
 def _timing_free(rel: str, path: Path):
     """The file's content with its timing fields (TIMING above) taken out."""
+    if rel.startswith("results/extended/"):  # EKM+'s tree (ekm_plus.smk) is results/'s
+        rel = "results/" + rel.removeprefix("results/extended/")
     if rel.startswith("results/benchmarks/") and rel.endswith(".tsv"):
         lines = path.read_text().splitlines()
         return lines[0], len(lines)

@@ -29,6 +29,9 @@ if EKM_PLUS_CONFIG is not None:
 
     use rule train, evaluate, scenario, scenario_variants, aggregate, figures, check_table from ekm_plus_module as ekm_plus_*
 
+    localrules:
+        ekm_plus_reference,
+
     rule ekm_plus_check:
         """EKM+'s regression gate: exits non-zero on a failed regression against
         results/reference/extended/ (for a run of configs/extended.yaml also a missing one)."""
@@ -45,8 +48,12 @@ if EKM_PLUS_CONFIG is not None:
             reference=lambda wc: EKM_PLUS_REFERENCE,
         log:
             f"{RESULTS}/logs/ekm_plus_check.log",
+        threads: 1
         conda:
             "../envs/hybridnav.yaml"
+        resources:
+            mem_mb=500,
+            runtime=5,
         shell:
             "hybridnav check --metrics {input.metrics} --targets {input.targets} "
             "--paper-config {input.paper_config} --reference {params.reference} "
