@@ -1,6 +1,7 @@
 # `snakemake -j2 benchmark` (issue 28): a suite of generated worlds (hybridnav worlds
 # generate), every controller on it (the baselines and the EKMs of the experiment config,
-# the final snapshot of training seed `ekm_seed`), the leaderboard, its figure and its
+# the final snapshot of training seed `ekm_seed`; `ekm_plus_indirect` / `ekm_plus_direct`:
+# EKM+'s, results/extended/), the leaderboard, its figure and its
 # section of results/REPORT.md (common.smk: report_extras). Outside the default `all`.
 # Its keys are in their own file (configs/benchmark.yaml; the Snakefile takes
 # `--config benchmark=FILE`), so the experiment config's fingerprint does not move.
@@ -54,11 +55,10 @@ rule benchmark_suite:
 rule benchmark_run:
     """One controller on one shard of the suite (every BENCH_SHARDS-th world)."""
     input:
-        config=CONFIG_RUN,
+        config=bench_config,
         files=CONFIG_FILES,
         suite=BENCH_SUITE,
-        snapshot=lambda wc: [snapshot(wc.controller, BENCH_EKM_SEED, FINAL_STEP)]
-        if wc.controller in ("indirect", "direct") else [],
+        snapshot=bench_snapshot,
     output:
         f"{BENCH}/runs/{{controller}}/shard{{shard}}.json",
     params:

@@ -258,11 +258,28 @@ def report_extra_args(wildcards, reference=False):
     return " ".join(args)
 
 
+def bench_snapshot(wildcards):
+    """The snapshot a benchmark controller runs (benchmark.smk): an EKM's final map of seed
+    `ekm_seed`, EKM+'s (`ekm_plus_<method>`, results/extended/), or none (a baseline)."""
+    c = wildcards.controller
+    if c in ("indirect", "direct"):
+        return [snapshot(c, BENCH_EKM_SEED, FINAL_STEP)]
+    if c.startswith("ekm_plus_"):
+        if EKM_PLUS_CONFIG is None:
+            raise WorkflowError(f"benchmark controller {c}: EKM+ is off (extended=none)")
+        return [f"{EKM_PLUS}/train/{c.removeprefix('ekm_plus_')}/seed{BENCH_EKM_SEED}/snap_{int(FINAL_STEP):06d}.npz"]
+    return []
+
+
+def bench_config(wildcards):
+    """The run config of a benchmark controller: EKM+'s for an EKM+ map, else the run's."""
+    return f"{EKM_PLUS}/config_run.yaml" if wildcards.controller.startswith("ekm_plus_") else CONFIG_RUN
+
+
 def bench_controller_args(wildcards, input):
     """`hybridnav worlds run`'s controller arguments (benchmark.smk): an EKM's snapshot, or
     the baseline's name."""
-    c = wildcards.controller
-    return f"--model {input.snapshot[0]}" if c in ("indirect", "direct") else f"--baseline {c}"
+    return f"--model {input.snapshot[0]}" if input.snapshot else f"--baseline {wildcards.controller}"
 
 
 def sweeps_target(wildcards):
