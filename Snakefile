@@ -37,6 +37,7 @@ if isinstance(config.get("scenario_variants"), str) and config["scenario_variant
 BENCHMARK_FILE = str(config.pop("benchmark", "configs/benchmark.yaml"))
 # `--config extended=FILE`: the EKM+ config whose `ekm` block the `ekm_plus` target lays over
 # this config (workflow/rules/ekm_plus.smk); `extended=none` leaves EKM+ out.
+EXTENDED_NAMED = "extended" in config  # named on the command line: it must exist
 EXTENDED_FILE = str(config.pop("extended", "configs/extended.yaml"))
 # Set only inside the EKM+ module (ekm_plus.smk): where its outputs and its reference go.
 RESULTS_DIR = str(config.pop("_results_dir", "results"))

@@ -217,7 +217,6 @@ def load_policy(spec: str, kwargs_json: str | None, cfg):
             raise failed(f"{spec.rpartition(':')[2]}(**{kwargs!r}) failed", e) from None
     if not callable(obj):
         raise UserError(f"--policy {spec!r}: not callable (expected a policy: observation -> action)")
-    from hybridnav.envs.common import c_star
     from hybridnav.envs.policy import PolicyController
     from hybridnav.envs.target_reaching import observation
 
@@ -227,7 +226,7 @@ def load_policy(spec: str, kwargs_json: str | None, cfg):
             raise ValueError(f"got {a!r}")
     except (Exception, SystemExit) as e:
         raise failed("the action for the observation (0.3, 0.1) must be 2 finite speeds", e) from None
-    return PolicyController(obj, c_star(cfg))
+    return PolicyController(obj, cfg.c_star())
 
 
 def not_ready(name: str, issue: str) -> int:

@@ -1,4 +1,4 @@
-"""What both envs share: the config, c*, rendering through the project's run plot."""
+"""What both envs share: the config, the world's size, rendering through the project's run plot."""
 
 from __future__ import annotations
 
@@ -23,11 +23,6 @@ def experiment(config) -> ExperimentConfig:
     if not p.is_file() and not p.is_absolute() and (REPO / p).is_file():
         p = REPO / p
     return load_experiment(p)
-
-
-def c_star(cfg: ExperimentConfig) -> float:
-    """The bound of c_p [speed units]: beta c* is the motor limit (Eq. 5, as protocols.new_ekm)."""
-    return cfg.load_robot().speed_limit_units / cfg.architecture.beta
 
 
 def max_distance_m(world) -> float:

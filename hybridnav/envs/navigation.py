@@ -18,7 +18,7 @@ from hybridnav.analysis import metrics
 from hybridnav.core.kinematics import bearing_distance
 from hybridnav.core.world import WorldConfig, load_world
 from hybridnav.envs._loop import Loop, command, mm
-from hybridnav.envs.common import DEFAULT_CONFIG, c_star, experiment, max_distance_m, plot_image
+from hybridnav.envs.common import DEFAULT_CONFIG, experiment, max_distance_m, plot_image
 from hybridnav.experiments import scenarios as S
 
 AVOIDANCE = ("fused", "policy")
@@ -66,7 +66,7 @@ class NavigationEnv(gym.Env):
         self.avoidance, self.end_on_contact = avoidance, bool(end_on_contact)
         self.step_cost_mm, self.contact_cost_mm = float(step_cost_mm), float(contact_cost_mm)
         self.render_mode = render_mode
-        self.c_star = c_star(self.cfg)
+        self.c_star = self.cfg.c_star()
         robot = self.cfg.load_robot()
         n_ir = len(robot.ir.positions_deg)
         self.action_space = spaces.Box(-self.c_star, self.c_star, (2,), np.float64)

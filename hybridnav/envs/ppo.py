@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hybridnav.envs.common import DEFAULT_CONFIG, c_star, experiment
+from hybridnav.envs.common import DEFAULT_CONFIG, experiment
 
 # the defaults of SB3's PPO but for those the selection rule of results/reference/rl/README.md
 # chooses between (learning_rate); gamma 0.99 over 1.024 s steps is a horizon of ~100 s
@@ -71,7 +71,7 @@ class Policy:
 
         torch.set_num_threads(1)
         self.model = PPO.load(path, device="cpu")
-        self.scale = c_star(experiment(config))
+        self.scale = experiment(config).c_star()
         self.method = f"ppo:{Path(path).parent.name}"
 
     def __call__(self, obs) -> np.ndarray:

@@ -17,7 +17,7 @@ from gymnasium import spaces
 
 from hybridnav.core.kinematics import bearing_distance
 from hybridnav.envs._loop import Loop, command, mm
-from hybridnav.envs.common import DEFAULT_CONFIG, c_star, experiment, max_distance_m, plot_image
+from hybridnav.envs.common import DEFAULT_CONFIG, experiment, max_distance_m, plot_image
 from hybridnav.experiments import protocols
 
 TARGET_SETS = ("test", "validation", "holdout")
@@ -64,7 +64,7 @@ class TargetReachingEnv(gym.Env):
         self.target_set, self.noise_seed = target_set, int(noise_seed)
         self.step_cost_mm, self.run_targets = float(step_cost_mm), int(run_targets)
         self.render_mode = render_mode
-        self.c_star = c_star(self.cfg)
+        self.c_star = self.cfg.c_star()
         self.action_space = spaces.Box(-self.c_star, self.c_star, (2,), np.float64)
         d_max = max_distance_m(self.cfg.load_train_world())
         self.observation_space = spaces.Box(np.array([-math.pi, 0.0]), np.array([math.pi, d_max]),

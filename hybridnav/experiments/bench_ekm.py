@@ -51,8 +51,7 @@ def measure(config, steps: int = 20000) -> dict:
     if steps < 1:
         raise UserError(f"--steps: {steps} (allowed: >= 1)")
     cfg = load_experiment(config)
-    c_star = cfg.load_robot().speed_limit_units / cfg.architecture.beta
-    per = {m: time_method(cfg.ekm, m, c_star, steps) for m in ("indirect", "direct")}
+    per = {m: time_method(cfg.ekm, m, cfg.c_star(), steps) for m in ("indirect", "direct")}
     return {
         "us_per_step": max(p["step_us"] for p in per.values()),
         "indirect_us": per["indirect"]["step_us"],

@@ -136,6 +136,10 @@ class ExperimentConfig:
     def load_robot(self) -> RobotConfig:
         return load_robot(self.path(self.robot), self.robot_overrides)
 
+    def c_star(self) -> float:
+        """Eq. 5's c*, the bound of c_p [speed units]: beta c* is the robot's motor limit."""
+        return self.load_robot().speed_limit_units / self.architecture.beta
+
     def load_train_world(self) -> WorldConfig:
         return load_world(self.path(self.train_world))
 

@@ -64,9 +64,7 @@ def test_targets(test: TestConfig) -> list[tuple[float, float]]:
 
 
 def new_ekm(cfg: ExperimentConfig, method: str, seed: int) -> EKM:
-    robot = cfg.load_robot()
-    c_star = robot.speed_limit_units / cfg.architecture.beta
-    return EKM(cfg.ekm, method, c_star, seed_streams(seed)[STREAM_INIT])
+    return EKM(cfg.ekm, method, cfg.c_star(), seed_streams(seed)[STREAM_INIT])
 
 
 @contextmanager

@@ -51,6 +51,7 @@ from hybridnav.analysis import contacts, metrics
 from hybridnav.control.ekm import EKM
 from hybridnav.core.config import to_dict
 from hybridnav.core.errors import UserError
+from hybridnav.core.robot import RobotConfig
 from hybridnav.core.world import WorldConfig
 from hybridnav.experiments.config import ExperimentConfig
 from hybridnav.experiments.protocols import (
@@ -91,7 +92,7 @@ STUCK_PATH_M = 0.01
 CIRCLING_RADIUS_M = 0.2
 #: [m/s] the stationary threshold for a summary written before contacts had classes (and
 #: so before ``run_setup`` named the robot's speed unit): the Khepera's one speed unit
-STATIONARY_M_S = 0.008
+STATIONARY_M_S = RobotConfig().speed_unit_m_s
 
 
 # ---------------------------------------------------------------------- the registry

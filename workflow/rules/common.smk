@@ -219,11 +219,11 @@ def _ekm_plus_config():
     if IN_MODULE or EXTENDED_FILE.lower() == "none":
         return None
     if not os.path.exists(EXTENDED_FILE):
-        if EXTENDED_FILE == "configs/extended.yaml":
+        if not EXTENDED_NAMED:
             return None
         raise WorkflowError(f"extended={EXTENDED_FILE}: file not found (extended=none leaves EKM+ out)")
     ekm = _ekm_block(EXTENDED_FILE)
-    paper = _ekm_block("configs/paper.yaml") if os.path.exists("configs/paper.yaml") else {}
+    paper = _ekm_block(SHIPPED_CONFIG) if os.path.exists(SHIPPED_CONFIG) else {}
     c = copy.deepcopy(dict(config))
     c["ekm"] = {**c.get("ekm", {}), **{k: v for k, v in ekm.items() if paper.get(k, object()) != v}}
     c.update(_results_dir=EKM_PLUS, _reference_dir=EKM_PLUS_REFERENCE,
