@@ -224,8 +224,12 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
         import yaml
 
         ekm = (yaml.safe_load(cfg_path.read_text()) or {}).get("ekm", {})
-    keys = ("output_rule", "rls_forgetting", "rls_p0", "output_offset", "stop_row", "stop_tolerance_m",
-            "far_scale", "far_clamp", "min_command_units")
+    import dataclasses
+
+    from hybridnav.control.ekm import EKMConfig
+
+    # the EKM+ keys: the fields left out of a config while they hold the paper's default
+    keys = [f.name for f in dataclasses.fields(EKMConfig) if f.metadata.get("omit_default")]
 
     def yaml_value(v):
         return str(v).lower() if isinstance(v, bool) else str(v)
