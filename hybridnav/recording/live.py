@@ -35,6 +35,9 @@ class LiveServer:
         self.context = foxglove.Context()
         self.wait_s, self.speed, self.out = float(wait_s), float(speed), out
         self._subscribed = threading.Event()
+        self._channels: set = set()  # the channel ids some client subscribed to
+        self._last_subscribe = 0.0
+        self._lock = threading.Lock()
         self._waited, self._start, self._last = False, (0.0, 0), -1
         try:
             self.server = foxglove.start_server(
@@ -49,23 +52,36 @@ class LiveServer:
                   "Foxglove WebSocket)")
 
     def on_subscribe(self, client, channel) -> None:  # the SDK's ServerListener
+        with self._lock:
+            self._channels.add(channel.id)
+            self._last_subscribe = time.monotonic()
         self._subscribed.set()
 
     def _say(self, what: str) -> None:
         print(f"live: {what}", file=self.out, flush=True)
 
-    def wait_for_client(self) -> None:
-        """Before the first run only: wait up to ``wait_s`` for a subscription, then a
-        moment for the client's other subscriptions."""
+    def wait_for_client(self, n_channels: int = 0, quiet_s: float = 0.5,
+                        settle_s: float = 10.0) -> None:
+        """Before the first run only: wait up to ``wait_s`` for a subscription, then for
+        the client's other subscriptions: until all ``n_channels`` advertised channels
+        are subscribed, or no new subscription came for ``quiet_s`` (an app subscribes
+        only to what its panels show), at most ``settle_s`` in all."""
         if self._waited:
             return
         self._waited = True
         if self.wait_s > 0 and not self._subscribed.is_set():
             self._say(f"waiting up to {self.wait_s:g} s for a client")
-        if self._subscribed.wait(self.wait_s):
-            time.sleep(0.25)
-        else:
+        if not self._subscribed.wait(self.wait_s):
             self._say("no client yet; the run starts")
+            return
+        end = time.monotonic() + settle_s
+        while time.monotonic() < end:
+            with self._lock:
+                done = n_channels and len(self._channels) >= n_channels
+                quiet = time.monotonic() - self._last_subscribe >= quiet_s
+            if done or quiet:
+                return
+            time.sleep(0.02)
 
     def tick(self, ns: int) -> None:
         """Simulated time ``ns`` reached: tell the clients, and keep to ``speed``."""

@@ -194,7 +194,7 @@ class Recorder:
         if self.live is not None:  # advertise every topic now, so a client can subscribe
             for topic in TOPIC_SCHEMAS:
                 self._channel(topic)
-            self.live.wait_for_client()
+            self.live.wait_for_client(len(TOPIC_SCHEMAS))
 
     def close(self, success: bool = True) -> None:
         """Finish the file; rename it to ``path`` if ``success`` (called by ``__exit__``)."""
