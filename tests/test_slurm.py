@@ -47,7 +47,7 @@ SLURM_ARGS = ["--workflow-profile", "workflow/profiles/slurm", "--slurm-init-sec
 # report_md is in report.smk's localrules; the target rule all has no command, so snakemake
 # runs it in place
 LOCAL_RULES = {"report_md", "all"}
-RUN_TIMEOUT_S = 420  # a hang fails the test instead of stalling CI
+RUN_TIMEOUT_S = 900  # a hang fails the test instead of stalling CI (a run took 415 s beside the suite)
 FAIL_WITHIN_S = 60
 
 # The timing fields, the only differences allowed between the local and the SLURM run:
