@@ -103,6 +103,20 @@ def test_the_oracle_heads_for_a_target_and_stops_on_it(cfg):
     assert not c.any()
 
 
+def test_the_forward_only_proportional_controller_turns_to_a_target_behind(cfg):
+    """reverse=False (the baseline proportional_forward): a target behind is turned to on
+    the spot (the wheels opposite, no backward speed), ahead it is the shipped controller."""
+    shipped, fwd = proportional(cfg), make_baseline(cfg, "proportional_forward")[0]
+    assert isinstance(fwd, Proportional) and not fwd.reverse and shipped.reverse
+    for alpha in (2.0, -2.5, math.pi):
+        back, _ = shipped.control(alpha, 0.2)
+        assert back.sum() < 0  # the shipped one reverses
+        c, _ = fwd.control(alpha, 0.2)
+        assert c[0] == -c[1] != 0 and math.copysign(1, c[1]) == math.copysign(1, alpha)
+    for alpha in (0.0, 0.7, -1.5):
+        assert np.array_equal(fwd.control(alpha, 0.2)[0], shipped.control(alpha, 0.2)[0])
+
+
 def test_the_proportional_controller_moves_on_until_the_smallest_move_gets_no_nearer(cfg):
     """Its proportional speed falls below the motors' dead zone 5.7 mm from a target
     (beta 0.8): there it sends the smallest command (1 unit after fusion) instead of one

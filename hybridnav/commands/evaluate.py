@@ -30,8 +30,8 @@ def configure(p) -> None:
                             "action; FILE.py:NAME works too), e.g. hybridnav.envs.ppo:Policy "
                             "with --policy-kwargs '{\"path\": \"model.zip\"}' (docs/gym.md)")
     which.add_argument("--baseline", metavar="NAME",
-                       help="a registered baseline controller (proportional, oracle, oracle_2step, "
-                            "dwa; hybridnav/experiments/baselines.py)")
+                       help="a registered baseline controller (proportional, proportional_forward, "
+                            "oracle, oracle_2step, dwa; hybridnav/experiments/baselines.py)")
     p.add_argument("--seed", type=int, default=None,
                    help="noise seed of the run (default: a snapshot's training seed, else 0)")
     p.add_argument("--out", required=True,

@@ -43,25 +43,28 @@ class Proportional:
     there, it circles the goal); 0 turns both off. The defaults were picked on validation
     variants (docs/extending.md). ``unit_m_s`` [m/s] is one speed unit. ``beta`` has no
     default: it is the run's (``architecture.beta`` of the config), which the baseline
-    registry and ``--controller`` hand it (hybridnav.commands.common.load_controller)."""
+    registry and ``--controller`` hand it (hybridnav.commands.common.load_controller).
+    ``reverse`` False: a target behind (|alpha| > pi/2) is turned to on the spot and driven
+    to forward, never backward (the baseline ``proportional_forward``; the Khepera's rear
+    quarters are blind, benchmarks/studies/forward_only/)."""
 
     method = "proportional"  # names the module in summaries and logs
     step = 0
 
     def __init__(self, speed_gain: float = 0.9, turn_gain: float = 6.0, stop_m: float = 0.003,
                  period_s: float = 1.024, unit_m_s: float = 0.008, c_max: float = 12.0,
-                 min_units: float = 1.0, *, beta: float):
+                 min_units: float = 1.0, reverse: bool = True, *, beta: float):
         if not 0.0 < beta <= 1.0:
             raise ValueError(f"beta must be in (0, 1], got {beta!r}")
         self.speed_gain, self.turn_gain, self.stop_m = speed_gain, turn_gain, stop_m
         self.period_s, self.unit_m_s, self.c_max = period_s, unit_m_s, c_max
-        self.min_units, self.beta = min_units, beta
+        self.min_units, self.beta, self.reverse = min_units, beta, bool(reverse)
 
     def control(self, alpha: float, d: float) -> tuple[np.ndarray, int]:
         """alpha [rad], d [m] of the target -> ((left, right) [units], -1)."""
         if d < self.stop_m:
             return np.zeros(2), -1
-        backward = abs(alpha) > math.pi / 2
+        backward = self.reverse and abs(alpha) > math.pi / 2
         a = alpha - math.copysign(math.pi, alpha) if backward else alpha  # error of the facing end
         v = self.speed_gain * d / (self.period_s * self.unit_m_s) * max(0.0, math.cos(a))
         w = self.turn_gain * a * min(1.0, d / 0.02)  # no spinning on the spot near the target

@@ -6,6 +6,7 @@ module, or None for the robot's Braitenberg matrix (Eq. 9), exactly as the EKMs 
 Registered here (see :mod:`hybridnav.control.baselines` for the controllers):
 
 - ``proportional``: the proportional controller, with the robot's Braitenberg avoidance;
+- ``proportional_forward``: the same, never driving backward (``reverse=False``);
 - ``oracle``: the greedy kinematic oracle (one step ahead), with Braitenberg avoidance;
 - ``oracle_2step``: the kinematic oracle with a two-step lookahead, likewise;
 - ``dwa``: the dynamic window approach, in place of Braitenberg + EKM.
@@ -74,6 +75,16 @@ def _proportional(cfg):
     from hybridnav.control.baselines import Proportional
 
     return Proportional(**run_parameters(cfg.architecture, cfg.load_robot())), None
+
+
+@baseline("proportional_forward")
+def _proportional_forward(cfg):
+    """The proportional controller that never drives backward: a target behind is turned
+    to on the spot first (benchmarks/studies/forward_only/); Braitenberg avoidance."""
+    from hybridnav.architecture import run_parameters
+    from hybridnav.control.baselines import Proportional
+
+    return Proportional(**run_parameters(cfg.architecture, cfg.load_robot()), reverse=False), None
 
 
 def _oracle(cfg, lookahead: int):
