@@ -224,7 +224,7 @@ def test_unknown_baseline_is_a_one_line_error(tmp_path):
                        capture_output=True, text=True, cwd=ROOT)
     lines = [ln for ln in r.stderr.splitlines() if not ln.startswith("pybullet build time")]
     assert r.returncode == 2 and lines == ["hybridnav: error: unknown baseline 'nope' (allowed: "
-                                           "proportional, oracle, oracle_2step, dwa)"]
+                                           "proportional, proportional_forward, oracle, oracle_2step, dwa)"]
     assert not (tmp_path / "x.parquet").exists()
 
 
