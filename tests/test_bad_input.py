@@ -320,6 +320,14 @@ CASES: dict[str, Case] = {
         lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--snapshot", str(fx.snapshot),
                          str(fx.snapshot), "--out", "{out}"],
         "out.parquet", ["--out", "{step}", "several snapshots"]),
+    "arg: --holdout-out with another set": cli(
+        lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--snapshot", str(fx.snapshot),
+                         "--set", "validation", "--out", "{out}", "--holdout-out", str(tmp / "h.parquet")],
+        "out.parquet", ["--holdout-out", "--set test"]),
+    "arg: --holdout-out not .parquet": cli(
+        lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--snapshot", str(fx.snapshot),
+                         "--out", "{out}", "--holdout-out", str(tmp / "h.csv")],
+        "out.parquet", ["--holdout-out", "h.csv", ".parquet"]),
     "arg: unknown figure": cli(lambda tmp, fx: ["figures", "--config", str(fx.config), "--only", "12",
                                                 "--out", "{outdir}"],
                                "figs/fig1.png", ["--only", "12"]),

@@ -122,6 +122,25 @@ def test_one_evaluate_of_several_snapshots_equals_one_run_each(tmp_path):
         assert (tmp_path / "all" / f"step{step}.mcap").is_file()
 
 
+def test_holdout_out_equals_a_second_call_with_set_holdout(tmp_path):
+    """The DAG's evaluate job also tests the last snapshot on the holdout set in the same
+    process (--holdout-out): its parquet and log are those of `--set holdout`, byte for byte."""
+    from hybridnav.cli import main
+
+    base = ["--config", "configs/ci_small.yaml"]
+    assert main(["train", *base, "--method", "indirect", "--seed", "0", "--steps", "20",
+                 "--out", str(tmp_path / "t"), "--no-mcap"]) == 0
+    snaps = sorted(str(p) for p in (tmp_path / "t").glob("snap_*.npz"))
+    assert main(["evaluate", *base, "--snapshot", *snaps, "--out", str(tmp_path / "a" / "s{step}.parquet"),
+                 "--holdout-out", str(tmp_path / "a" / "holdout.parquet")]) == 0
+    assert main(["evaluate", *base, "--snapshot", snaps[-1], "--set", "holdout",
+                 "--out", str(tmp_path / "b" / "holdout.parquet")]) == 0
+    for name in ("holdout.parquet", "holdout.mcap"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
+    assert len(pd.read_parquet(tmp_path / "a" / "holdout.parquet")) == load_experiment(
+        "configs/ci_small.yaml").holdout.n_targets
+
+
 def test_training_log_has_one_event_per_ended_target(tmp_path):
     """The training MCAP says when each training checkpoint ended (stopped or step cap),
     as the test's log does: one /log "target_ended" per target the snapshot counts."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 from hybridnav.commands.common import (
     add_config,
     add_live,
@@ -42,6 +44,11 @@ def configure(p) -> None:
                         "choosing hyper-parameters) or the holdout set (a check of the test)")
     p.add_argument("--mcap", default=None,
                    help="the run's log (MCAP; default OUT with .mcap; '{step}' as in --out)")
+    p.add_argument("--holdout-out", metavar="PARQUET", default=None,
+                   help="with --snapshot and the test set: then the last snapshot on the holdout "
+                        "set too, in the same process (the DAG's check of the test; its log "
+                        "beside it with .mcap): the same outputs as a second call with --set "
+                        "holdout, one start-up less")
     p.add_argument("--no-mcap", action="store_true", help="write no MCAP log")
     p.add_argument("--full-log", action="store_true",
                    help="log every avoidance tick (pose, IR scan) even in a world without "
@@ -67,6 +74,11 @@ def run(args) -> int:
                             "are given (one output per snapshot)")
     if args.policy_kwargs is not None and args.policy is None:
         raise UserError("--policy-kwargs: only with --policy")
+    if args.holdout_out is not None:
+        if args.snapshot is None or args.set != "test":
+            raise UserError("--holdout-out: only with --snapshot and the test set (--set test)")
+        if not args.holdout_out.endswith(".parquet"):
+            raise UserError(f"--holdout-out: {args.holdout_out!r} must end with .parquet")
     cfg = load_config(args)
     # every snapshot is read before any test runs: a bad one fails before anything is written
     maps = [None if s is None else EKM.load(existing_file(s, "snapshot")) for s in snapshots]
@@ -76,6 +88,11 @@ def run(args) -> int:
         else:
             (ekm, header), avoidance, source = loaded, None, snap
         _test(args, cfg, ekm, header, avoidance, source, _file_step(snap, header))
+    if args.holdout_out is not None:  # the last map, as `--snapshot LAST --set holdout` tests it
+        (ekm, header), snap = EKM.load(snapshots[-1]), snapshots[-1]
+        held = argparse.Namespace(**{**vars(args), "set": "holdout", "out": args.holdout_out,
+                                     "mcap": None})
+        _test(held, cfg, ekm, header, None, snap, _file_step(snap, header))
     return 0
 
 

@@ -30,7 +30,8 @@ rule train:
 rule evaluate:
     """The fixed 50-target test (§3.1) of every snapshot of one training trial, one after
     the other in one process (one job per trial: the start-up of a job costs about as much
-    as a test of a good map), then the final map on the holdout targets."""
+    as a test of a good map), then the final map on the holdout targets, in the same
+    process (--holdout-out; its log holdout.mcap beside it)."""
     input:
         config=CONFIG_RUN,
         files=CONFIG_FILES,
@@ -43,7 +44,6 @@ rule evaluate:
         holdout_mcap=f"{RESULTS}/eval/{{method}}/seed{{seed}}/holdout.mcap",
     params:
         out=lambda wc: f"{RESULTS}/eval/{wc.method}/seed{wc.seed}/step{{step}}",
-        final=lambda wc: snapshot(wc.method, wc.seed, FINAL_STEP),
     log:
         f"{RESULTS}/logs/eval/{{method}}/seed{{seed}}.log",
     benchmark:
@@ -55,7 +55,6 @@ rule evaluate:
         mem_mb=500,
         runtime=30,
     shell:
-        "(hybridnav evaluate --config {input.config} --snapshot {input.snapshots} "
-        "--out {params.out}.parquet --mcap {params.out}.mcap && "
-        "hybridnav evaluate --config {input.config} --snapshot {params.final} --set holdout "
-        "--out {output.holdout} --mcap {output.holdout_mcap}) > {log} 2>&1"
+        "hybridnav evaluate --config {input.config} --snapshot {input.snapshots} "
+        "--out {params.out}.parquet --mcap {params.out}.mcap "
+        "--holdout-out {output.holdout} > {log} 2>&1"
