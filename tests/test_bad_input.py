@@ -328,6 +328,10 @@ CASES: dict[str, Case] = {
         lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--snapshot", str(fx.snapshot),
                          "--out", "{out}", "--holdout-out", str(tmp / "h.csv")],
         "out.parquet", ["--holdout-out", "h.csv", ".parquet"]),
+    "arg: --holdout-out is --out": cli(
+        lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--snapshot", str(fx.snapshot),
+                         "--out", "{out}", "--holdout-out", "{out}"],
+        "out.parquet", ["--holdout-out", "overwrite"]),
     "arg: unknown figure": cli(lambda tmp, fx: ["figures", "--config", str(fx.config), "--only", "12",
                                                 "--out", "{outdir}"],
                                "figs/fig1.png", ["--only", "12"]),

@@ -108,6 +108,7 @@ def test_the_forward_only_proportional_controller_turns_to_a_target_behind(cfg):
     the spot (the wheels opposite, no backward speed), ahead it is the shipped controller."""
     shipped, fwd = proportional(cfg), make_baseline(cfg, "proportional_forward")[0]
     assert isinstance(fwd, Proportional) and not fwd.reverse and shipped.reverse
+    assert (shipped.method, fwd.method) == ("proportional", "proportional_forward")  # in summaries
     for alpha in (2.0, -2.5, math.pi):
         back, _ = shipped.control(alpha, 0.2)
         assert back.sum() < 0  # the shipped one reverses

@@ -170,3 +170,45 @@ class _nothing:
 
     def __exit__(self, *exc):
         return False
+
+
+def _subscribe_later(server, ids, gap_s):
+    import threading
+    from types import SimpleNamespace
+
+    def go():
+        for i in ids:
+            time.sleep(gap_s)
+            server.on_subscribe(None, SimpleNamespace(id=i))
+
+    t = threading.Thread(target=go, daemon=True)
+    t.start()
+    return t
+
+
+def test_the_run_waits_for_every_channel_or_a_quiet_spell_not_longer():
+    """wait_for_client: every advertised channel subscribed ends the wait (long before a
+    quiet spell would); a client that subscribes to fewer (an app's panels) is given quiet_s
+    after its last subscription, not the whole settle_s; no client at all, wait_s. The bounds
+    are wide: each case tells which rule ended the wait, not how fast the machine is."""
+    import io
+
+    from hybridnav.recording.live import LiveServer
+
+    with LiveServer(0, wait_s=30, out=io.StringIO()) as live:  # all three, 0.3 s apart
+        _subscribe_later(live, [1, 2, 3], 0.3)
+        t = time.monotonic()
+        live.wait_for_client(3, quiet_s=8.0, settle_s=20.0)
+        took = time.monotonic() - t
+        assert live._channels == {1, 2, 3} and took < 7.0, took  # not the quiet spell's 8 s
+    with LiveServer(0, wait_s=30, out=io.StringIO()) as live:  # two of five: the quiet spell
+        _subscribe_later(live, [1, 2], 0.1)
+        t = time.monotonic()
+        live.wait_for_client(5, quiet_s=0.5, settle_s=20.0)
+        took = time.monotonic() - t
+        assert live._channels == {1, 2} and 0.2 + 0.5 <= took < 10.0, took  # not settle_s
+    out = io.StringIO()
+    with LiveServer(0, wait_s=0.3, out=out) as live:  # nobody: the run starts after wait_s
+        t = time.monotonic()
+        live.wait_for_client(3)
+        assert 0.3 <= time.monotonic() - t < 10.0 and "no client yet" in out.getvalue()

@@ -45,10 +45,10 @@ def configure(p) -> None:
     p.add_argument("--mcap", default=None,
                    help="the run's log (MCAP; default OUT with .mcap; '{step}' as in --out)")
     p.add_argument("--holdout-out", metavar="PARQUET", default=None,
-                   help="with --snapshot and the test set: then the last snapshot on the holdout "
-                        "set too, in the same process (the DAG's check of the test; its log "
-                        "beside it with .mcap): the same outputs as a second call with --set "
-                        "holdout, one start-up less")
+                   help="with --snapshot and the test set: then the last snapshot given on the "
+                        "holdout set too, in the same process (the DAG's check of the test; "
+                        "its log beside it with .mcap): the same outputs as a second call "
+                        "with --set holdout, one start-up less")
     p.add_argument("--no-mcap", action="store_true", help="write no MCAP log")
     p.add_argument("--full-log", action="store_true",
                    help="log every avoidance tick (pose, IR scan) even in a world without "
@@ -82,6 +82,8 @@ def run(args) -> int:
     cfg = load_config(args)
     # every snapshot is read before any test runs: a bad one fails before anything is written
     maps = [None if s is None else EKM.load(existing_file(s, "snapshot")) for s in snapshots]
+    if args.holdout_out is not None:
+        _no_overwrite(args, snapshots, maps)
     for snap, loaded in zip(snapshots, maps, strict=True):
         if loaded is None:
             ekm, header, avoidance, source = _module(args, cfg)
@@ -94,6 +96,22 @@ def run(args) -> int:
                                      "mcap": None})
         _test(held, cfg, ekm, header, None, snap, _file_step(snap, header))
     return 0
+
+
+def _no_overwrite(args, snapshots, maps) -> None:
+    """--holdout-out (and its log) must not be one of the test's outputs."""
+    from pathlib import Path
+
+    from hybridnav.core.errors import UserError
+
+    held = Path(args.holdout_out).resolve()
+    paths = [args.out] + ([] if args.no_mcap else [args.mcap or args.out[: -len(".parquet")] + ".mcap"])
+    outs = {Path(p.replace("{step}", _file_step(snap, header))).resolve()
+            for snap, (_, header) in zip(snapshots, maps, strict=True) for p in paths}
+    mine = {held} | (set() if args.no_mcap else {held.with_suffix(".mcap")})
+    if mine & outs:
+        raise UserError(f"--holdout-out: {args.holdout_out!r} would overwrite an output of the "
+                        "test (--out, --mcap)")
 
 
 def _file_step(snapshot, header) -> str:

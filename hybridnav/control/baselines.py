@@ -59,6 +59,8 @@ class Proportional:
         self.speed_gain, self.turn_gain, self.stop_m = speed_gain, turn_gain, stop_m
         self.period_s, self.unit_m_s, self.c_max = period_s, unit_m_s, c_max
         self.min_units, self.beta, self.reverse = min_units, beta, bool(reverse)
+        if not self.reverse:  # names the module in summaries and logs
+            self.method = "proportional_forward"
 
     def control(self, alpha: float, d: float) -> tuple[np.ndarray, int]:
         """alpha [rad], d [m] of the target -> ((left, right) [units], -1)."""
