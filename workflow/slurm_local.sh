@@ -4,6 +4,8 @@
 #
 #   sudo workflow/slurm_local.sh start    # install (apt-get) if needed, start munged,
 #                                         # slurmctld and slurmd, wait until the node is idle
+#   sudo workflow/slurm_local.sh install  # only the install step of start (.ci/run runs it
+#                                         # beside pip install, off the test suite's time)
 #   workflow/slurm_local.sh status        # the daemons, sinfo and squeue; exit 0 only if all run
 #   sudo workflow/slurm_local.sh stop     # cancel this cluster's jobs, stop every daemon that
 #                                         # `start` started, by the PID it recorded, and
@@ -49,7 +51,7 @@ WAIT_S=60                           # how long `start` waits for each step
 
 die() { echo "$PROG: $*" >&2; exit 1; }
 usage() {
-  echo "usage: $PROG start|status|stop   (state in \$HYBRIDNAV_SLURM_DIR, default /run/hybridnav-slurm)"
+  echo "usage: $PROG start|install|status|stop   (state in \$HYBRIDNAV_SLURM_DIR, default /run/hybridnav-slurm)"
 }
 
 pidfile() { echo "$DIR/pids/$1.pid"; }
@@ -243,12 +245,13 @@ cmd_stop() {
   [[ -z $(pgrep -x slurmstepd || true) ]] || echo "$PROG: warning: slurmstepd still running (pid $(pgrep -x slurmstepd | xargs))" >&2
 }
 
-(($# > 0)) || { echo "$PROG: no command given (expected start, status or stop)" >&2; exit 2; }
+(($# > 0)) || { echo "$PROG: no command given (expected start, install, status or stop)" >&2; exit 2; }
 (($# == 1)) || { echo "$PROG: one command only, got $# arguments: $*" >&2; exit 2; }
 case $1 in
   start) cmd_start ;;
+  install) require_root install; install_if_missing ;;
   status) cmd_status ;;
   stop) cmd_stop ;;
   -h | --help) usage ;;
-  *) echo "$PROG: unknown command '$1' (expected start, status or stop)" >&2; exit 2 ;;
+  *) echo "$PROG: unknown command '$1' (expected start, install, status or stop)" >&2; exit 2 ;;
 esac
