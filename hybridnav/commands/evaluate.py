@@ -105,13 +105,21 @@ def _no_overwrite(args, snapshots, maps) -> None:
     from hybridnav.core.errors import UserError
 
     held = Path(args.holdout_out).resolve()
-    paths = [args.out] + ([] if args.no_mcap else [args.mcap or args.out[: -len(".parquet")] + ".mcap"])
-    outs = {Path(p.replace("{step}", _file_step(snap, header))).resolve()
-            for snap, (_, header) in zip(snapshots, maps, strict=True) for p in paths}
+    outs = set()
+    for snap, (_, header) in zip(snapshots, maps, strict=True):
+        step = _file_step(snap, header)
+        outs.add(Path(args.out.replace("{step}", step)).resolve())
+        if not args.no_mcap:
+            outs.add(Path(_mcap_path(args, step)).resolve())
     mine = {held} | (set() if args.no_mcap else {held.with_suffix(".mcap")})
     if mine & outs:
         raise UserError(f"--holdout-out: {args.holdout_out!r} would overwrite an output of the "
                         "test (--out, --mcap)")
+
+
+def _mcap_path(args, step_text: str) -> str:
+    """The test's log: --mcap, else --out with .mcap; '{step}' filled in."""
+    return (args.mcap or args.out[: -len(".parquet")] + ".mcap").replace("{step}", step_text)
 
 
 def _file_step(snapshot, header) -> str:
@@ -159,7 +167,7 @@ def _test(args, cfg, ekm, header, avoidance, source, step_text) -> None:
 
             from hybridnav.experiments.logging import evaluation_logger_factory
 
-            mcap = (args.mcap or args.out[: -len(".parquet")] + ".mcap").replace("{step}", step_text)
+            mcap = _mcap_path(args, step_text)
             Path(mcap).parent.mkdir(parents=True, exist_ok=True)
             factory = evaluation_logger_factory(mcap, cfg, header, source, live=live,
                                                  full=True if args.full_log else None)

@@ -34,10 +34,9 @@ class LiveServer:
             raise UserError(f"--live-wait {wait_s}, --live-speed {speed} (allowed: >= 0)")
         self.context = foxglove.Context()
         self.wait_s, self.speed, self.out = float(wait_s), float(speed), out
-        self._subscribed = threading.Event()
         self._channels: set = set()  # the channel ids some client subscribed to
         self._last_subscribe = 0.0
-        self._lock = threading.Lock()
+        self._changed = threading.Condition()  # guards both; notified on each subscription
         self._waited, self._start, self._last = False, (0.0, 0), -1
         try:
             self.server = foxglove.start_server(
@@ -52,10 +51,10 @@ class LiveServer:
                   "Foxglove WebSocket)")
 
     def on_subscribe(self, client, channel) -> None:  # the SDK's ServerListener
-        with self._lock:
+        with self._changed:
             self._channels.add(channel.id)
             self._last_subscribe = time.monotonic()
-        self._subscribed.set()
+            self._changed.notify_all()
 
     def _say(self, what: str) -> None:
         print(f"live: {what}", file=self.out, flush=True)
@@ -69,19 +68,19 @@ class LiveServer:
         if self._waited:
             return
         self._waited = True
-        if self.wait_s > 0 and not self._subscribed.is_set():
-            self._say(f"waiting up to {self.wait_s:g} s for a client")
-        if not self._subscribed.wait(self.wait_s):
-            self._say("no client yet; the run starts")
-            return
-        end = time.monotonic() + settle_s
-        while time.monotonic() < end:
-            with self._lock:
-                done = n_channels and len(self._channels) >= n_channels
-                quiet = time.monotonic() - self._last_subscribe >= quiet_s
-            if done or quiet:
+        with self._changed:
+            if self.wait_s > 0 and not self._channels:
+                self._say(f"waiting up to {self.wait_s:g} s for a client")
+            if not self._changed.wait_for(lambda: self._channels, self.wait_s):
+                self._say("no client yet; the run starts")
                 return
-            time.sleep(0.02)
+            end = time.monotonic() + settle_s
+            while not (n_channels and len(self._channels) >= n_channels):
+                now = time.monotonic()
+                left = min(self._last_subscribe + quiet_s, end) - now
+                if left <= 0:  # quiet for quiet_s, or settle_s in all
+                    return
+                self._changed.wait(left)
 
     def tick(self, ns: int) -> None:
         """Simulated time ``ns`` reached: tell the clients, and keep to ``speed``."""

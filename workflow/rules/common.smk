@@ -105,8 +105,9 @@ wildcard_constraints:
     scenario="|".join(SCENARIOS),
 
 
-def snapshot(method, seed, step):
-    return f"{RESULTS}/train/{method}/seed{seed}/snap_{int(step):06d}.npz"
+def snapshot(method, seed, step, results=None):
+    """A training trial's snapshot under ``results`` (default this run's RESULTS)."""
+    return f"{results or RESULTS}/train/{method}/seed{seed}/snap_{int(step):06d}.npz"
 
 
 EVALS = expand(
@@ -267,7 +268,7 @@ def bench_snapshot(wildcards):
     if c.startswith("ekm_plus_"):
         if EKM_PLUS_CONFIG is None:
             raise WorkflowError(f"benchmark controller {c}: EKM+ is off (extended=none)")
-        return [f"{EKM_PLUS}/train/{c.removeprefix('ekm_plus_')}/seed{BENCH_EKM_SEED}/snap_{int(FINAL_STEP):06d}.npz"]
+        return [snapshot(c.removeprefix("ekm_plus_"), BENCH_EKM_SEED, FINAL_STEP, EKM_PLUS)]
     return []
 
 
