@@ -103,19 +103,21 @@ def test_the_oracle_heads_for_a_target_and_stops_on_it(cfg):
     assert not c.any()
 
 
-def test_the_forward_only_proportional_controller_turns_to_a_target_behind(cfg):
-    """reverse=False (the baseline proportional_forward): a target behind is turned to on
-    the spot (the wheels opposite, no backward speed), ahead it is the shipped controller."""
-    shipped, fwd = proportional(cfg), make_baseline(cfg, "proportional_forward")[0]
-    assert isinstance(fwd, Proportional) and not fwd.reverse and shipped.reverse
-    assert (shipped.method, fwd.method) == ("proportional", "proportional_forward")  # in summaries
+def test_the_proportional_controller_turns_to_a_target_behind_and_the_reverse_one_backs(cfg):
+    """The shipped proportional (reverse=False): a target behind is turned to on the spot
+    (the wheels opposite, no backward speed); the baseline proportional_reverse drives to it
+    backward; ahead they are the same controller."""
+    fwd, back_ctrl = make_baseline(cfg, "proportional")[0], make_baseline(cfg, "proportional_reverse")[0]
+    assert isinstance(back_ctrl, Proportional) and not fwd.reverse and back_ctrl.reverse
+    assert not proportional(cfg).reverse  # the conftest helper builds the shipped one
+    assert (fwd.method, back_ctrl.method) == ("proportional", "proportional_reverse")  # in summaries
     for alpha in (2.0, -2.5, math.pi):
-        back, _ = shipped.control(alpha, 0.2)
-        assert back.sum() < 0  # the shipped one reverses
+        back, _ = back_ctrl.control(alpha, 0.2)
+        assert back.sum() < 0  # the reverse one backs
         c, _ = fwd.control(alpha, 0.2)
         assert c[0] == -c[1] != 0 and math.copysign(1, c[1]) == math.copysign(1, alpha)
     for alpha in (0.0, 0.7, -1.5):
-        assert np.array_equal(fwd.control(alpha, 0.2)[0], shipped.control(alpha, 0.2)[0])
+        assert np.array_equal(fwd.control(alpha, 0.2)[0], back_ctrl.control(alpha, 0.2)[0])
 
 
 def test_the_proportional_controller_moves_on_until_the_smallest_move_gets_no_nearer(cfg):
@@ -130,8 +132,10 @@ def test_the_proportional_controller_moves_on_until_the_smallest_move_gets_no_ne
     for d in (0.0045, 0.0055, 0.0065):
         c, _ = p.control(0.0, d)
         assert max(abs(quantize_command(beta * v, 20)) for v in c) == 1
-    c, _ = p.control(math.pi, 0.0055)  # behind: backward, the same minimum
+    c, _ = proportional(cfg, reverse=True).control(math.pi, 0.0055)  # behind: backward, the same minimum
     assert [quantize_command(beta * v, 20) for v in c] == [-1, -1]
+    c, _ = p.control(math.pi, 0.0055)  # the shipped one turns to it on the spot first
+    assert c[0] == -c[1] != 0
     assert not np.any(p.control(0.3, 0.0040)[0])  # the 1-unit move would end no nearer
     assert not np.any(p.control(0.0, 0.0025)[0])  # inside stop_m
     old = proportional(cfg, min_units=0.0)
@@ -225,7 +229,7 @@ def test_unknown_baseline_is_a_one_line_error(tmp_path):
                        capture_output=True, text=True, cwd=ROOT)
     lines = [ln for ln in r.stderr.splitlines() if not ln.startswith("pybullet build time")]
     assert r.returncode == 2 and lines == ["hybridnav: error: unknown baseline 'nope' (allowed: "
-                                           "proportional, proportional_forward, oracle, oracle_2step, dwa)"]
+                                           "proportional, proportional_reverse, oracle, oracle_2step, dwa)"]
     assert not (tmp_path / "x.parquet").exists()
 
 

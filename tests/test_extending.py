@@ -45,7 +45,9 @@ def test_controller_turns_toward_the_target_and_stops_inside_stop_m(cfg):
     assert right > left and left + right > 0
     left, right = p.control(-0.5, 0.2)[0]
     assert left > right
-    left, right = p.control(3.0, 0.2)[0]  # behind: backward
+    left, right = p.control(3.0, 0.2)[0]  # behind: turns to it on the spot, never backward
+    assert left == -right < 0
+    left, right = proportional(cfg, reverse=True).control(3.0, 0.2)[0]  # the reverse one backs
     assert left + right < 0
     c, k = p.control(1.0, 0.002)
     assert k == -1 and not c.any()

@@ -32,7 +32,7 @@ def configure(p) -> None:
                             "action; FILE.py:NAME works too), e.g. hybridnav.envs.ppo:Policy "
                             "with --policy-kwargs '{\"path\": \"model.zip\"}' (docs/gym.md)")
     which.add_argument("--baseline", metavar="NAME",
-                       help="a registered baseline controller (proportional, proportional_forward, "
+                       help="a registered baseline controller (proportional, proportional_reverse, "
                             "oracle, oracle_2step, dwa; hybridnav/experiments/baselines.py)")
     p.add_argument("--seed", type=int, default=None,
                    help="noise seed of the run (default: a snapshot's training seed, else 0)")

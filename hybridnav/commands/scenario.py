@@ -31,7 +31,7 @@ def configure(p) -> None:
                             "with --policy-kwargs '{\"path\": \"model.zip\"}' (docs/gym.md)")
     which.add_argument("--baseline", metavar="NAME",
                        help="a registered baseline controller with its avoidance (proportional, "
-                            "proportional_forward, oracle, oracle_2step, dwa; "
+                            "proportional_reverse, oracle, oracle_2step, dwa; "
                             "hybridnav/experiments/baselines.py)")
     p.add_argument("--out", required=True, help="output directory (summary.json, trajectory.parquet, ...)")
     p.add_argument("--world", default=None,

@@ -28,7 +28,7 @@ def configure(p) -> None:
     add_config(r)
     r.add_argument("--suite", required=True, help="a directory of hybridnav worlds generate")
     which = r.add_mutually_exclusive_group(required=True)
-    which.add_argument("--baseline", metavar="NAME", help="a registered baseline (proportional, proportional_forward, oracle, dwa, ...)")
+    which.add_argument("--baseline", metavar="NAME", help="a registered baseline (proportional, proportional_reverse, oracle, dwa, ...)")
     which.add_argument("--model", metavar="SNAPSHOT", help="an EKM snapshot (snap_<step>.npz)")
     which.add_argument("--controller", metavar="FILE.py:NAME", help="a target-reaching module of one's own")
     r.add_argument("--out", required=True, help="the controller's directory (one <world>/ per run)")

@@ -44,23 +44,25 @@ class Proportional:
     variants (docs/extending.md). ``unit_m_s`` [m/s] is one speed unit. ``beta`` has no
     default: it is the run's (``architecture.beta`` of the config), which the baseline
     registry and ``--controller`` hand it (hybridnav.commands.common.load_controller).
-    ``reverse`` False: a target behind (|alpha| > pi/2) is turned to on the spot and driven
-    to forward, never backward (the baseline ``proportional_forward``; the Khepera's rear
-    quarters are blind, benchmarks/studies/forward_only/)."""
+    ``reverse`` False (the default): a target behind (|alpha| > pi/2) is turned to on the
+    spot and driven to forward, never backward (the Khepera's rear quarters are blind,
+    benchmarks/studies/forward_only/); True drives to it backward, the controller shipped
+    until the benchmark's validation suite chose never reversing by its rule
+    (benchmarks/studies/benchmark_validation/; the baseline ``proportional_reverse``)."""
 
     method = "proportional"  # names the module in summaries and logs
     step = 0
 
     def __init__(self, speed_gain: float = 0.9, turn_gain: float = 6.0, stop_m: float = 0.003,
                  period_s: float = 1.024, unit_m_s: float = 0.008, c_max: float = 12.0,
-                 min_units: float = 1.0, reverse: bool = True, *, beta: float):
+                 min_units: float = 1.0, reverse: bool = False, *, beta: float):
         if not 0.0 < beta <= 1.0:
             raise ValueError(f"beta must be in (0, 1], got {beta!r}")
         self.speed_gain, self.turn_gain, self.stop_m = speed_gain, turn_gain, stop_m
         self.period_s, self.unit_m_s, self.c_max = period_s, unit_m_s, c_max
         self.min_units, self.beta, self.reverse = min_units, beta, bool(reverse)
-        if not self.reverse:  # names the module in summaries and logs
-            self.method = "proportional_forward"
+        if self.reverse:  # names the module in summaries and logs
+            self.method = "proportional_reverse"
 
     def control(self, alpha: float, d: float) -> tuple[np.ndarray, int]:
         """alpha [rad], d [m] of the target -> ((left, right) [units], -1)."""

@@ -5,8 +5,10 @@ target-reaching module (``hybridnav.architecture.TargetReaching``) and the avoid
 module, or None for the robot's Braitenberg matrix (Eq. 9), exactly as the EKMs run.
 Registered here (see :mod:`hybridnav.control.baselines` for the controllers):
 
-- ``proportional``: the proportional controller, with the robot's Braitenberg avoidance;
-- ``proportional_forward``: the same, never driving backward (``reverse=False``);
+- ``proportional``: the proportional controller, never driving backward, with the robot's
+  Braitenberg avoidance;
+- ``proportional_reverse``: the same, driving backward to a target behind (``reverse=True``;
+  shipped as ``proportional`` until the benchmark's validation suite chose against it);
 - ``oracle``: the greedy kinematic oracle (one step ahead), with Braitenberg avoidance;
 - ``oracle_2step``: the kinematic oracle with a two-step lookahead, likewise;
 - ``dwa``: the dynamic window approach, in place of Braitenberg + EKM.
@@ -70,21 +72,24 @@ def _steps(period_s: float, dt: float) -> int:
 
 @baseline("proportional")
 def _proportional(cfg):
-    """The proportional controller (docs/extending.md) with the robot's Braitenberg avoidance."""
+    """The proportional controller (docs/extending.md), never driving backward (a target
+    behind is turned to on the spot), with the robot's Braitenberg avoidance."""
     from hybridnav.architecture import run_parameters
     from hybridnav.control.baselines import Proportional
 
     return Proportional(**run_parameters(cfg.architecture, cfg.load_robot())), None
 
 
-@baseline("proportional_forward")
-def _proportional_forward(cfg):
-    """The proportional controller that never drives backward: a target behind is turned
-    to on the spot first (benchmarks/studies/forward_only/); Braitenberg avoidance."""
+@baseline("proportional_reverse")
+def _proportional_reverse(cfg):
+    """The proportional controller that drives backward to a target behind it (``reverse``
+    True), shipped as ``proportional`` until 2026-12-24, when the benchmark's validation
+    suite chose never reversing (benchmarks/studies/benchmark_validation/); Braitenberg
+    avoidance."""
     from hybridnav.architecture import run_parameters
     from hybridnav.control.baselines import Proportional
 
-    return Proportional(**run_parameters(cfg.architecture, cfg.load_robot()), reverse=False), None
+    return Proportional(**run_parameters(cfg.architecture, cfg.load_robot()), reverse=True), None
 
 
 def _oracle(cfg, lookahead: int):

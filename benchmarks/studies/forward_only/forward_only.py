@@ -1,13 +1,17 @@
-"""The forward-only proportional controller against the shipped one, world by world.
+"""The forward-only proportional controller against the reversing one, world by world.
 
     python benchmarks/studies/forward_only/forward_only.py [--runs results/benchmark/runs] \
         [--scenarios DIR ...] [--out forward_only_results.csv]
 
 ``--runs``: the benchmark's runs directory (``<runs>/<controller>/<world>/summary.json``, as
-``snakemake -j2 benchmark`` writes it) with both ``proportional`` and ``proportional_forward``.
+``snakemake -j2 benchmark`` writes it) with both ``proportional_reverse`` and ``proportional``.
+(When this study ran, the reversing controller was the shipped ``proportional`` and the
+forward-only one the baseline ``proportional_forward``; since benchmarks/studies/
+benchmark_validation/ the forward-only one is shipped. The table's columns keep the names of
+then: ``shipped_`` the reversing controller, ``forward_`` the forward-only one.)
 Every contact at fault is counted with its direction of travel (each failure cause of a
 run's summary.json carries one), not only a run's first cause. ``--scenarios``: directories
-of ``hybridnav scenario NAME --baseline proportional_forward --variants 20`` runs (each with
+of ``hybridnav scenario NAME --baseline proportional --variants 20`` runs (each with
 variants.json); their variants go to ``forward_only_scenarios.csv``. Prints the comparison;
 writes one row per world (both controllers).
 """
@@ -24,7 +28,7 @@ import pandas as pd
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[2]
-SHIPPED, VARIANT = "proportional", "proportional_forward"
+SHIPPED, VARIANT = "proportional_reverse", "proportional"  # the shipped one then, and the variant
 
 
 def world_rows(runs: Path, controller: str) -> pd.DataFrame:
