@@ -1,7 +1,7 @@
 """A target-reaching module of one's own, run through the paper's architecture.
 
 ``Proportional`` turns toward the target and drives at a speed proportional to its
-distance (backward when the target is behind). It lives in the package, as the baseline
+distance (a target behind is turned to on the spot first). It lives in the package, as the baseline
 ``proportional`` (``hybridnav/control/baselines.py``, read it for how such a module is
 written: one ``control(alpha, d)`` method); this how-to imports it from there and runs it.
 It plugs in where the EKM does

@@ -1,0 +1,118 @@
+"""The benchmark's validation suite: periodic replanning and reversing, chosen by the rule of
+this folder's README (written before any row ran).
+
+    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2]
+
+Generates the validation suite (``hybridnav worlds generate --count 50 --seed 1``), writes one
+config per candidate ``architecture.planner_period_s`` (``hybridnav sweep config``), runs
+``hybridnav worlds run`` of the reversing (``proportional_reverse``) and the forward-only
+(``proportional``) controller at each period (noise seed 0, no MCAP logs: a run's log never
+changes its outcome), and the three scenarios' validation variants (20 each, noise seed
+1000) of both; then applies the rule and writes ``benchmark_validation_results.csv`` (one
+row per period and controller) and ``benchmark_validation_scenarios.csv`` here. Runs that
+exist in ``--work`` are read, not run again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pandas as pd
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[2]
+sys.path.insert(0, str(HERE.parents[1]))
+import studylib  # noqa: E402
+
+SUITE_SEED, WORLDS, NOISE_SEED, SCENARIO_SEED, VARIANTS = 1, 50, 0, 1000, 20
+PERIODS = (0.0, 2.048, 4.096, 8.192)
+# (the name of the controller in the rule, the registered baseline that is it today)
+CONTROLLERS = (("reversing", "proportional_reverse"), ("forward", "proportional"))
+SCENARIOS = ("static_obstacle", "moving_obstacle", "changed_environment")
+TIE_WORLDS = 2  # a period within this many worlds of the best score ties with it
+REVERSE_MARGIN = 3  # never reversing replaces reversing only with this many more worlds ...
+SCENARIO_LOSS = 1  # ... and at most this many variants fewer in any scenario
+
+
+def _run(cmd: list[str]) -> None:
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"benchmark_validation: {' '.join(cmd[:3])} failed: {r.stderr.strip().splitlines()[-1:]}")
+
+
+def _suite_runs(work: Path, period: float, baseline: str) -> dict:
+    out = work / "runs" / f"p{period:g}" / baseline
+    if not (out / "shard0.json").exists():
+        _run(["hybridnav", "worlds", "run", "--config", str(work / f"p{period:g}.yaml"), "--suite",
+              str(work / "suite"), "--baseline", baseline, "--seed", str(NOISE_SEED), "--out", str(out),
+              "--no-mcap"])
+    worlds = sorted(out.glob("world_*/summary.json"))
+    ok = [json.loads(f.read_text())["success"] for f in worlds]
+    return {"worlds": len(ok), "success": int(sum(ok))}
+
+
+def _scenario(work: Path, baseline: str, scenario: str) -> dict:
+    out = work / "scenarios" / baseline / scenario
+    if not (out / "variants.json").exists():
+        _run(["hybridnav", "scenario", scenario, "--config", "configs/paper.yaml", "--baseline", baseline,
+              "--variants", str(VARIANTS), "--seed", str(SCENARIO_SEED), "--out", str(out)])
+    res = json.loads((out / "variants.json").read_text())
+    return {"variants": len(res["variants"]), "success": sum(bool(v["success"]) for v in res["variants"])}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--work", type=Path, default=Path("/tmp/benchmark_validation"),
+                    help="where the suite, the configs and the runs go")
+    ap.add_argument("--jobs", type=int, default=2)
+    a = ap.parse_args(argv)
+    work = a.work.resolve()
+    work.mkdir(parents=True, exist_ok=True)
+    if not (work / "suite" / "suite.csv").exists():
+        _run(["hybridnav", "worlds", "generate", "--count", str(WORLDS), "--seed", str(SUITE_SEED),
+              "--out", str(work / "suite")])
+    for p in PERIODS:
+        cfg = work / f"p{p:g}.yaml"
+        if not cfg.exists():
+            _run(["hybridnav", "sweep", "config", "--base", "configs/paper.yaml", "--set",
+                  f"architecture.planner_period_s={p}", "--out", str(cfg)])
+    jobs = [(p, name, base) for p in PERIODS for name, base in CONTROLLERS]
+    with ThreadPoolExecutor(a.jobs) as pool:
+        suite = list(pool.map(lambda j: _suite_runs(work, j[0], j[2]), jobs))
+        scen_jobs = [(name, base, s) for name, base in CONTROLLERS for s in SCENARIOS]
+        scen = list(pool.map(lambda j: _scenario(work, j[1], j[2]), scen_jobs))
+    rows = [{"planner_period_s": p, "controller": name, "baseline_today": base, **r}
+            for (p, name, base), r in zip(jobs, suite, strict=True)]
+    df = pd.DataFrame(rows)
+    srows = [{"controller": name, "baseline_today": base, "scenario": s, **r}
+             for (name, base, s), r in zip(scen_jobs, scen, strict=True)]
+    sdf = pd.DataFrame(srows)
+    studylib.write_rows(rows, HERE / "benchmark_validation_results.csv")
+    studylib.write_rows(srows, HERE / "benchmark_validation_scenarios.csv")
+
+    score = df.groupby("planner_period_s")["success"].sum()
+    best = score.max()
+    tied = [p for p in score.index if score[p] >= best - TIE_WORLDS]
+    period = 0.0 if 0.0 in tied else max(tied)  # 0 (no periodic replan) counts as the longest
+    print(df.to_string(index=False))
+    print(f"\nscore (validation successes of both controllers) by period: {score.to_dict()}")
+    print(f"the period: {period:g} s (best {best}; tied within {TIE_WORLDS}: {tied})")
+    at = df[df.planner_period_s == period].set_index("controller")["success"]
+    gain = int(at["forward"] - at["reversing"])
+    per = sdf.pivot(index="scenario", columns="controller", values="success")
+    worst_loss = int((per["reversing"] - per["forward"]).max())
+    print(sdf.to_string(index=False))
+    forward = gain >= REVERSE_MARGIN and worst_loss <= SCENARIO_LOSS
+    print(f"reversing: never reversing wins {gain:+d} worlds at {period:g} s (needs {REVERSE_MARGIN}), "
+          f"loses at most {worst_loss} variants in a scenario (allowed {SCENARIO_LOSS}) -> "
+          f"{'never reverse (reverse: False)' if forward else 'keep reversing'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(studylib.run_cli(main, "benchmark_validation"))
