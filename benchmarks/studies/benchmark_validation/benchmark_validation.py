@@ -1,7 +1,7 @@
 """The benchmark's validation suite: periodic replanning and reversing, chosen by the rule of
 this folder's README (written before any row ran).
 
-    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2]
+    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2] [--speed]
 
 Generates the validation suite (``hybridnav worlds generate --count 50 --seed 1``), writes one
 config per candidate ``architecture.planner_period_s`` (``hybridnav sweep config``), runs
@@ -9,8 +9,11 @@ config per candidate ``architecture.planner_period_s`` (``hybridnav sweep config
 (``proportional``) controller at each period (noise seed 0, no MCAP logs: a run's log never
 changes its outcome), and the three scenarios' validation variants (20 each, noise seed
 1000) of both; then applies the rule and writes ``benchmark_validation_results.csv`` (one
-row per period and controller) and ``benchmark_validation_scenarios.csv`` here. Runs that
-exist in ``--work`` are read, not run again.
+row per period and controller) and ``benchmark_validation_scenarios.csv`` here. ``--speed``:
+the second question instead, the forward-only controller's ``c_max`` x ``speed_gain`` grid
+of ``speed_grid.py`` on the same suite (``benchmark_validation_speed.csv``), and the
+scenarios' validation variants only if the rule picks another setting than the shipped one.
+Runs that exist in ``--work`` are read, not run again.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import pandas as pd
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[2]
 sys.path.insert(0, str(HERE.parents[1]))
+sys.path.insert(0, str(HERE))
 import studylib  # noqa: E402
 
 SUITE_SEED, WORLDS, NOISE_SEED, SCENARIO_SEED, VARIANTS = 1, 50, 0, 1000, 20
@@ -65,17 +69,54 @@ def _scenario(work: Path, baseline: str, scenario: str) -> dict:
     return {"variants": len(res["variants"]), "success": sum(bool(v["success"]) for v in res["variants"])}
 
 
+def _grid_runs(work: Path, name: str) -> dict:
+    out = work / "speed" / name
+    if not (out / "shard0.json").exists():
+        _run(["hybridnav", "worlds", "run", "--config", "configs/paper.yaml", "--suite", str(work / "suite"),
+              "--controller", f"{HERE / 'speed_grid.py'}:{name}", "--seed", str(NOISE_SEED), "--out", str(out),
+              "--no-mcap"])
+    ok = [json.loads(f.read_text())["success"] for f in sorted(out.glob("world_*/summary.json"))]
+    return {"worlds": len(ok), "success": int(sum(ok))}
+
+
+def speed(work: Path, jobs: int) -> int:
+    """The second question: the grid, and the pick by its rule."""
+    import speed_grid
+
+    shipped = (12, 0.9)
+    settings = [(c, g) for c in speed_grid.C_MAX for g in speed_grid.SPEED_GAIN]
+    names = [f"P{c}_{round(g * 10)}" for c, g in settings]
+    with ThreadPoolExecutor(jobs) as pool:
+        res = list(pool.map(lambda n: _grid_runs(work, n), names))
+    rows = [{"c_max": c, "speed_gain": g, "controller": n, **r}
+            for (c, g), n, r in zip(settings, names, res, strict=True)]
+    studylib.write_rows(rows, HERE / "benchmark_validation_speed.csv")
+    df = pd.DataFrame(rows)
+    print(df.to_string(index=False))
+    best = df.success.max()
+    tied = [(r.c_max, r.speed_gain) for r in df.itertuples() if r.success >= best - TIE_WORLDS]
+    pick = shipped if shipped in tied else min(
+        tied, key=lambda s: (abs(s[0] - shipped[0]) / 2 + abs(s[1] - shipped[1]) / 0.2, s[0], s[1]))
+    print(f"best {best} of {WORLDS}; tied within {TIE_WORLDS}: {tied}; the pick: c_max {pick[0]}, "
+          f"speed_gain {pick[1]}" + (" (the shipped setting: nothing changes)" if pick == shipped else
+                                     " (then the scenarios' validation variants decide: not run here)"))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--work", type=Path, default=Path("/tmp/benchmark_validation"),
                     help="where the suite, the configs and the runs go")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--speed", action="store_true", help="the second question (c_max x speed_gain)")
     a = ap.parse_args(argv)
     work = a.work.resolve()
     work.mkdir(parents=True, exist_ok=True)
     if not (work / "suite" / "suite.csv").exists():
         _run(["hybridnav", "worlds", "generate", "--count", str(WORLDS), "--seed", str(SUITE_SEED),
               "--out", str(work / "suite")])
+    if a.speed:
+        return speed(work, a.jobs)
     for p in PERIODS:
         cfg = work / f"p{p:g}.yaml"
         if not cfg.exists():
