@@ -44,6 +44,12 @@ class ArchitectureConfig:
     planner_period_s: float = field(default=0.0, metadata=rng(min=0))  # 0: only on change
     beta: float = field(default=0.8, metadata=rng(min=0, max=1))  # Eq. 10
     use_planner: bool = True  # False: decapitated, straight for the goal
+    # Beyond the paper (issue 28, benchmarks/studies/benchmark_validation/): an unknown static
+    # obstacle (known_to_planner: false) that an IR ray has hit with a reading above the
+    # avoidance threshold joins the planner's world model, which replans after
+    # planner_delay_s, as for a door that closes. False (the paper's): the planner never
+    # learns of it. Left out of the config's dict while false (fingerprints unchanged).
+    map_unknown_obstacles: bool = field(default=False, metadata=rng(omit_default=True))
     checkpoint_reach_m: float = field(default=0.005, metadata=rng(gt=0))  # §3.2: within 5 mm
 
 
@@ -461,6 +467,13 @@ class Architecture:
         )
         self._door_triggers = door_triggers or {}
         self._pending_plan: int | None = None
+        # the unknown obstacles the robot has seen, told to the planner (map_unknown_obstacles)
+        self.seen_obstacles: set[str] = set()
+        if config.map_unknown_obstacles and self.planner is not None:
+            w = sim.arena.world
+            unknown = {o.name for o in (*w.boxes, *w.cylinders) if not o.known_to_planner}
+            sim.seen_watch = {body: name for name, body in sim.arena.obstacles if name in unknown}
+            sim.seen_threshold = getattr(self.avoid, "threshold", sim.robot.ir.background_max)
         # counters and records
         self.tr_ticks = 0
         self.av_ticks = 0
@@ -616,7 +629,11 @@ class Architecture:
         """New checkpoints from the robot's position and the closed doors; they reach target
         reaching at its next tick, while the robot moves."""
         try:
-            cps = self.planner((self.sim.x, self.sim.y), frozenset(self.closed_doors))
+            if self.seen_obstacles:  # map_unknown_obstacles: the planner takes a third argument
+                cps = self.planner((self.sim.x, self.sim.y), frozenset(self.closed_doors),
+                                   frozenset(self.seen_obstacles))
+            else:
+                cps = self.planner((self.sim.x, self.sim.y), frozenset(self.closed_doors))
         except PlanningError as e:
             self.event("replan_failed", str(e), level="WARNING")
             return
@@ -660,8 +677,21 @@ class Architecture:
             self.send(self.motor.update_o(c_o))
         self.av_ticks += 1
         self.av_tick_log.append(self.sim.t) if self.av_ticks <= 4096 else None
+        if sim.seen_new:  # map_unknown_obstacles: the world model tells the planner
+            self._saw_obstacles()
         if self._log_avoidance is not None:
             self._log_avoidance(self.sim.t, self, readings)
+
+    def _saw_obstacles(self) -> None:
+        """Unknown obstacles an IR ray has just seen join the planner's world model, which
+        replans after the planning delay, as for a door that closes (map_unknown_obstacles)."""
+        for name in self.sim.seen_new:
+            self.seen_obstacles.add(name)
+            self.event("obstacle_seen", f"unknown obstacle {name} seen: the planner is told", obstacle=name)
+        self.sim.seen_new.clear()
+        due = self.sim.steps + self.plan_delay
+        if self._pending_plan is None or due < self._pending_plan:
+            self._pending_plan = due
 
     # ------------------------------------------------------------------ command fusion (§2.5)
     def send(self, c: np.ndarray) -> tuple[int, int]:

@@ -215,10 +215,12 @@ def checkpoint_clearance_m(robot, reach_m: float) -> float:
 
 def make_planner(world: WorldConfig, robot_radius_m: float,
                  clearance_m: float = 0.0) -> Callable[[XY, frozenset], list[XY]]:
-    """The planner the architecture calls: ``(start_xy, closed_doors) -> checkpoints``.
+    """The planner the architecture calls: ``(start_xy, closed_doors[, seen]) -> checkpoints``.
 
     Its world model is ``world`` without unknown obstacles (``known_to_planner: false``)
-    and moving obstacles; the doors it knows are closed are those the world model says.
+    and moving obstacles, except the unknown ones named in ``seen`` (those the robot has
+    seen, ``architecture.map_unknown_obstacles``); the doors it knows are closed are those
+    the world model says.
     ``clearance_m``: keep checkpoints that far from the known obstacles where possible
     (:func:`hybridnav.planning.plan`); the planner's ``warnings`` attribute collects, in
     order and once each, the lines of the checkpoints it could not place so.
@@ -230,11 +232,12 @@ def make_planner(world: WorldConfig, robot_radius_m: float,
 
     said: list[str] = []
 
-    def planner(start_xy: XY, closed_doors: frozenset = frozenset()) -> list[XY]:
+    def planner(start_xy: XY, closed_doors: frozenset = frozenset(),
+                seen: frozenset = frozenset()) -> list[XY]:
         closed = frozenset(closed_doors)
         p = plan(world, start_xy, goal, closed, robot_radius_m,
                  open_doors=frozenset(initially_closed - closed), prune=True,
-                 clearance_m=clearance_m)
+                 clearance_m=clearance_m, include_unknown=frozenset(seen) if seen else False)
         said.extend(w for w in p.warnings if w not in said)
         return [(float(x), float(y)) for x, y in p.checkpoints]
 

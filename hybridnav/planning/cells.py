@@ -131,7 +131,7 @@ def door_is_closed(
 def obstacles(
     world: WorldConfig,
     closed_doors: Collection[str] = (),
-    include_unknown: bool = False,
+    include_unknown: bool | Collection[str] = False,
     open_doors: Collection[str] = (),
 ) -> list[tuple[str, Polygon]]:
     """The obstacles in the planner's world model as ``(name, polygon)``.
@@ -140,18 +140,22 @@ def obstacles(
     builds them (docs/formats.md: walls that meet close the corner), so that a doorway's
     width and a wall end's position are those the robot meets; boxes and cylinders if
     enabled (non-optional or listed in ``world.enable``) and ``known_to_planner`` (or
-    ``include_unknown``); doors if enabled and closed (see :func:`door_is_closed`; a
+    ``include_unknown``: True for all of them, or a collection of the names of those to
+    include, the unknown obstacles the robot has seen, ``architecture.map_unknown_obstacles``);
+    doors if enabled and closed (see :func:`door_is_closed`; a
     disabled optional door is absent = open). Moving obstacles are never part of the
     planner's model.
     """
     out: list[tuple[str, Polygon]] = []
+    names = () if isinstance(include_unknown, bool) else include_unknown
+    include_all = include_unknown is True
     for w in world.walls:
         out.append((w.name, _segment_rect(w.from_, w.to, w.thickness_m, 0.5 * w.thickness_m)))
     for b in world.boxes:
-        if world.is_enabled(b) and (b.known_to_planner or include_unknown):
+        if world.is_enabled(b) and (b.known_to_planner or include_all or b.name in names):
             out.append((b.name, _box_poly(b.center, b.size, b.yaw_deg)))
     for c in world.cylinders:
-        if world.is_enabled(c) and (c.known_to_planner or include_unknown):
+        if world.is_enabled(c) and (c.known_to_planner or include_all or c.name in names):
             out.append((c.name, _circle_poly(c.center, c.radius_m)))
     for d in world.doors:
         if world.is_enabled(d) and door_is_closed(d, closed_doors, open_doors):

@@ -363,7 +363,7 @@ def plan(
     robot_radius_m: float = 0.0275,
     *,
     open_doors: Collection[str] = frozenset(),
-    include_unknown: bool = False,
+    include_unknown: bool | Collection[str] = False,
     skip_tol_m: float = 0.005,
     clearance_tol_m: float = 1e-3,
     prune: bool = False,
@@ -374,7 +374,7 @@ def plan(
     ``closed_doors`` names doors closed now in addition to those that start closed;
     ``open_doors`` names initially-closed doors that have opened since. Unknown obstacles
     (``known_to_planner: false``) and moving obstacles are not in the model unless
-    ``include_unknown``. ``clearance_tol_m`` forgives a start or goal that is up to that
+    ``include_unknown`` (True: every unknown obstacle; a collection: those it names). ``clearance_tol_m`` forgives a start or goal that is up to that
     much closer than ``robot_radius_m`` to an obstacle (contact slop of a replan while the
     robot touches a wall). ``prune`` (off by default) drops a crossing checkpoint that is
     not a doorway centre when the straight line from the previous kept point to the next

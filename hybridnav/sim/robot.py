@@ -201,6 +201,12 @@ class Simulation:
             for p, d in zip(ir.positions_deg, ir.directions_deg, strict=True)
         ]
         self.ir_readings = [0.0] * len(self._ir)
+        # the unknown obstacles to watch for ({body: name}; architecture.map_unknown_obstacles):
+        # read_ir moves one to seen_new once a sensor's nearest ray hits it with a reading
+        # above seen_threshold; empty (the default) leaves read_ir as it was
+        self.seen_watch: dict[int, str] = {}
+        self.seen_threshold = math.inf
+        self.seen_new: list[str] = []
         # each sensor casts a fan of rays over its cone; the nearest hit sets its reading
         n_rays = ir.rays_per_sensor
         half = 0.5 * math.radians(ir.aperture_deg)
@@ -505,17 +511,25 @@ class Simulation:
             out = []
             mx, nz = ir.max_reading, ir.noise
             n_rays = len(offsets)
+            watch = self.seen_watch
             for i in range(len(self._ir)):
-                frac = min(
-                    (h[2] for h in hits[i * n_rays:(i + 1) * n_rays] if h[0] >= 0 and h[0] != self.body),
-                    default=None,
-                )
+                if watch:  # the nearest ray's body as well (the same fraction, the same draws)
+                    near = min(((h[2], h[0]) for h in hits[i * n_rays:(i + 1) * n_rays]
+                                if h[0] >= 0 and h[0] != self.body), default=None)
+                    frac = None if near is None else near[0]
+                else:
+                    frac = min(
+                        (h[2] for h in hits[i * n_rays:(i + 1) * n_rays] if h[0] >= 0 and h[0] != self.body),
+                        default=None,
+                    )
                 if frac is None:
                     out.append(u.next("ir_background"))
                 else:
                     dist = off + frac * rng_m
                     r = self.ir_response(dist) * (1.0 + nz * (2.0 * u.next() - 1.0))
                     out.append(min(mx, max(r, 0.0)))
+                    if watch and near[1] in watch and out[-1] > self.seen_threshold:
+                        self.seen_new.append(watch.pop(near[1]))
         self.ir_readings = out
         return out
 
