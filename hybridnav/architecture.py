@@ -50,6 +50,9 @@ class ArchitectureConfig:
     # planner_delay_s, as for a door that closes. False (the paper's): the planner never
     # learns of it. Left out of the config's dict while false (fingerprints unchanged).
     map_unknown_obstacles: bool = field(default=False, metadata=rng(omit_default=True))
+    # [m] with map_unknown_obstacles, each seen obstacle grown by this in the planner's model
+    # (a gap narrower than the robot plus twice this is closed to it); 0: its outline
+    map_unknown_margin_m: float = field(default=0.0, metadata=rng(min=0, omit_default=True))
     checkpoint_reach_m: float = field(default=0.005, metadata=rng(gt=0))  # §3.2: within 5 mm
 
 

@@ -214,13 +214,13 @@ def checkpoint_clearance_m(robot, reach_m: float) -> float:
 
 
 def make_planner(world: WorldConfig, robot_radius_m: float,
-                 clearance_m: float = 0.0) -> Callable[[XY, frozenset], list[XY]]:
+                 clearance_m: float = 0.0, unknown_margin_m: float = 0.0) -> Callable[[XY, frozenset], list[XY]]:
     """The planner the architecture calls: ``(start_xy, closed_doors[, seen]) -> checkpoints``.
 
     Its world model is ``world`` without unknown obstacles (``known_to_planner: false``)
     and moving obstacles, except the unknown ones named in ``seen`` (those the robot has
-    seen, ``architecture.map_unknown_obstacles``); the doors it knows are closed are those
-    the world model says.
+    seen, ``architecture.map_unknown_obstacles``, grown by ``unknown_margin_m``); the doors
+    it knows are closed are those the world model says.
     ``clearance_m``: keep checkpoints that far from the known obstacles where possible
     (:func:`hybridnav.planning.plan`); the planner's ``warnings`` attribute collects, in
     order and once each, the lines of the checkpoints it could not place so.
@@ -237,7 +237,8 @@ def make_planner(world: WorldConfig, robot_radius_m: float,
         closed = frozenset(closed_doors)
         p = plan(world, start_xy, goal, closed, robot_radius_m,
                  open_doors=frozenset(initially_closed - closed), prune=True,
-                 clearance_m=clearance_m, include_unknown=frozenset(seen) if seen else False)
+                 clearance_m=clearance_m, include_unknown=frozenset(seen) if seen else False,
+                 unknown_margin_m=unknown_margin_m)
         said.extend(w for w in p.warnings if w not in said)
         return [(float(x), float(y)) for x, y in p.checkpoints]
 
@@ -326,7 +327,8 @@ def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM | TargetReachin
     arch_cfg = cfg.architecture
     streams = seed_streams(int(seed))
     clearance = checkpoint_clearance_m(robot, arch_cfg.checkpoint_reach_m)
-    planner = make_planner(world, robot.body_radius_m, clearance) if arch_cfg.use_planner else None
+    planner = (make_planner(world, robot.body_radius_m, clearance, arch_cfg.map_unknown_margin_m)
+               if arch_cfg.use_planner else None)
     first_plan = planner(world.start.xy, frozenset()) if planner else [tuple(map(float, world.goal))]
     mission = CheckpointMission(first_plan, arch_cfg.checkpoint_reach_m)
     events, triggers = door_rules(world)

@@ -368,13 +368,15 @@ def plan(
     clearance_tol_m: float = 1e-3,
     prune: bool = False,
     clearance_m: float = 0.0,
+    unknown_margin_m: float = 0.0,
 ) -> Plan:
     """Plan checkpoints from ``start_xy`` to ``goal_xy`` in ``world``.
 
     ``closed_doors`` names doors closed now in addition to those that start closed;
     ``open_doors`` names initially-closed doors that have opened since. Unknown obstacles
     (``known_to_planner: false``) and moving obstacles are not in the model unless
-    ``include_unknown`` (True: every unknown obstacle; a collection: those it names). ``clearance_tol_m`` forgives a start or goal that is up to that
+    ``include_unknown`` (True: every unknown obstacle; a collection: those it names, each
+    grown by ``unknown_margin_m``). ``clearance_tol_m`` forgives a start or goal that is up to that
     much closer than ``robot_radius_m`` to an obstacle (contact slop of a replan while the
     robot touches a wall). ``prune`` (off by default) drops a crossing checkpoint that is
     not a doorway centre when the straight line from the previous kept point to the next
@@ -388,7 +390,7 @@ def plan(
     start = (float(start_xy[0]), float(start_xy[1]))
     goal = (float(goal_xy[0]), float(goal_xy[1]))
     closed = frozenset(closed_doors)
-    obs = obstacles(world, closed, include_unknown, open_doors)
+    obs = obstacles(world, closed, include_unknown, open_doors, unknown_margin_m)
     _check_point("start", start, world, obs, robot_radius_m, clearance_tol_m)
     _check_point("goal", goal, world, obs, robot_radius_m, clearance_tol_m)
 

@@ -1,7 +1,7 @@
 """The benchmark's validation suite: periodic replanning and reversing, chosen by the rule of
 this folder's README (written before any row ran).
 
-    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2] [--speed | --map]
+    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2] [--speed | --map | --margin]
 
 Generates the validation suite (``hybridnav worlds generate --count 50 --seed 1``), writes one
 config per candidate ``architecture.planner_period_s`` (``hybridnav sweep config``), runs
@@ -15,7 +15,9 @@ of ``speed_grid.py`` on the same suite (``benchmark_validation_speed.csv``), and
 scenarios' validation variants only if the rule picks another setting than the shipped one.
 ``--map``: the third question, ``architecture.map_unknown_obstacles`` false and true for the
 shipped controller on the validation suites of seeds 1-4 (200 worlds) and the scenarios'
-validation variants (``benchmark_validation_map.csv``, ``benchmark_validation_map_scenarios.csv``).
+validation variants (``benchmark_validation_map.csv``, ``benchmark_validation_map_scenarios.csv``);
+``--margin``: the fourth, true with each seen obstacle grown by 25 or 50 mm
+(``benchmark_validation_margin.csv``, ``..._scenarios.csv``).
 Runs that exist in ``--work`` are read, not run again.
 """
 
@@ -111,56 +113,77 @@ MAP_GAIN = 5  # map_unknown_obstacles: true is taken with this many more of the 
 MAP_SCENARIO_LOSS = 1  # ... and at most this many variants fewer in any scenario
 
 
-def map_unknown(work: Path, jobs: int) -> int:
-    """The third question: the planner told of the unknown obstacles the robot has seen."""
-    for s in MAP_SEEDS:
-        suite = work / f"suite{s}"
-        if s == SUITE_SEED and not suite.exists() and (work / "suite" / "suite.csv").exists():
-            suite = work / "suite"
-        if not (suite / "suite.csv").exists():
-            _run(["hybridnav", "worlds", "generate", "--count", str(WORLDS), "--seed", str(s), "--out", str(suite)])
-    for on in (False, True):
-        cfg = work / f"map_{str(on).lower()}.yaml"
-        if not cfg.exists():
-            _run(["hybridnav", "sweep", "config", "--base", "configs/paper.yaml", "--set",
-                  f"architecture.map_unknown_obstacles={str(on).lower()}", "--out", str(cfg)])
+MAP_MARGINS = (0.025, 0.050)  # [m] the fourth question
 
-    def suite_of(s):
-        return work / "suite" if s == SUITE_SEED and (work / "suite" / "suite.csv").exists() else work / f"suite{s}"
+
+def _map_runs(work: Path, jobs: int, settings: dict[str, list[str]]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The shipped controller on the validation suites of seeds 1-4 and the scenarios'
+    validation variants under each setting (a label and its ``--set`` items)."""
+    for s in MAP_SEEDS:
+        if not (_suite_of(work, s) / "suite.csv").exists():
+            _run(["hybridnav", "worlds", "generate", "--count", str(WORLDS), "--seed", str(s),
+                  "--out", str(work / f"suite{s}")])
+    for label, sets in settings.items():
+        cfg = work / f"map_{label}.yaml"
+        if not cfg.exists():
+            _run(["hybridnav", "sweep", "config", "--base", "configs/paper.yaml",
+                  *[a for kv in sets for a in ("--set", kv)], "--out", str(cfg)])
 
     def one(job):
-        s, on = job
-        out = work / "map" / f"{str(on).lower()}" / f"seed{s}"
+        s, label = job
+        out = work / "map" / label / f"seed{s}"
         if not (out / "shard0.json").exists():
-            _run(["hybridnav", "worlds", "run", "--config", str(work / f"map_{str(on).lower()}.yaml"), "--suite",
-                  str(suite_of(s)), "--baseline", "proportional", "--seed", str(NOISE_SEED), "--out", str(out),
-                  "--no-mcap"])
+            _run(["hybridnav", "worlds", "run", "--config", str(work / f"map_{label}.yaml"), "--suite",
+                  str(_suite_of(work, s)), "--baseline", "proportional", "--seed", str(NOISE_SEED),
+                  "--out", str(out), "--no-mcap"])
         ok = [json.loads(f.read_text())["success"] for f in sorted(out.glob("world_*/summary.json"))]
-        return {"suite_seed": s, "map_unknown_obstacles": on, "worlds": len(ok), "success": int(sum(ok))}
+        return {"setting": label, "suite_seed": s, "worlds": len(ok), "success": int(sum(ok))}
 
     def scen(job):
-        on, sc = job
-        out = work / "map_scenarios" / f"{str(on).lower()}" / sc
+        label, sc = job
+        out = work / "map_scenarios" / label / sc
         if not (out / "variants.json").exists():
-            _run(["hybridnav", "scenario", sc, "--config", str(work / f"map_{str(on).lower()}.yaml"), "--baseline",
+            _run(["hybridnav", "scenario", sc, "--config", str(work / f"map_{label}.yaml"), "--baseline",
                   "proportional", "--variants", str(VARIANTS), "--seed", str(SCENARIO_SEED), "--out", str(out)])
         res = json.loads((out / "variants.json").read_text())
-        return {"map_unknown_obstacles": on, "scenario": sc, "variants": len(res["variants"]),
+        return {"setting": label, "scenario": sc, "variants": len(res["variants"]),
                 "success": sum(bool(v["success"]) for v in res["variants"])}
 
     with ThreadPoolExecutor(jobs) as pool:
-        rows = list(pool.map(one, [(s, on) for on in (False, True) for s in MAP_SEEDS]))
-        srows = list(pool.map(scen, [(on, sc) for on in (False, True) for sc in SCENARIOS]))
-    studylib.write_rows(rows, HERE / "benchmark_validation_map.csv")
-    studylib.write_rows(srows, HERE / "benchmark_validation_map_scenarios.csv")
-    df, sdf = pd.DataFrame(rows), pd.DataFrame(srows)
+        rows = list(pool.map(one, [(s, lb) for lb in settings for s in MAP_SEEDS]))
+        srows = list(pool.map(scen, [(lb, sc) for lb in settings for sc in SCENARIOS]))
+    return pd.DataFrame(rows), pd.DataFrame(srows)
+
+
+def _suite_of(work: Path, s: int) -> Path:
+    if s == SUITE_SEED and (work / "suite" / "suite.csv").exists():
+        return work / "suite"  # the first question's
+    return work / f"suite{s}"
+
+
+def map_unknown(work: Path, jobs: int, margins: bool) -> int:
+    """The third question (``margins`` False: the planner told of the unknown obstacles the
+    robot has seen) or the fourth (each seen obstacle grown by a margin)."""
+    settings = {"false": ["architecture.map_unknown_obstacles=false"],
+                "true": ["architecture.map_unknown_obstacles=true"]}
+    if margins:
+        settings = {"false": settings["false"], **{
+            f"margin{m:g}": ["architecture.map_unknown_obstacles=true", f"architecture.map_unknown_margin_m={m}"]
+            for m in MAP_MARGINS}}
+    df, sdf = _map_runs(work, jobs, settings)
+    name = "benchmark_validation_margin" if margins else "benchmark_validation_map"
+    studylib.write_rows(df.to_dict("records"), HERE / f"{name}.csv")
+    studylib.write_rows(sdf.to_dict("records"), HERE / f"{name}_scenarios.csv")
     print(df.to_string(index=False))
     print(sdf.to_string(index=False))
-    tot = df.groupby("map_unknown_obstacles")["success"].sum()
-    per = sdf.pivot(index="scenario", columns="map_unknown_obstacles", values="success")
-    gain, loss = int(tot[True] - tot[False]), int((per[False] - per[True]).max())
+    tot = df.groupby("setting")["success"].sum()
+    per = sdf.pivot(index="scenario", columns="setting", values="success")
+    cands = [lb for lb in settings if lb != "false"]
+    best = max(tot[lb] for lb in cands)
+    pick = next(lb for lb in cands if tot[lb] >= best - (TIE_WORLDS if margins else 0))  # the smaller margin
+    gain, loss = int(tot[pick] - tot["false"]), int((per["false"] - per[pick]).max())
     take = gain >= MAP_GAIN and loss <= MAP_SCENARIO_LOSS
-    print(f"map_unknown_obstacles: {tot[False]} -> {tot[True]} of {len(MAP_SEEDS) * WORLDS} validation worlds "
+    print(f"{pick}: {tot['false']} -> {tot[pick]} of {len(MAP_SEEDS) * WORLDS} validation worlds "
           f"({gain:+d}, needs {MAP_GAIN}); at most {loss} variants fewer in a scenario (allowed "
           f"{MAP_SCENARIO_LOSS}) -> {'taken for the benchmark' if take else 'not taken'}")
     return 0
@@ -173,6 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--speed", action="store_true", help="the second question (c_max x speed_gain)")
     ap.add_argument("--map", action="store_true", help="the third question (map_unknown_obstacles)")
+    ap.add_argument("--margin", action="store_true", help="the fourth question (map_unknown_margin_m)")
     a = ap.parse_args(argv)
     work = a.work.resolve()
     work.mkdir(parents=True, exist_ok=True)
@@ -181,8 +205,8 @@ def main(argv: list[str] | None = None) -> int:
               "--out", str(work / "suite")])
     if a.speed:
         return speed(work, a.jobs)
-    if a.map:
-        return map_unknown(work, a.jobs)
+    if a.map or a.margin:
+        return map_unknown(work, a.jobs, margins=a.margin)
     for p in PERIODS:
         cfg = work / f"p{p:g}.yaml"
         if not cfg.exists():
