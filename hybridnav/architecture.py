@@ -34,6 +34,20 @@ from hybridnav.core.errors import PlanningError
 from hybridnav.core.kinematics import bearing_distance, quantize_command, wrap_angle
 
 
+def _takes_seen(planner) -> None:
+    """A planner for map_unknown_obstacles takes (start_xy, closed_doors, seen); one that
+    cannot is a one-line error now, not a TypeError at the first obstacle seen."""
+    import inspect
+
+    try:
+        inspect.signature(planner).bind(None, None, None)
+    except TypeError:
+        raise ValueError("architecture.map_unknown_obstacles: the planner must take a third argument, "
+                         "the names of the unknown obstacles seen (start_xy, closed_doors, seen)") from None
+    except ValueError:  # no signature to read (a builtin): assume it does
+        pass
+
+
 @dataclass(frozen=True)
 class ArchitectureConfig:
     """Module rates and fusion (paper §2.1, §2.5)."""
@@ -51,7 +65,8 @@ class ArchitectureConfig:
     # learns of it. Left out of the config's dict while false (fingerprints unchanged).
     map_unknown_obstacles: bool = field(default=False, metadata=rng(omit_default=True))
     # [m] with map_unknown_obstacles, each seen obstacle grown by this in the planner's model
-    # (a gap narrower than the robot plus twice this is closed to it); 0: its outline
+    # (a gap narrower than the robot plus twice this is closed to it; less where the robot
+    # stands nearer); 0: its outline. Without map_unknown_obstacles it does nothing.
     map_unknown_margin_m: float = field(default=0.0, metadata=rng(min=0, omit_default=True))
     checkpoint_reach_m: float = field(default=0.005, metadata=rng(gt=0))  # §3.2: within 5 mm
 
@@ -399,7 +414,9 @@ class Architecture:
         attributable_within_units: 0 trains on every move; > 0 only on moves whose
             wheels started within this many speed units of their command (see
             ``attributable``); the others are counted in ``moves_skipped``.
-        planner: callable(start_xy, closed_doors) -> checkpoints, or None (decapitated).
+        planner: callable(start_xy, closed_doors) -> checkpoints, or None (decapitated);
+            with ``config.map_unknown_obstacles`` it must also take a third argument, the
+            names of the unknown obstacles seen so far (as ``scenarios.make_planner``'s does).
         logger: optional run logger (hybridnav.experiments.logging.RunLogger or one with
             its methods); log_avoidance is skipped if its ``logs_avoidance`` is False, and
             its ``target_ended(t, record)``, if it has one, hears of every TargetSequence
@@ -473,6 +490,7 @@ class Architecture:
         # the unknown obstacles the robot has seen, told to the planner (map_unknown_obstacles)
         self.seen_obstacles: set[str] = set()
         if config.map_unknown_obstacles and self.planner is not None:
+            _takes_seen(planner)
             w = sim.arena.world
             unknown = {o.name for o in (*w.boxes, *w.cylinders) if not o.known_to_planner}
             sim.seen_watch = {body: name for name, body in sim.arena.obstacles if name in unknown}

@@ -7,12 +7,14 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import proportional
 
 from hybridnav.experiments import scenarios as S
 from hybridnav.experiments.config import load_experiment
 from hybridnav.planning.cells import obstacles
+from hybridnav.planning.checkpoints import _grow_seen, plan
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,17 +36,42 @@ def test_the_planner_model_takes_the_seen_obstacles_by_name_grown_by_the_margin(
     assert "static_box" not in names() and "static_box" in names(include_unknown=True)
     seen = names(include_unknown=frozenset({"static_box"}))
     assert "static_box" in seen
-    assert not any(n == "static_box" for n in names(include_unknown=frozenset({"another"})))
-    grown = names(include_unknown=frozenset({"static_box"}), unknown_margin_m=0.01)["static_box"]
-    assert grown.area > seen["static_box"].area  # 40 mm square grown by 10 mm all round
-    assert grown.bounds[2] - grown.bounds[0] == pytest.approx(0.06, abs=1e-9)
-    assert names(include_unknown=True, unknown_margin_m=0.01)["static_box"].area == seen["static_box"].area
+    assert "static_box" not in names(include_unknown=frozenset({"another"}))
+    assert "static_box" not in names(include_unknown=None)  # anything else by its truth
+    box = seen["static_box"]
+    far = [(0.3, 0.3), (-0.3, 0.3)]  # a start and a goal well away from the box
+    grown = dict(_grow_seen(world, list(seen.items()), frozenset({"static_box"}), 0.01, far, 0.0275))
+    assert grown["static_box"].bounds[2] - grown["static_box"].bounds[0] == pytest.approx(0.06, abs=1e-9)
+    assert grown["west"] is seen["west"]  # a wall is never grown
+    # a start 40 mm from the box: grown by only as much as leaves it the robot radius + 1 mm
+    near = [(box.bounds[2] + 0.040, -0.055), (0.3, 0.3)]
+    part = dict(_grow_seen(world, list(seen.items()), frozenset({"static_box"}), 0.05, near, 0.0275))
+    assert part["static_box"].bounds[2] - box.bounds[2] == pytest.approx(0.040 - 0.0275 - 0.001, abs=1e-6)
+
+
+def test_a_start_within_the_margin_still_plans(world):
+    box = dict(obstacles(world, include_unknown=True))["static_box"]
+    start = (box.bounds[2] + 0.035, -0.055)  # 35 mm from the box: inside radius + 50 mm
+    args = dict(include_unknown=frozenset({"static_box"}), prune=True, clearance_m=0.0789)
+    p = plan(world, start, world.goal, unknown_margin_m=0.05, **args)
+    assert p.checkpoints and tuple(p.checkpoints[-1]) == tuple(world.goal)
+
+
+def test_a_planner_of_two_arguments_is_a_one_line_error_with_the_key(cfg, world):
+    from hybridnav.architecture import Architecture, CheckpointMission
+    from hybridnav.sim import Simulation
+
+    on = dataclasses.replace(cfg.architecture, map_unknown_obstacles=True)
+    with Simulation(world, cfg.load_robot(), np.random.default_rng(0)) as sim:
+        with pytest.raises(ValueError, match="third argument"):
+            Architecture(sim, proportional(cfg), on, CheckpointMission([world.goal], 0.005),
+                         rng=np.random.default_rng(1), planner=lambda start, closed: [world.goal])
 
 
 def test_off_by_default_and_left_out_of_the_config(cfg):
     arch = cfg.architecture
     assert not arch.map_unknown_obstacles and arch.map_unknown_margin_m == 0.0
-    assert "map_unknown_obstacles" not in cfg.as_dict()["architecture"]  # the fingerprint stays
+    assert not {"map_unknown_obstacles", "map_unknown_margin_m"} & set(cfg.as_dict()["architecture"])
     on = dataclasses.replace(cfg, architecture=dataclasses.replace(arch, map_unknown_obstacles=True))
     assert on.as_dict()["architecture"]["map_unknown_obstacles"] is True
     assert on.fingerprint() != cfg.fingerprint()

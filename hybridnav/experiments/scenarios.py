@@ -219,7 +219,8 @@ def make_planner(world: WorldConfig, robot_radius_m: float,
 
     Its world model is ``world`` without unknown obstacles (``known_to_planner: false``)
     and moving obstacles, except the unknown ones named in ``seen`` (those the robot has
-    seen, ``architecture.map_unknown_obstacles``, grown by ``unknown_margin_m``); the doors
+    seen, ``architecture.map_unknown_obstacles``, grown by ``unknown_margin_m``, see
+    :func:`hybridnav.planning.plan`); the doors
     it knows are closed are those the world model says.
     ``clearance_m``: keep checkpoints that far from the known obstacles where possible
     (:func:`hybridnav.planning.plan`); the planner's ``warnings`` attribute collects, in

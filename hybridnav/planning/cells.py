@@ -133,7 +133,6 @@ def obstacles(
     closed_doors: Collection[str] = (),
     include_unknown: bool | Collection[str] = False,
     open_doors: Collection[str] = (),
-    unknown_margin_m: float = 0.0,
 ) -> list[tuple[str, Polygon]]:
     """The obstacles in the planner's world model as ``(name, polygon)``.
 
@@ -142,26 +141,25 @@ def obstacles(
     width and a wall end's position are those the robot meets; boxes and cylinders if
     enabled (non-optional or listed in ``world.enable``) and ``known_to_planner`` (or
     ``include_unknown``: True for all of them, or a collection of the names of those to
-    include, the unknown obstacles the robot has seen, ``architecture.map_unknown_obstacles``;
-    those named are grown by ``unknown_margin_m``, ``architecture.map_unknown_margin_m``);
+    include (a set, frozenset, list or tuple: the unknown obstacles the robot has seen,
+    ``architecture.map_unknown_obstacles``; anything else counts by its truth));
     doors if enabled and closed (see :func:`door_is_closed`; a
     disabled optional door is absent = open). Moving obstacles are never part of the
     planner's model.
     """
     out: list[tuple[str, Polygon]] = []
-    names = () if isinstance(include_unknown, bool) else include_unknown
-    include_all = include_unknown is True
+    if isinstance(include_unknown, (set, frozenset, list, tuple)):
+        names, include_all = frozenset(include_unknown), False
+    else:
+        names, include_all = frozenset(), bool(include_unknown)
     for w in world.walls:
         out.append((w.name, _segment_rect(w.from_, w.to, w.thickness_m, 0.5 * w.thickness_m)))
     for b in world.boxes:
         if world.is_enabled(b) and (b.known_to_planner or include_all or b.name in names):
-            poly = _box_poly(b.center, b.size, b.yaw_deg)
-            seen = not b.known_to_planner and b.name in names
-            out.append((b.name, poly.buffer(unknown_margin_m) if seen and unknown_margin_m > 0 else poly))
+            out.append((b.name, _box_poly(b.center, b.size, b.yaw_deg)))
     for c in world.cylinders:
         if world.is_enabled(c) and (c.known_to_planner or include_all or c.name in names):
-            seen = not c.known_to_planner and c.name in names
-            out.append((c.name, _circle_poly(c.center, c.radius_m + (unknown_margin_m if seen else 0.0))))
+            out.append((c.name, _circle_poly(c.center, c.radius_m)))
     for d in world.doors:
         if world.is_enabled(d) and door_is_closed(d, closed_doors, open_doors):
             out.append((d.name, _segment_rect(d.from_, d.to, d.thickness_m)))

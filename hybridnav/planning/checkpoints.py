@@ -355,6 +355,22 @@ def _doorway_name(cell: Cell, world: WorldConfig, clear: _Clearance) -> str:
     return f"the passage at {_fmt(c)}"
 
 
+def _grow_seen(world: WorldConfig, obs, names: frozenset, margin_m: float, points,
+               robot_radius_m: float) -> list:
+    """The seen unknown obstacles of ``names`` grown by ``margin_m`` (map_unknown_margin_m),
+    each by less where one of ``points`` (the start, the goal) would fall inside: by as much
+    as leaves it the robot radius and 1 mm, never by a negative amount."""
+    unknown = {o.name for o in (*world.boxes, *world.cylinders) if not o.known_to_planner}
+    out = []
+    for name, poly in obs:
+        if name in names and name in unknown:
+            room = min(Point(p).distance(poly) for p in points) - robot_radius_m - 1e-3
+            m = min(margin_m, room)
+            poly = poly.buffer(m) if m > 0 else poly
+        out.append((name, poly))
+    return out
+
+
 def plan(
     world: WorldConfig,
     start_xy: XY,
@@ -376,7 +392,9 @@ def plan(
     ``open_doors`` names initially-closed doors that have opened since. Unknown obstacles
     (``known_to_planner: false``) and moving obstacles are not in the model unless
     ``include_unknown`` (True: every unknown obstacle; a collection: those it names, each
-    grown by ``unknown_margin_m``). ``clearance_tol_m`` forgives a start or goal that is up to that
+    grown by ``unknown_margin_m``, or by less where the start or the goal is nearer it than
+    the robot radius plus that margin: by as much as leaves them the robot radius, 1 mm
+    spare, and not at all where they have less). ``clearance_tol_m`` forgives a start or goal that is up to that
     much closer than ``robot_radius_m`` to an obstacle (contact slop of a replan while the
     robot touches a wall). ``prune`` (off by default) drops a crossing checkpoint that is
     not a doorway centre when the straight line from the previous kept point to the next
@@ -390,7 +408,10 @@ def plan(
     start = (float(start_xy[0]), float(start_xy[1]))
     goal = (float(goal_xy[0]), float(goal_xy[1]))
     closed = frozenset(closed_doors)
-    obs = obstacles(world, closed, include_unknown, open_doors, unknown_margin_m)
+    obs = obstacles(world, closed, include_unknown, open_doors)
+    if unknown_margin_m > 0 and isinstance(include_unknown, (set, frozenset, list, tuple)):
+        obs = _grow_seen(world, obs, frozenset(include_unknown), unknown_margin_m, (start, goal),
+                         robot_radius_m)
     _check_point("start", start, world, obs, robot_radius_m, clearance_tol_m)
     _check_point("goal", goal, world, obs, robot_radius_m, clearance_tol_m)
 

@@ -11,8 +11,9 @@ changes its outcome), and the three scenarios' validation variants (20 each, noi
 1000) of both; then applies the rule and writes ``benchmark_validation_results.csv`` (one
 row per period and controller) and ``benchmark_validation_scenarios.csv`` here. ``--speed``:
 the second question instead, the forward-only controller's ``c_max`` x ``speed_gain`` grid
-of ``speed_grid.py`` on the same suite (``benchmark_validation_speed.csv``), and the
-scenarios' validation variants only if the rule picks another setting than the shipped one.
+of ``speed_grid.py`` on the same suite (``benchmark_validation_speed.csv``); should the rule
+pick another setting than the shipped one, it says so, and the scenarios' validation variants
+(not run here) decide.
 ``--map``: the third question, ``architecture.map_unknown_obstacles`` false and true for the
 shipped controller on the validation suites of seeds 1-4 (200 worlds) and the scenarios'
 validation variants (``benchmark_validation_map.csv``, ``benchmark_validation_map_scenarios.csv``);
@@ -65,10 +66,10 @@ def _suite_runs(work: Path, period: float, baseline: str) -> dict:
     return {"worlds": len(ok), "success": int(sum(ok))}
 
 
-def _scenario(work: Path, baseline: str, scenario: str) -> dict:
-    out = work / "scenarios" / baseline / scenario
+def _scenario(work: Path, baseline: str, scenario: str, period: float = 0.0) -> dict:
+    out = work / "scenarios" / baseline / scenario if period == 0 else work / "scenarios" / f"p{period:g}" / baseline / scenario
     if not (out / "variants.json").exists():
-        _run(["hybridnav", "scenario", scenario, "--config", "configs/paper.yaml", "--baseline", baseline,
+        _run(["hybridnav", "scenario", scenario, "--config", str(work / f"p{period:g}.yaml"), "--baseline", baseline,
               "--variants", str(VARIANTS), "--seed", str(SCENARIO_SEED), "--out", str(out)])
     res = json.loads((out / "variants.json").read_text())
     return {"variants": len(res["variants"]), "success": sum(bool(v["success"]) for v in res["variants"])}
@@ -101,7 +102,7 @@ def speed(work: Path, jobs: int) -> int:
     best = df.success.max()
     tied = [(r.c_max, r.speed_gain) for r in df.itertuples() if r.success >= best - TIE_WORLDS]
     pick = shipped if shipped in tied else min(
-        tied, key=lambda s: (abs(s[0] - shipped[0]) / 2 + abs(s[1] - shipped[1]) / 0.2, s[0], s[1]))
+        tied, key=lambda s: (round(abs(s[0] - shipped[0]) / 2 + abs(s[1] - shipped[1]) / 0.2, 9), s[0], s[1]))
     print(f"best {best} of {WORLDS}; tied within {TIE_WORLDS}: {tied}; the pick: c_max {pick[0]}, "
           f"speed_gain {pick[1]}" + (" (the shipped setting: nothing changes)" if pick == shipped else
                                      " (then the scenarios' validation variants decide: not run here)"))
@@ -215,21 +216,22 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(p, name, base) for p in PERIODS for name, base in CONTROLLERS]
     with ThreadPoolExecutor(a.jobs) as pool:
         suite = list(pool.map(lambda j: _suite_runs(work, j[0], j[2]), jobs))
-        scen_jobs = [(name, base, s) for name, base in CONTROLLERS for s in SCENARIOS]
-        scen = list(pool.map(lambda j: _scenario(work, j[1], j[2]), scen_jobs))
     rows = [{"planner_period_s": p, "controller": name, "baseline_today": base, **r}
             for (p, name, base), r in zip(jobs, suite, strict=True)]
     df = pd.DataFrame(rows)
+    score = df.groupby("planner_period_s")["success"].sum()
+    best = score.max()
+    tied = [p for p in score.index if score[p] >= best - TIE_WORLDS]
+    period = 0.0 if 0.0 in tied else max(tied)  # 0 (no periodic replan) counts as the longest
+    with ThreadPoolExecutor(a.jobs) as pool:  # the scenarios' variants at the chosen period
+        scen_jobs = [(name, base, s) for name, base in CONTROLLERS for s in SCENARIOS]
+        scen = list(pool.map(lambda j: _scenario(work, j[1], j[2], period), scen_jobs))
     srows = [{"controller": name, "baseline_today": base, "scenario": s, **r}
              for (name, base, s), r in zip(scen_jobs, scen, strict=True)]
     sdf = pd.DataFrame(srows)
     studylib.write_rows(rows, HERE / "benchmark_validation_results.csv")
     studylib.write_rows(srows, HERE / "benchmark_validation_scenarios.csv")
 
-    score = df.groupby("planner_period_s")["success"].sum()
-    best = score.max()
-    tied = [p for p in score.index if score[p] >= best - TIE_WORLDS]
-    period = 0.0 if 0.0 in tied else max(tied)  # 0 (no periodic replan) counts as the longest
     print(df.to_string(index=False))
     print(f"\nscore (validation successes of both controllers) by period: {score.to_dict()}")
     print(f"the period: {period:g} s (best {best}; tied within {TIE_WORLDS}: {tied})")
