@@ -42,6 +42,7 @@ def test_the_planner_model_takes_the_seen_obstacles_by_name_grown_by_the_margin(
     far = [(0.3, 0.3), (-0.3, 0.3)]  # a start and a goal well away from the box
     grown = dict(_grow_seen(world, list(seen.items()), frozenset({"static_box"}), 0.01, far, 0.0275))
     assert grown["static_box"].bounds[2] - grown["static_box"].bounds[0] == pytest.approx(0.06, abs=1e-9)
+    assert len(grown["static_box"].exterior.coords) == 5  # mitred: still a rectangle (no slivers)
     assert grown["west"] is seen["west"]  # a wall is never grown
     # a start 40 mm from the box: grown by only as much as leaves it the robot radius + 1 mm
     near = [(box.bounds[2] + 0.040, -0.055), (0.3, 0.3)]

@@ -366,7 +366,9 @@ def _grow_seen(world: WorldConfig, obs, names: frozenset, margin_m: float, point
         if name in names and name in unknown:
             room = min(Point(p).distance(poly) for p in points) - robot_radius_m - 1e-3
             m = min(margin_m, room)
-            poly = poly.buffer(m) if m > 0 else poly
+            # mitred: a box stays a rectangle (a round buffer's many vertices cut the free
+            # space into slivers, and the route then has a checkpoint every few mm)
+            poly = poly.buffer(m, join_style="mitre") if m > 0 else poly
         out.append((name, poly))
     return out
 
