@@ -59,15 +59,12 @@ class LiveServer:
     def _say(self, what: str) -> None:
         print(f"live: {what}", file=self.out, flush=True)
 
-    def wait_for_client(self, n_channels: int = 0, quiet_s: float = 2.0,
+    def wait_for_client(self, n_channels: int = 0, quiet_s: float = 0.5,
                         settle_s: float = 10.0) -> None:
         """Before the first run only: wait up to ``wait_s`` for a subscription, then for
         the client's other subscriptions: until all ``n_channels`` advertised channels
         are subscribed, or no new subscription came for ``quiet_s`` (an app subscribes
-        only to what its panels show), at most ``settle_s`` in all. (``quiet_s`` was 0.5 s:
-        on a loaded 2-core CI machine a client subscribing to every channel, one
-        advertisement at a time, once took longer between two of them, and its last channel
-        was subscribed after a short run had ended.)"""
+        only to what its panels show), at most ``settle_s`` in all."""
         if self._waited:
             return
         self._waited = True
