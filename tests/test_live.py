@@ -10,6 +10,7 @@ import socket
 import struct
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -78,6 +79,10 @@ def watch(ws, deadline_s: float = 240.0) -> tuple[dict[int, dict], dict[str, lis
 
 
 def test_a_live_scenario_is_seen_by_a_websocket_client_and_ends_by_itself(snapshot, tmp_path):
+    """The client connects once the run says it waits for one, as a user does on seeing the
+    URL: its channels all exist then. (A client that connected while the run created them,
+    one advertisement at a time, twice lost every /tf message on a loaded 2-core CI
+    machine: docs/foxglove.md.)"""
     port = free_port()
     out = tmp_path / "run"
     proc = subprocess.Popen(
@@ -85,10 +90,25 @@ def test_a_live_scenario_is_seen_by_a_websocket_client_and_ends_by_itself(snapsh
          "--model", str(snapshot), "--seed", "1", "--out", str(out), "--live", str(port),
          "--live-wait", "120"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         text=True)
+    lines: list[str] = []
+    waiting = threading.Event()
+
+    def read_stderr():
+        for line in proc.stderr:
+            lines.append(line)
+            if "waiting up to" in line:
+                waiting.set()
+        waiting.set()  # the run ended without waiting: the assertions below say why
+
+    reader = threading.Thread(target=read_stderr, daemon=True)
+    reader.start()
     try:
+        assert waiting.wait(120), "the run never said it waits for a client"
         with connect_when_up(port, proc) as ws:
             channels, got, times = watch(ws)
-        stdout, stderr = proc.communicate(timeout=240)
+        proc.wait(timeout=240)
+        reader.join(timeout=30)
+        stderr = "".join(lines)
     finally:
         if proc.poll() is None:
             proc.kill()
