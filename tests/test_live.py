@@ -70,6 +70,13 @@ def watch(ws, deadline_s: float = 240.0) -> tuple[dict[int, dict], dict[str, lis
                 channels.update({c["id"]: c for c in new})
                 ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                     {"id": c["id"], "channelId": c["id"]} for c in new]}))
+            elif op["op"] == "status" and op.get("message", "").startswith("Unknown channel ID: "):
+                # The SDK (0.30, websocket/connected_client.rs advertise_channels) sends an
+                # advertisement before it enters the channel in the client's map, and refuses
+                # a subscription that comes in between: subscribe again, as a client must.
+                cid = int(op["message"].rsplit(":", 1)[1])
+                if cid in channels:
+                    ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": cid, "channelId": cid}]}))
         elif frame[0] == 0x01:  # message data: subscription id, log time, payload
             sub, log_time = struct.unpack_from("<IQ", frame, 1)
             got.setdefault(channels[sub]["topic"], []).append((log_time, frame[13:]))
@@ -80,9 +87,8 @@ def watch(ws, deadline_s: float = 240.0) -> tuple[dict[int, dict], dict[str, lis
 
 def test_a_live_scenario_is_seen_by_a_websocket_client_and_ends_by_itself(snapshot, tmp_path):
     """The client connects once the run says it waits for one, as a user does on seeing the
-    URL: its channels all exist then. (A client that connected while the run created them,
-    one advertisement at a time, twice lost every /tf message on a loaded 2-core CI
-    machine: docs/foxglove.md.)"""
+    URL, and subscribes again to a channel the server refused as unknown (watch(); twice on
+    a loaded 2-core CI machine a client lost every /tf message so: docs/foxglove.md)."""
     port = free_port()
     out = tmp_path / "run"
     proc = subprocess.Popen(
