@@ -491,8 +491,7 @@ class Architecture:
         self.seen_obstacles: set[str] = set()
         if config.map_unknown_obstacles and self.planner is not None:
             _takes_seen(planner)
-            w = sim.arena.world
-            unknown = {o.name for o in (*w.boxes, *w.cylinders) if not o.known_to_planner}
+            unknown = sim.arena.world.unknown_obstacle_names()
             sim.seen_watch = {body: name for name, body in sim.arena.obstacles if name in unknown}
             sim.seen_threshold = getattr(self.avoid, "threshold", sim.robot.ir.background_max)
         # counters and records

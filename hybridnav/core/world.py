@@ -167,6 +167,11 @@ class WorldConfig:
     def is_enabled(self, element) -> bool:
         return not getattr(element, "optional", False) or element.name in self.enable
 
+    def unknown_obstacle_names(self) -> frozenset[str]:
+        """The static obstacles (boxes, cylinders) hidden from the planner's world model
+        (``known_to_planner: false``)."""
+        return frozenset(o.name for o in (*self.boxes, *self.cylinders) if not o.known_to_planner)
+
     def with_enabled(self, names: list[str]) -> WorldConfig:
         import dataclasses
 

@@ -360,7 +360,7 @@ def _grow_seen(world: WorldConfig, obs, names: frozenset, margin_m: float, point
     """The seen unknown obstacles of ``names`` grown by ``margin_m`` (map_unknown_margin_m),
     each by less where one of ``points`` (the start, the goal) would fall inside: by as much
     as leaves it the robot radius and 1 mm, never by a negative amount."""
-    unknown = {o.name for o in (*world.boxes, *world.cylinders) if not o.known_to_planner}
+    unknown = world.unknown_obstacle_names()
     out = []
     for name, poly in obs:
         if name in names and name in unknown:

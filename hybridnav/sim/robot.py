@@ -513,25 +513,27 @@ class Simulation:
             n_rays = len(offsets)
             watch = self.seen_watch
             for i in range(len(self._ir)):
-                if watch:  # the nearest ray's body as well (the same fraction, the same draws)
-                    near = min(((h[2], h[0]) for h in hits[i * n_rays:(i + 1) * n_rays]
-                                if h[0] >= 0 and h[0] != self.body), default=None)
-                    frac = None if near is None else near[0]
-                else:
-                    frac = min(
-                        (h[2] for h in hits[i * n_rays:(i + 1) * n_rays] if h[0] >= 0 and h[0] != self.body),
-                        default=None,
-                    )
+                frac = min(
+                    (h[2] for h in hits[i * n_rays:(i + 1) * n_rays] if h[0] >= 0 and h[0] != self.body),
+                    default=None,
+                )
                 if frac is None:
                     out.append(u.next("ir_background"))
                 else:
                     dist = off + frac * rng_m
                     r = self.ir_response(dist) * (1.0 + nz * (2.0 * u.next() - 1.0))
                     out.append(min(mx, max(r, 0.0)))
-                    if watch and near[1] in watch and out[-1] > self.seen_threshold:
-                        self.seen_new.append(watch.pop(near[1]))
+                    if watch and out[-1] > self.seen_threshold:  # map_unknown_obstacles only
+                        self._saw(hits[i * n_rays:(i + 1) * n_rays], frac)
         self.ir_readings = out
         return out
+
+    def _saw(self, rays, frac: float) -> None:
+        """A sensor's reading is above seen_threshold: the body its nearest ray hit (the
+        lowest id among equally near ones) moves to seen_new if it is watched."""
+        body = min(h[0] for h in rays if h[2] == frac and h[0] >= 0 and h[0] != self.body)
+        if body in self.seen_watch:
+            self.seen_new.append(self.seen_watch.pop(body))
 
     def ir_response(self, dist_m: float) -> float:
         """Noise-free reading for an obstacle at dist_m from the sensor."""
