@@ -55,34 +55,38 @@ def _run(cmd: list[str]) -> None:
         raise SystemExit(f"benchmark_validation: {' '.join(cmd[:3])} failed: {r.stderr.strip().splitlines()[-1:]}")
 
 
-def _suite_runs(work: Path, period: float, baseline: str) -> dict:
-    out = work / "runs" / f"p{period:g}" / baseline
+def _worlds(out: Path, config, suite: Path, module: list[str]) -> dict:
+    """``hybridnav worlds run`` of one controller (``module``: ``--baseline NAME`` or
+    ``--controller FILE:NAME``) on ``suite`` into ``out``, unless it ran; its successes."""
     if not (out / "shard0.json").exists():
-        _run(["hybridnav", "worlds", "run", "--config", str(work / f"p{period:g}.yaml"), "--suite",
-              str(work / "suite"), "--baseline", baseline, "--seed", str(NOISE_SEED), "--out", str(out),
-              "--no-mcap"])
-    worlds = sorted(out.glob("world_*/summary.json"))
-    ok = [json.loads(f.read_text())["success"] for f in worlds]
+        _run(["hybridnav", "worlds", "run", "--config", str(config), "--suite", str(suite), *module,
+              "--seed", str(NOISE_SEED), "--out", str(out), "--no-mcap"])
+    ok = [json.loads(f.read_text())["success"] for f in sorted(out.glob("world_*/summary.json"))]
     return {"worlds": len(ok), "success": int(sum(ok))}
 
 
-def _scenario(work: Path, baseline: str, scenario: str, period: float = 0.0) -> dict:
-    out = work / "scenarios" / baseline / scenario if period == 0 else work / "scenarios" / f"p{period:g}" / baseline / scenario
+def _variants(out: Path, config, baseline: str, scenario: str) -> dict:
+    """The scenario's validation variants of a baseline into ``out``, unless they ran."""
     if not (out / "variants.json").exists():
-        _run(["hybridnav", "scenario", scenario, "--config", str(work / f"p{period:g}.yaml"), "--baseline", baseline,
+        _run(["hybridnav", "scenario", scenario, "--config", str(config), "--baseline", baseline,
               "--variants", str(VARIANTS), "--seed", str(SCENARIO_SEED), "--out", str(out)])
     res = json.loads((out / "variants.json").read_text())
     return {"variants": len(res["variants"]), "success": sum(bool(v["success"]) for v in res["variants"])}
 
 
+def _suite_runs(work: Path, period: float, baseline: str) -> dict:
+    return _worlds(work / "runs" / f"p{period:g}" / baseline, work / f"p{period:g}.yaml", work / "suite",
+                   ["--baseline", baseline])
+
+
+def _scenario(work: Path, baseline: str, scenario: str, period: float = 0.0) -> dict:
+    base = work / "scenarios" if period == 0 else work / "scenarios" / f"p{period:g}"
+    return _variants(base / baseline / scenario, work / f"p{period:g}.yaml", baseline, scenario)
+
+
 def _grid_runs(work: Path, name: str) -> dict:
-    out = work / "speed" / name
-    if not (out / "shard0.json").exists():
-        _run(["hybridnav", "worlds", "run", "--config", "configs/paper.yaml", "--suite", str(work / "suite"),
-              "--controller", f"{HERE / 'speed_grid.py'}:{name}", "--seed", str(NOISE_SEED), "--out", str(out),
-              "--no-mcap"])
-    ok = [json.loads(f.read_text())["success"] for f in sorted(out.glob("world_*/summary.json"))]
-    return {"worlds": len(ok), "success": int(sum(ok))}
+    return _worlds(work / "speed" / name, "configs/paper.yaml", work / "suite",
+                   ["--controller", f"{HERE / 'speed_grid.py'}:{name}"])
 
 
 def speed(work: Path, jobs: int) -> int:
@@ -132,23 +136,14 @@ def _map_runs(work: Path, jobs: int, settings: dict[str, list[str]]) -> tuple[pd
 
     def one(job):
         s, label = job
-        out = work / "map" / label / f"seed{s}"
-        if not (out / "shard0.json").exists():
-            _run(["hybridnav", "worlds", "run", "--config", str(work / f"map_{label}.yaml"), "--suite",
-                  str(_suite_of(work, s)), "--baseline", "proportional", "--seed", str(NOISE_SEED),
-                  "--out", str(out), "--no-mcap"])
-        ok = [json.loads(f.read_text())["success"] for f in sorted(out.glob("world_*/summary.json"))]
-        return {"setting": label, "suite_seed": s, "worlds": len(ok), "success": int(sum(ok))}
+        return {"setting": label, "suite_seed": s, **_worlds(
+            work / "map" / label / f"seed{s}", work / f"map_{label}.yaml", _suite_of(work, s),
+            ["--baseline", "proportional"])}
 
     def scen(job):
         label, sc = job
-        out = work / "map_scenarios" / label / sc
-        if not (out / "variants.json").exists():
-            _run(["hybridnav", "scenario", sc, "--config", str(work / f"map_{label}.yaml"), "--baseline",
-                  "proportional", "--variants", str(VARIANTS), "--seed", str(SCENARIO_SEED), "--out", str(out)])
-        res = json.loads((out / "variants.json").read_text())
-        return {"setting": label, "scenario": sc, "variants": len(res["variants"]),
-                "success": sum(bool(v["success"]) for v in res["variants"])}
+        return {"setting": label, "scenario": sc, **_variants(
+            work / "map_scenarios" / label / sc, work / f"map_{label}.yaml", "proportional", sc)}
 
     with ThreadPoolExecutor(jobs) as pool:
         rows = list(pool.map(one, [(s, lb) for lb in settings for s in MAP_SEEDS]))
