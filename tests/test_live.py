@@ -228,8 +228,8 @@ def test_the_run_waits_for_every_channel_or_a_quiet_spell_not_longer():
         took = time.monotonic() - t
         assert live._channels == {1, 2, 3} and took < 7.0, took  # not the quiet spell's 8 s
     with LiveServer(0, wait_s=30, out=io.StringIO()) as live:  # two of five: the quiet spell
+        t = time.monotonic()  # before the thread starts: its last subscription is >= t + 0.2
         _subscribe_later(live, [1, 2], 0.1)
-        t = time.monotonic()
         live.wait_for_client(5, quiet_s=0.5, settle_s=20.0)
         took = time.monotonic() - t
         assert live._channels == {1, 2} and 0.2 + 0.5 <= took < 10.0, took  # not settle_s

@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from hybridnav.recording import Recorder, provenance
+from hybridnav.recording.writer import KIND_C, KIND_M, KIND_W
 
 WALL_RGBA = [0.35, 0.35, 0.38, 1.0]
 OBSTACLE_RGBA = [0.1, 0.1, 0.1, 1.0]
@@ -112,6 +113,7 @@ class RunLogger:
         self._contacts = 0
         self._n_tr = 0
         self._scene_ids: set[str] = set()
+        self._layout: tuple | None = None  # (the EKM, _neuron_layout of it)
         self.angles = scan_angles(sim.robot.ir.directions_deg, sim.robot.ir.positions_deg)
         self.rec.open()
 
@@ -187,11 +189,29 @@ class RunLogger:
         if self._n_tr == 0:
             self.log_world(t, arch)
         self._n_tr += 1
-        if not self.full:
+        if not self.full and self.sim.contacts > self._contacts:
             self._contacts_since()
         if (self._n_tr - 1) % self.every:
             return
         ekm, k = arch.ekm, arch.winner
+        if not self.full:  # a lean training log: /tf, no /robot/pose duplicate (docs/foxglove.md)
+            if self._layout is None or self._layout[0] is not ekm:
+                self._layout = (ekm, _neuron_layout(ekm))
+            kind, out = self._layout[1]
+            sim = self.sim
+            parts = (arch.u_p, _list(arch.c_p), _list(arch.c_o), _list(arch.c), sim.wheel_speeds)
+            if k < 0:
+                kind = 0
+            elif kind:
+                parts += (ekm.w[k].tolist(),)
+                if out == "M":
+                    m = ekm.M[k].tolist()
+                    parts += (m[0], m[1])
+                elif out == "c":
+                    parts += (ekm.c[k].tolist(),)
+            if kind is not None:
+                self.rec.training_step(t, sim.pose, k if k >= 0 else -1, kind, parts)
+                return
         if k >= 0 and hasattr(ekm, "w"):  # a neuron to show (a module of one's own may have none)
             w_k = ekm.w[k].tolist()
             out_M = ekm.M[k].tolist() if getattr(ekm, "M", None) is not None else None
@@ -203,8 +223,25 @@ class RunLogger:
                   self.sim.wheel_speeds, w_k, out_M, out_c)
         if self.full:  # the pose is logged at every avoidance tick
             self.rec.controller_values(t, *values)
-        else:  # a lean training log: /tf, no /robot/pose duplicate (docs/foxglove.md)
+        else:  # a module whose neurons are not the EKM's shapes: the checked path
             self.rec.tf_and_controller(t, *self.sim.pose, *values)
+
+
+def _neuron_layout(ekm) -> tuple:
+    """(the /controller layout of ``ekm``'s winner, "M" / "c" / None) where its neurons
+    have the EKM's shapes (``w`` (n, 2), ``M`` (n, 2, 2) or else ``c`` (n, 2)); (0, None)
+    where it has no ``w``; (None, None) for other shapes, which take the checked path."""
+    w = getattr(ekm, "w", None)
+    if w is None:
+        return 0, None
+    if getattr(w, "shape", None) is None or w.shape[1:] != (2,):
+        return None, None
+    M, c = getattr(ekm, "M", None), getattr(ekm, "c", None)
+    if M is not None:
+        return (KIND_W | KIND_M, "M") if getattr(M, "shape", (0,))[1:] == (2, 2) else (None, None)
+    if c is not None:
+        return (KIND_W | KIND_C, "c") if getattr(c, "shape", (0,))[1:] == (2,) else (None, None)
+    return KIND_W, None
 
 
 def _list(a):

@@ -4,6 +4,12 @@ significant digits, non-finite ones null). Every time is simulated; messages go 
 in call order. The file is ``<path>.partial`` until a clean close renames it; metadata
 values that are not strings are JSON, their keys listed under ``_json_keys``.
 docs/foxglove.md says what each channel carries.
+
+The training log's hot path: ``/controller`` messages (with their ``/tf``) are held, as rows
+of numbers, for a batch (``STEP_BATCH``), encoded in one compiled call
+(``_kernels.encode_steps``, the same bytes as :func:`_controller_json` and the SDK's
+protobuf) and handed to the SDK one by one; ``training_step`` is ``tf_and_controller`` for
+a caller that builds the rows itself (``RunLogger``).
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import foxglove
+import numpy as np
 from foxglove import messages as fm
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
@@ -51,6 +58,9 @@ _SCAN_MAX_BINS = 720
 # many (any other message goes out after those held): back to back on warm caches, a logged
 # training step costs a third less. A kill loses at most these on top of the open chunk.
 STEP_BATCH = 128
+#: The layout of a /controller message (``_kernels.encode_steps``' ``kind``): winner_w given
+#: (bit 0), winner_M (bit 1) or winner_c (bit 2).
+KIND_W, KIND_M, KIND_C = 1, 2, 4
 
 
 def partial_path(path: str | os.PathLike[str]) -> Path:
@@ -86,43 +96,60 @@ def _metadata_strings(data: Mapping[str, Any]) -> dict[str, str]:
     return {**out, JSON_KEYS_KEY: json.dumps(json_keys)} if json_keys else out
 
 
-# /controller JSON as %-templates by (winner_w given, winner_M / winner_c / neither):
-# time, winner, the 5 pairs, then winner_w, winner_M or winner_c. %.9g takes floats, ints and
-# numpy numbers alike.
-_CTRL = {(w, o): ('{"timestamp":{"sec":%d,"nsec":%d},"winner":%s,"u_p":P,"c_p":P,"c_o":P,"c":P,'
-                  '"wheel_speeds_m_s":P' + (',"winner_w":P' if w else "") + {
-                      "M": ',"winner_M":[P,P]', "c": ',"winner_c":P', None: ""}[o] + "}"
-                  ).replace("P", "[%.9g,%.9g]") for w in (False, True) for o in (None, "M", "c")}
+# /controller JSON as %-templates by layout (_kernels' kind: winner_w given, winner_M /
+# winner_c / neither): time, winner, the 5 pairs, then winner_w, winner_M or winner_c. %.9g
+# takes floats, ints and numpy numbers alike.
+_CTRL = {w | o: ('{"timestamp":{"sec":%d,"nsec":%d},"winner":%s,"u_p":P,"c_p":P,"c_o":P,"c":P,'
+                 '"wheel_speeds_m_s":P' + (',"winner_w":P' if w else "") + {
+                     KIND_M: ',"winner_M":[P,P]', KIND_C: ',"winner_c":P', 0: ""}[o] + "}"
+                 ).replace("P", "[%.9g,%.9g]") for w in (0, KIND_W) for o in (0, KIND_M, KIND_C)}
 _NON_FINITE = re.compile(r"-?\b(?:nan|inf)\b")
+_WIDTH = 16  # numbers in the longest /controller message
+_PAD = tuple((0.0,) * (_WIDTH - n) for n in range(_WIDTH + 1))
+_NO_POSE = (0.0, 0.0, 0.0)
+
+
+# how many numbers a /controller message of each layout kind has
+_WIDTHS = tuple(10 + 2 * bool(k & KIND_W) + 4 * bool(k & KIND_M) + 2 * bool(k & KIND_C)
+                for k in range(8))
 
 
 def _controller_state(u_p, winner, c_p, c_o, c, wheel_speeds_m_s, winner_w=None,
                       winner_M=None, winner_c=None) -> tuple:
-    """(template key, winner, the numbers) of a /controller message; ValueError unless every
-    pair has 2 values (winner_M: 2x2; it wins over winner_c). Unpacking copies the values."""
+    """(layout kind, winner (-1: none), the numbers) of a /controller message; ValueError
+    unless every pair has 2 values (winner_M: 2x2; it wins over winner_c) and the winner is
+    None or an index >= 0. Unpacking copies the values."""
     try:
         (a, d), (pl, pr), (ol, o_r), (cl, cr), (vl, vr) = u_p, c_p, c_o, c, wheel_speeds_m_s
         v = (a, d, pl, pr, ol, o_r, cl, cr, vl, vr)
+        kind = 0
         if winner_w is not None:
             w0, w1 = winner_w
             v += (w0, w1)
+            kind = KIND_W
         if winner_M is not None:
             (m0, m1), (m2, m3) = winner_M
             v += (m0, m1, m2, m3)
+            kind |= KIND_M
         elif winner_c is not None:
             k0, k1 = winner_c
             v += (k0, k1)
+            kind |= KIND_C
+        k = -1 if winner is None else int(winner)
+        if k < -1 or (k == -1 and winner is not None):
+            raise ValueError
     except (TypeError, ValueError):
-        raise ValueError("/controller: every pair needs 2 values (winner_M is 2x2), got "
-                         f"{(u_p, c_p, c_o, c, wheel_speeds_m_s, winner_w, winner_M, winner_c)!r}") from None
-    out = "M" if winner_M is not None else "c" if winner_c is not None else None
-    return (winner_w is not None, out), "null" if winner is None else int(winner), v
+        raise ValueError("/controller: every pair needs 2 values (winner_M is 2x2) and the "
+                         "winner is None or an index >= 0, got "
+                         f"{(u_p, winner, c_p, c_o, c, wheel_speeds_m_s, winner_w, winner_M, winner_c)!r}") from None
+    return kind, k, v
 
 
-def _controller_json(ns: int, key: tuple, winner: str, v: tuple) -> bytes:
+def _controller_json(ns: int, kind: int, winner: int, v: tuple) -> bytes:
     """The /controller message of :func:`_controller_state`'s result at ``ns``; a NaN or an
-    infinity (which JSON has not) as null."""
-    data = _CTRL[key] % (*divmod(ns, _NS), winner, *v)
+    infinity (which JSON has not) as null. (A batch is encoded by ``_kernels.encode_steps``,
+    which gives the same bytes; this is its reference, and its fallback at a rounding tie.)"""
+    data = _CTRL[kind] % (*divmod(ns, _NS), "null" if winner < 0 else winner, *v)
     return (_NON_FINITE.sub("null", data) if "nan" in data or "inf" in data else data).encode()
 
 
@@ -169,7 +196,11 @@ class Recorder:
         self._writer = self._context = None
         self._channels: dict[str, Any] = {}
         self._scan_layouts: dict[tuple[float, ...], _ScanLayout] = {}
-        self._steps: list[tuple] = []  # /controller messages (and poses) not yet written
+        # held: training steps (their /tf and /controller) as _kernels.encode_steps' rows,
+        # and the typed messages logged among them (after how many steps, channel, bytes, ns)
+        self._ints: list[tuple] = []
+        self._flat: list = []  # 3 + _WIDTH numbers a step: the pose, the /controller numbers
+        self._typed: list[tuple] = []
         self._batch = 1 if live is not None else STEP_BATCH  # a live view sees each at once
 
     def __enter__(self) -> Recorder:
@@ -230,10 +261,14 @@ class Recorder:
         return ch
 
     def _log(self, topic: str, msg: Any, ns: int) -> None:
-        """Log a typed message, after any training steps still held (file order = call order)."""
-        if self._steps:
-            self._write_steps()
-        self._channel(topic).log(msg.encode(), ns)
+        """Log a typed message; while training steps are held, it is held after them (file
+        order = call order)."""
+        if self._ints:
+            self._typed.append((len(self._ints), self._channel(topic), msg.encode(), ns))
+            if len(self._ints) + len(self._typed) >= self._batch:
+                self._write_steps()
+        else:
+            self._channel(topic).log(msg.encode(), ns)
 
     @staticmethod
     def _ns(t_s: float) -> int:
@@ -320,19 +355,87 @@ class Recorder:
     def _hold(self, ns: int, pose: tuple | None, state: tuple) -> None:
         """Hold a checked /controller message (its /tf first, with a pose): see STEP_BATCH."""
         self._require()
-        self._steps.append((ns, pose, state))
-        if len(self._steps) >= self._batch:
+        kind, winner, v = state
+        self._ints.append((ns, pose is not None, winner, kind))
+        f = self._flat
+        f += pose or _NO_POSE
+        f += v
+        f += _PAD[len(v)]
+        if len(self._ints) + len(self._typed) >= self._batch:
+            self._write_steps()
+
+    def training_step(self, t_s: float, pose: tuple, winner: int, kind: int, parts: tuple) -> None:
+        """:meth:`tf_and_controller` for a caller that builds its values as the layout
+        ``kind`` (KIND_W, KIND_M, KIND_C) lists them (``RunLogger``'s training log, the
+        hot path): ``parts`` are u_p, c_p, c_o, c, the wheel speeds, then winner_w and
+        winner_M's two rows or winner_c, each a sequence; ``winner`` is -1 for none. The
+        count of numbers is checked now, their values when the batch is encoded."""
+        if self._writer is None:
+            self._require()
+        f = self._flat
+        n0 = len(f)
+        f += pose
+        for part in parts:
+            f += part
+        n = len(f) - n0
+        if n != 3 + _WIDTHS[kind]:
+            del f[n0:]
+            raise ValueError(f"/controller: layout {kind} takes {_WIDTHS[kind]} numbers and a "
+                             f"pose, got {parts!r} and {pose!r}")
+        f += _PAD[n - 3]
+        if not t_s >= 0.0:  # _ns, inline: the hot path
+            del f[n0:]
+            self._ns(t_s)
+        self._ints.append((int(t_s * 1e9 + 0.5), True, winner, kind))
+        if len(self._ints) + len(self._typed) >= self._batch:
             self._write_steps()
 
     def _write_steps(self) -> None:
-        steps, self._steps = self._steps, []
-        ctrl = self._channel("/controller").log
-        for ns, pose, state in steps:
-            if pose is not None:
-                self._channel("/tf").log(_frame_transform(ns, *pose).encode(), ns)
-            ctrl(_controller_json(ns, *state), ns)  # JSON already
-            if self.live is not None:
-                self.live.tick(ns)
+        """Encode the training steps held in one compiled call (``_kernels.encode_steps``)
+        and log every message held, in call order."""
+        if not self._ints:
+            return
+        from hybridnav.recording import _kernels
+
+        ints, flat, typed = self._ints, self._flat, self._typed
+        self._ints, self._flat, self._typed = [], [], []
+        try:
+            vals = np.array(flat, np.float64).reshape(len(ints), 3 + _WIDTH)
+        except (TypeError, ValueError, OverflowError):
+            raise ValueError("/controller: every value must be a number, got one of "
+                             f"{flat[:3 + _WIDTH]!r}...") from None
+        rows = np.array(ints, np.int64)
+        posed = rows[:, 1].astype(bool)
+        if not np.isfinite(vals[posed, :3]).all():
+            i = int(np.flatnonzero(posed & ~np.isfinite(vals[:, :3]).all(axis=1))[0])
+            raise ValueError(f"non-finite pose x={vals[i, 0]} y={vals[i, 1]} yaw={vals[i, 2]} "
+                             f"at t={rows[i, 0] / _NS}")
+        buf, starts, mids, ends, ok = _kernels.encode_steps(rows, vals)
+        data = buf.tobytes()
+        ctrl, tf, live = self._channel("/controller").log, None, self.live
+        if posed.any():
+            tf = self._channel("/tf").log
+        typed.append((len(ints), None, b"", 0))  # a sentinel after the last step
+        k, (at, ch, msg, t_msg) = 1, typed[0]
+        for i, (t, a, b, c, good) in enumerate(zip(rows[:, 0].tolist(), starts.tolist(),
+                                                   mids.tolist(), ends.tolist(), ok.tolist(),
+                                                   strict=True)):
+            while at == i:  # typed messages logged before step i
+                ch.log(msg, t_msg)
+                at, ch, msg, t_msg = typed[k]
+                k += 1
+            if a < b:
+                tf(data[a:b], t)
+            if good:
+                ctrl(data[b:c], t)
+            else:  # a rounding tie the kernel left to Python
+                _, _, winner, kind = ints[i]
+                v = tuple(vals[i, 3:3 + _WIDTHS[kind]].tolist())  # the numbers %.9g saw
+                ctrl(_controller_json(t, kind, winner, v), t)
+            if live is not None:
+                live.tick(t)
+        for _, ch, msg, t_msg in typed[k - 1:-1]:  # those after the last step
+            ch.log(msg, t_msg)
 
     def add_metadata(self, name: str, data: Mapping[str, Any]) -> None:
         """Add a metadata record ``name``; non-``str`` values are JSON encoded."""

@@ -1,0 +1,303 @@
+"""Compiled encoders of a logged training step's two messages, a batch at a time: ``/tf``
+(``foxglove.FrameTransform`` as protobuf) and ``/controller`` (the project's JSON).
+
+They write the bytes the Python path writes (``writer._frame_transform(...).encode()`` and
+``writer._controller_json``), message for message:
+
+- ``/tf``: the SDK's protobuf encoding of a FrameTransform (fields in order, a field at its
+  default left out, ``-0.0`` as ``0.0``), with the quaternion's ``sin`` and ``cos`` from the
+  libm Python calls;
+- ``/controller``: every number as Python's ``'%.9g' %`` writes it. :func:`_g9` rounds the
+  double to 9 significant digits from its scaled value; where that value is within 1e-6 of a
+  rounding tie (the scaling's error is below 5e-7) it does not decide, and the message is
+  marked, for the caller to write in Python. On the values of a training run that is about
+  one message in 10^5.
+
+tests/test_recording_kernels.py holds both to the Python path on millions of values and on
+the edge cases (powers of ten, ties, subnormals, ``-0.0``, non-finite numbers).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+from hybridnav.core._jit import njit
+from hybridnav.recording.writer import KIND_C, KIND_M, KIND_W
+
+# 10^k, correctly rounded, k = 0..308 (exact up to 10^22)
+_POW10 = np.array([float(10 ** k) for k in range(309)])
+_TIE_MARGIN = 1e-6
+# room per message: the /tf bytes (at most 68) and the /controller text (at most 146 fixed
+# bytes, 16 numbers of at most 16 characters and three integers of at most 20)
+TF_MAX, CTRL_MAX = 96, 512
+
+
+# The JSON's fixed pieces and /tf's two frame ids, one after the other in _TEXT
+_PIECES = ('{"timestamp":{"sec":', ',"nsec":', '},"winner":', "null", ',"u_p":', ',"c_p":',
+           ',"c_o":', ',"c":', ',"wheel_speeds_m_s":', ',"winner_w":', ',"winner_M":[', "]",
+           ',"winner_c":', "}", "world", "robot")
+(_HEAD, _NSEC, _WIN, _NULL, _U_P, _C_P, _C_O, _C, _WHEELS, _W_K, _M_K, _M_END, _C_K, _CLOSE,
+ _WORLD, _ROBOT) = range(len(_PIECES))
+_TEXT = np.frombuffer("".join(_PIECES).encode(), np.uint8).copy()
+_CUTS = np.cumsum([0] + [len(t) for t in _PIECES]).astype(np.int64)
+
+
+@njit
+def _piece(buf, pos, k):
+    a, b = _CUTS[k], _CUTS[k + 1]
+    for i in range(b - a):
+        buf[pos + i] = _TEXT[a + i]
+    return pos + b - a
+
+
+@njit
+def _uint(buf, pos, v):
+    """The decimal digits of an int ``v >= 0``."""
+    if v == 0:
+        buf[pos] = 48
+        return pos + 1
+    n, t = 0, v
+    while t > 0:
+        t //= 10
+        n += 1
+    for i in range(n - 1, -1, -1):
+        buf[pos + i] = 48 + v % 10
+        v //= 10
+    return pos + n
+
+
+@njit
+def _scaled(a, e):
+    """``a * 10^(8 - e)``, at most three roundings."""
+    k = 8 - e
+    if k >= 0:
+        if k <= 300:
+            return a * _POW10[k]
+        return a * _POW10[300] * _POW10[k - 300]
+    return a / _POW10[-k]
+
+
+@njit
+def _g9(buf, pos, x):
+    """Write ``'%.9g' % x`` (``null`` for NaN and infinities, as JSON has neither) at
+    ``pos``; returns (the end, False) where a rounding tie is too close to decide."""
+    if x != x or math.isinf(x):
+        for c in (110, 117, 108, 108):  # null
+            buf[pos] = c
+            pos += 1
+        return pos, True
+    if math.copysign(1.0, x) < 0.0:
+        buf[pos] = 45  # '-'
+        pos += 1
+    a = abs(x)
+    if a == 0.0:
+        buf[pos] = 48
+        return pos + 1, True
+    e = int(math.floor((math.frexp(a)[1] - 1) * 0.3010299956639812))  # log10(a), or 1 less
+    s = _scaled(a, e)
+    if s >= 1e9:
+        e += 1
+        s = _scaled(a, e)
+    elif s < 1e8:
+        e -= 1
+        s = _scaled(a, e)
+    f = math.floor(s)
+    if abs(s - f - 0.5) < _TIE_MARGIN:
+        return pos, False
+    m = np.int64(f) + (1 if s - f > 0.5 else 0)
+    if m >= 1_000_000_000:
+        m //= 10
+        e += 1
+    # the 9 digits go where the fixed notation with e >= 0 puts them (d..d.d..d, the point
+    # after e + 1 digits); the other notations move them once they are known
+    nz = 9  # significant digits once trailing zeros go
+    while nz > 1 and m % 10 == 0:
+        m //= 10
+        nz -= 1
+    for i in range(nz - 1, -1, -1):
+        buf[pos + i] = 48 + m % 10
+        m //= 10
+    if e < -4 or e >= 9:  # exponential: d[.ddd]e+XX
+        if nz > 1:
+            for i in range(nz - 1, 0, -1):
+                buf[pos + i + 1] = buf[pos + i]
+            buf[pos + 1] = 46
+            pos += 1
+        pos += nz
+        buf[pos] = 101  # 'e'
+        buf[pos + 1] = 45 if e < 0 else 43
+        pos += 2
+        ae = -e if e < 0 else e
+        if ae < 10:
+            buf[pos] = 48
+            pos += 1
+        return _uint(buf, pos, ae), True
+    if e >= 0:  # ddd[.ddd]
+        if nz > e + 1:
+            for i in range(nz - 1, e, -1):
+                buf[pos + i + 1] = buf[pos + i]
+            buf[pos + e + 1] = 46
+            return pos + nz + 1, True
+        for i in range(nz, e + 1):  # trailing zeros of the integer part
+            buf[pos + i] = 48
+        return pos + e + 1, True
+    shift = 1 - e  # 0.000ddd: "0." and -e - 1 zeros before the digits
+    for i in range(nz - 1, -1, -1):
+        buf[pos + i + shift] = buf[pos + i]
+    buf[pos] = 48
+    buf[pos + 1] = 46
+    for i in range(2, shift):
+        buf[pos + i] = 48
+    return pos + shift + nz, True
+
+
+@njit
+def _varint(buf, pos, v):
+    while v >= 128:
+        buf[pos] = (v & 127) | 128
+        v >>= 7
+        pos += 1
+    buf[pos] = v
+    return pos + 1
+
+
+@intrinsic
+def _bits(typingctx, x):
+    """The IEEE 754 bits of a double as an int64 (its bytes, little end first)."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return types.int64(types.float64), codegen
+
+
+@njit
+def _double(buf, pos, tag, x):
+    """A protobuf double field (tag byte ``tag``) unless ``x`` is 0 (proto3's default)."""
+    if x == 0.0:
+        return pos
+    buf[pos] = tag
+    bits = _bits(x)
+    for i in range(8):
+        buf[pos + 1 + i] = (bits >> (8 * i)) & 255
+    return pos + 9
+
+
+@njit
+def _tf(buf, pos, ns, x, y, yaw):
+    """``foxglove.FrameTransform(timestamp, "world", "robot", (x, y, 0), quat(yaw))``."""
+    sec, nsec = ns // 1_000_000_000, ns % 1_000_000_000
+    start = pos + 2
+    end = start
+    if sec != 0:
+        buf[end] = 8
+        end = _varint(buf, end + 1, sec)
+    if nsec != 0:
+        buf[end] = 16
+        end = _varint(buf, end + 1, nsec)
+    buf[pos] = 10
+    buf[pos + 1] = end - start
+    pos = end
+    buf[pos] = 18
+    buf[pos + 1] = _CUTS[_WORLD + 1] - _CUTS[_WORLD]
+    pos = _piece(buf, pos + 2, _WORLD)
+    buf[pos] = 26
+    buf[pos + 1] = _CUTS[_ROBOT + 1] - _CUTS[_ROBOT]
+    pos = _piece(buf, pos + 2, _ROBOT)
+    start = pos + 2  # the Vector3, then the Quaternion: a length byte each (< 128)
+    end = _double(buf, _double(buf, start, 9, x), 17, y)
+    buf[pos] = 34
+    buf[pos + 1] = end - start
+    pos = end
+    h = 0.5 * yaw
+    start = pos + 2
+    end = _double(buf, _double(buf, start, 25, math.sin(h)), 33, math.cos(h))
+    buf[pos] = 42
+    buf[pos + 1] = end - start
+    return end
+
+
+@njit
+def _pairs(buf, pos, vals, i, j, n, ok):
+    """``[v,v]`` for ``n`` // 2 pairs from ``vals[i, j:]``, comma separated."""
+    for p in range(n // 2):
+        if p:
+            buf[pos] = 44
+            pos += 1
+        buf[pos] = 91
+        pos, a = _g9(buf, pos + 1, vals[i, j + 2 * p])
+        buf[pos] = 44
+        pos, b = _g9(buf, pos + 1, vals[i, j + 2 * p + 1])
+        buf[pos] = 93
+        pos += 1
+        ok = ok and a and b
+    return pos, ok
+
+
+@njit
+def encode_steps(ints, floats):
+    """A batch's messages in one buffer, step by step: row i's ``/tf`` (where it has a pose)
+    at ``[starts[i], mids[i])`` and its ``/controller`` at ``[mids[i], ends[i])``, unless
+    ``ok[i]`` is False (a tie too close to call: the caller writes that one). A row of
+    ``ints``: time [ns], has a pose (0 / 1), winner (-1: none), layout kind (writer.KIND_*);
+    of ``floats``: x, y, yaw, then the /controller numbers in the layout's order, padded."""
+    n = ints.shape[0]
+    buf = np.empty(n * (TF_MAX + CTRL_MAX), np.uint8)
+    starts, mids, ends = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    ok = np.ones(n, np.bool_)
+    pos = 0
+    for i in range(n):
+        ns, kind = ints[i, 0], ints[i, 3]
+        starts[i] = pos
+        if ints[i, 1]:
+            pos = _tf(buf, pos, ns, floats[i, 0], floats[i, 1], floats[i, 2])
+        mids[i] = pos
+        pos = _piece(buf, pos, _HEAD)
+        pos = _uint(buf, pos, ns // 1_000_000_000)
+        pos = _piece(buf, pos, _NSEC)
+        pos = _uint(buf, pos, ns % 1_000_000_000)
+        pos = _piece(buf, pos, _WIN)
+        if ints[i, 2] < 0:
+            pos = _piece(buf, pos, _NULL)
+        else:
+            pos = _uint(buf, pos, ints[i, 2])
+        good = True
+        j = 3
+        for key in (_U_P, _C_P, _C_O, _C, _WHEELS):
+            pos = _piece(buf, pos, key)
+            pos, good = _pairs(buf, pos, floats, i, j, 2, good)
+            j += 2
+        if kind & KIND_W:
+            pos = _piece(buf, pos, _W_K)
+            pos, good = _pairs(buf, pos, floats, i, j, 2, good)
+            j += 2
+        if kind & KIND_M:
+            pos = _piece(buf, pos, _M_K)
+            pos, good = _pairs(buf, pos, floats, i, j, 4, good)
+            pos = _piece(buf, pos, _M_END)
+        elif kind & KIND_C:
+            pos = _piece(buf, pos, _C_K)
+            pos, good = _pairs(buf, pos, floats, i, j, 2, good)
+        pos = _piece(buf, pos, _CLOSE)
+        ends[i] = pos
+        ok[i] = good
+    return buf[:pos], starts, mids, ends, ok
+
+
+@njit
+def format_g9(xs):
+    """``'%.9g' % x`` of each of ``xs`` (``null`` for non-finite ones), joined by spaces,
+    and whether each was decided (tests/test_recording_kernels.py)."""
+    buf = np.empty(xs.size * 24, np.uint8)
+    ok = np.ones(xs.size, np.bool_)
+    pos = 0
+    for i in range(xs.size):
+        if i:
+            buf[pos] = 32
+            pos += 1
+        pos, ok[i] = _g9(buf, pos, xs[i])
+    return buf[:pos], ok

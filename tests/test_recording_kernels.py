@@ -1,0 +1,145 @@
+"""hybridnav/recording/_kernels.py writes the bytes of the Python path it replaces: every
+number as ``'%.9g' %`` writes it (or left to Python at a rounding tie), every /tf as the
+SDK's protobuf, every /controller as ``writer._controller_json``; and the training log's
+fast path (``Recorder.training_step``, ``RunLogger``) writes the file the checked path writes."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+
+import numpy as np
+import pytest
+
+from hybridnav.recording import Recorder
+from hybridnav.recording import _kernels as K
+from hybridnav.recording import writer as W
+
+_NULL = re.compile(r"-?\b(?:nan|inf)\b")
+
+
+def _python(x: float) -> str:
+    return _NULL.sub("null", "%.9g" % x)  # noqa: UP031 (the writer's own format)
+
+
+def _check(xs: np.ndarray) -> int:
+    """Every decided number is Python's; a number left undecided is near a tie. Returns
+    how many were left."""
+    buf, ok = K.format_g9(np.ascontiguousarray(xs, np.float64))
+    got = bytes(buf).decode().split(" ")
+    assert len(got) == xs.size
+    for x, g, decided in zip(xs.tolist(), got, ok.tolist(), strict=True):
+        if decided:
+            assert g == _python(x), repr(x)
+        else:  # within 1e-14 of a 10-digit number that ends in 5: a tie to 9 digits
+            ten = f"{abs(x):.9e}"
+            assert ten.split("e")[0].endswith("5"), repr(x)
+            assert abs(float(ten) - abs(x)) <= 2e-14 * abs(x), repr(x)
+    return int((~ok).sum())
+
+
+def test_format_g9_is_python_on_random_doubles_of_every_magnitude():
+    rng = np.random.default_rng(0)
+    xs = rng.standard_normal(200_000) * 10.0 ** rng.integers(-30, 30, 200_000)
+    assert _check(xs) == 0
+    bits = rng.integers(0, 2**63, 200_000, dtype=np.int64).view(np.float64)
+    bits = bits[np.isfinite(bits)] * np.where(rng.random(np.isfinite(bits).sum()) < 0.5, -1, 1)
+    assert _check(bits) <= 5
+
+
+def test_format_g9_is_python_at_the_edges():
+    p10 = [10.0 ** k for k in range(-320, 309)]
+    edges = p10 + [np.nextafter(p, 0.0) for p in p10] + [np.nextafter(p, np.inf) for p in p10]
+    special = [0.0, -0.0, math.nan, math.inf, -math.inf, 5e-324, -5e-324, 2.2250738585072014e-308,
+               1.7976931348623157e308, 9.99999999e-5, 9.9999999949e-5, 1e-4, 999999999.4,
+               999999999.6, 99999999.949, 0.5, 1.5, 2.5, 123456789.0, 1234567890.0, 1e22, 1e23,
+               0.008, 0.064, 0.1 + 0.2, 1 / 3, -2 / 3]
+    ints = np.arange(-20_000, 20_000, dtype=np.float64)
+    assert _check(np.array(edges + special)) == 0
+    assert _check(ints) == 0
+
+
+def test_format_g9_leaves_a_tie_to_python():
+    """123456788.5 is a double and lies exactly between two 9-digit numbers: Python rounds
+    it to even; the kernel does not decide, and the writer asks Python."""
+    ties = np.array([123456788.5, 123456789.5, -100000000.5, 1024000005000.0])
+    assert _check(ties) == ties.size
+
+
+def _rows(rng, n):
+    """Random steps of every layout: (ints, floats) as encode_steps takes them."""
+    kinds = rng.choice([0, W.KIND_W, W.KIND_W | W.KIND_M, W.KIND_W | W.KIND_C, W.KIND_M], n)
+    ns = rng.integers(0, 10**15, n) * rng.choice([0, 1], n, p=[0.05, 0.95])
+    ints = np.stack([ns, rng.choice([0, 1], n), rng.integers(-1, 500, n), kinds], axis=1)
+    floats = rng.standard_normal((n, 3 + W._WIDTH)) * 10.0 ** rng.integers(-6, 4, (n, 3 + W._WIDTH))
+    floats[rng.random((n, 3 + W._WIDTH)) < 0.05] = 0.0  # a default field proto3 leaves out
+    floats[:, 3:][rng.random((n, W._WIDTH)) < 0.01] = math.nan
+    return ints.astype(np.int64), floats
+
+
+def test_encode_steps_is_the_python_path():
+    rng = np.random.default_rng(1)
+    ints, floats = _rows(rng, 5000)
+    buf, starts, mids, ends, ok = K.encode_steps(ints, floats)
+    data = buf.tobytes()
+    assert ok.all()
+    for i in range(len(ints)):
+        ns, posed, winner, kind = ints[i].tolist()
+        x, y, yaw = floats[i, :3].tolist()
+        tf = W._frame_transform(ns, x, y, yaw).encode() if posed else b""
+        assert data[starts[i]:mids[i]] == tf
+        v = tuple(floats[i, 3:3 + W._WIDTHS[kind]].tolist())
+        assert data[mids[i]:ends[i]] == W._controller_json(ns, kind, winner, v)
+
+
+def test_a_tie_in_a_batch_is_written_by_python(tmp_path):
+    from mcap.reader import make_reader
+
+    path = tmp_path / "t.mcap"
+    pair, tie = [0.5, 0.25], [123456788.5, 0.25]
+    with Recorder(path) as rec:
+        rec.tf_and_controller(1.0, 0.1, 0.2, 0.3, pair, 2, tie, pair, pair, pair)
+        rec.tf_and_controller(2.0, 0.1, 0.2, 0.3, pair, 2, pair, pair, pair, pair)
+    ctrl = [m.data for _, ch, m in make_reader(open(path, "rb")).iter_messages()
+            if ch.topic == "/controller"]
+    state = W._controller_state(pair, 2, tie, pair, pair, pair)
+    assert ctrl[0] == W._controller_json(10**9, *state)
+    assert b'"c_p":[123456788,0.25]' in ctrl[0]  # half to even, as Python rounds
+
+
+def test_training_step_checks_its_count_and_the_pose(tmp_path):
+    pair = [0.5, 0.25]
+    with Recorder(tmp_path / "a.mcap") as rec:
+        with pytest.raises(ValueError, match="layout 3 takes 16 numbers"):
+            rec.training_step(0.0, (0.0, 0.0, 0.0), 1, W.KIND_W | W.KIND_M, (pair,) * 6)
+        rec.training_step(0.0, (0.0, 0.0, 0.0), 1, W.KIND_W, (pair,) * 6)
+    with pytest.raises(ValueError, match="non-finite pose"):
+        with Recorder(tmp_path / "b.mcap") as rec:
+            rec.training_step(0.0, (math.nan, 0.0, 0.0), 1, W.KIND_W, (pair,) * 6)
+    assert not (tmp_path / "b.mcap").exists()
+
+
+@pytest.mark.parametrize("method", ["indirect", "direct"])
+def test_the_training_logs_fast_path_writes_the_checked_paths_file(tmp_path, monkeypatch, method):
+    """RunLogger's training log through Recorder.training_step, and through the checked
+    tf_and_controller (a module whose neurons are not the EKM's shapes takes that one): the
+    same bytes."""
+    from hybridnav.experiments import logging as L
+    from hybridnav.experiments import protocols
+    from hybridnav.experiments.config import load_experiment
+
+    cfg = load_experiment("configs/ci_small.yaml")
+    cfg = dataclasses.replace(cfg, training=dataclasses.replace(
+        cfg.training, steps=600, snapshot_every=600, log_every=1))
+    monkeypatch.setattr(L, "_PROVENANCE", {"git": "test"})
+
+    def run(name):
+        protocols.train(cfg, method, 0, tmp_path / name, show_progress=False,
+                        logger_factory=L.training_logger_factory(tmp_path / f"{name}.mcap", cfg,
+                                                                 method, 0))
+        return (tmp_path / f"{name}.mcap").read_bytes()
+
+    fast = run("fast")
+    monkeypatch.setattr(L, "_neuron_layout", lambda ekm: (None, None))
+    assert run("checked") == fast
