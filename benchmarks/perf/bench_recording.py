@@ -85,6 +85,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp) / "bench.mcap"
+        # a short run first: the one-off costs of a process's first log (the SDK's set-up,
+        # numba's cache load for the compiled encoder) stay out of the figures, as in a
+        # DAG job, where the simulator's kernels have loaded numba before the log starts
+        run(200, Path(tmp) / "warm.mcap", args.scan, step_api=args.step_api)
         r = run(args.steps, out, args.scan, step_api=args.step_api)
         what = ("tf + controller" if args.step_api else "controller + pose + tf") + (
             " + ir scan" if args.scan else "")
