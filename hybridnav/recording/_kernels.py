@@ -223,19 +223,27 @@ def _tf(buf, pos, ns, x, y, yaw):
 
 @njit
 def _pairs(buf, pos, vals, i, j, n, ok):
-    """``[v,v]`` for ``n`` // 2 pairs from ``vals[i, j:]``, comma separated."""
-    for p in range(n // 2):
-        if p:
+    """``[v,v]`` for the ``n`` values ``vals[i, j:j + n]``, pairs comma separated (one call
+    of _g9 in a loop: numba inlines a callee at each of its call sites)."""
+    for q in range(n):
+        if q % 2 == 0:
+            if q:
+                buf[pos] = 44
+                pos += 1
+            buf[pos] = 91
+        else:
             buf[pos] = 44
+        pos, good = _g9(buf, pos + 1, vals[i, j + q])
+        ok = ok and good
+        if q % 2 == 1:
+            buf[pos] = 93
             pos += 1
-        buf[pos] = 91
-        pos, a = _g9(buf, pos + 1, vals[i, j + 2 * p])
-        buf[pos] = 44
-        pos, b = _g9(buf, pos + 1, vals[i, j + 2 * p + 1])
-        buf[pos] = 93
-        pos += 1
-        ok = ok and a and b
     return pos, ok
+
+
+# /controller's number fields in order: (key piece, how many numbers, the layout bit needed)
+_FIELDS = np.array([(_U_P, 2, 0), (_C_P, 2, 0), (_C_O, 2, 0), (_C, 2, 0), (_WHEELS, 2, 0),
+                    (_W_K, 2, KIND_W), (_M_K, 4, KIND_M), (_C_K, 2, KIND_C)], np.int64)
 
 
 @njit
@@ -267,21 +275,15 @@ def encode_steps(ints, floats):
             pos = _uint(buf, pos, ints[i, 2])
         good = True
         j = 3
-        for key in (_U_P, _C_P, _C_O, _C, _WHEELS):
+        for f in range(_FIELDS.shape[0]):
+            key, count, need = _FIELDS[f, 0], _FIELDS[f, 1], _FIELDS[f, 2]
+            if need and not kind & need or need == KIND_C and kind & KIND_M:
+                continue  # a field the layout has not (winner_M wins over winner_c)
             pos = _piece(buf, pos, key)
-            pos, good = _pairs(buf, pos, floats, i, j, 2, good)
-            j += 2
-        if kind & KIND_W:
-            pos = _piece(buf, pos, _W_K)
-            pos, good = _pairs(buf, pos, floats, i, j, 2, good)
-            j += 2
-        if kind & KIND_M:
-            pos = _piece(buf, pos, _M_K)
-            pos, good = _pairs(buf, pos, floats, i, j, 4, good)
-            pos = _piece(buf, pos, _M_END)
-        elif kind & KIND_C:
-            pos = _piece(buf, pos, _C_K)
-            pos, good = _pairs(buf, pos, floats, i, j, 2, good)
+            pos, good = _pairs(buf, pos, floats, i, j, count, good)
+            j += count
+            if key == _M_K:
+                pos = _piece(buf, pos, _M_END)
         pos = _piece(buf, pos, _CLOSE)
         ends[i] = pos
         ok[i] = good
