@@ -108,16 +108,62 @@ def test_a_tie_in_a_batch_is_written_by_python(tmp_path):
     assert b'"c_p":[123456788,0.25]' in ctrl[0]  # half to even, as Python rounds
 
 
-def test_training_step_checks_its_count_and_the_pose(tmp_path):
-    pair = [0.5, 0.25]
+def _topics(path):
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        return [(ch.topic, m.log_time) for _, ch, m in make_reader(f).iter_messages(
+            log_time_order=False)]
+
+
+def test_training_step_refuses_a_bad_call_whole(tmp_path):
+    """Layout, count, winner and time are checked at the call; a call refused leaves
+    nothing held, so the steps around it are written as if it had not been made. numpy
+    arrays are sequences like any other."""
+    pair, pose = [0.5, 0.25], (0.0, 0.0, 0.0)
+    bad = [((0.0, pose, 1, W.KIND_W | W.KIND_M, (pair,) * 6), "layout 3 takes 16 numbers"),
+           ((0.0, pose, 1, 7, (pair,) * 9), "layout 7 takes no numbers"),
+           ((0.0, pose, None, W.KIND_W, (pair,) * 6), "winner None"),
+           ((0.0, pose, -2, W.KIND_W, (pair,) * 6), "winner -2"),
+           ((0.0, pose, 1, W.KIND_W, (pair, None) + (pair,) * 4), "not iterable"),
+           ((math.inf, pose, 1, W.KIND_W, (pair,) * 6), "infinity"),
+           ((-1.0, pose, 1, W.KIND_W, (pair,) * 6), "simulated time")]
     with Recorder(tmp_path / "a.mcap") as rec:
-        with pytest.raises(ValueError, match="layout 3 takes 16 numbers"):
-            rec.training_step(0.0, (0.0, 0.0, 0.0), 1, W.KIND_W | W.KIND_M, (pair,) * 6)
-        rec.training_step(0.0, (0.0, 0.0, 0.0), 1, W.KIND_W, (pair,) * 6)
+        rec.training_step(0.0, pose, 1, W.KIND_W, (np.array(pair),) * 6)
+        for args, match in bad:
+            with pytest.raises((ValueError, TypeError, OverflowError), match=match):
+                rec.training_step(*args)
+        rec.training_step(1.0, np.zeros(3), 2, W.KIND_W, (pair,) * 6)
+    assert _topics(tmp_path / "a.mcap") == [("/tf", 0), ("/controller", 0),
+                                            ("/tf", 10**9), ("/controller", 10**9)]
+
+
+def test_a_bad_number_is_refused_with_everything_before_it_written(tmp_path):
+    """training_step checks its numbers when the batch is encoded: the steps and the /log
+    event held before the bad one reach the file (a .partial: the run failed); the checked
+    path refuses a number that is not real at its call, as '%.9g' would."""
+    pair, pose = [0.5, 0.25], (0.0, 0.0, 0.0)
+    path = tmp_path / "b.mcap"
+    with pytest.raises(ValueError, match="every value must be a real number.*at 3.0 s"):
+        with Recorder(path) as rec:
+            for k in range(3):
+                rec.training_step(float(k), pose, 1, W.KIND_W, (pair,) * 6)
+            rec.log(2.5, "WARNING", "contact with wall", name="contact")
+            rec.training_step(3.0, pose, 1, W.KIND_W, (["x", 0.25],) + (pair,) * 5)
+            rec.training_step(4.0, pose, 1, W.KIND_W, (pair,) * 6)
+    assert not path.exists()
+    assert _topics(W.partial_path(path)) == [
+        ("/tf", 0), ("/controller", 0), ("/tf", 10**9), ("/controller", 10**9),
+        ("/tf", 2 * 10**9), ("/controller", 2 * 10**9), ("/log", 2_500_000_000)]
     with pytest.raises(ValueError, match="non-finite pose"):
-        with Recorder(tmp_path / "b.mcap") as rec:
+        with Recorder(tmp_path / "c.mcap") as rec:
             rec.training_step(0.0, (math.nan, 0.0, 0.0), 1, W.KIND_W, (pair,) * 6)
-    assert not (tmp_path / "b.mcap").exists()
+    with Recorder(tmp_path / "d.mcap") as rec:
+        for value in ("1.5", None, b"7", 1 + 2j, 10**400):
+            with pytest.raises(ValueError, match="each a real number"):
+                rec.tf_and_controller(0.0, 0.0, 0.0, 0.0, pair, 1, pair, pair, pair, [0.25, value])
+        with pytest.raises(ValueError, match="index >= 0"):
+            rec.controller_values(0.0, pair, 2**63, pair, pair, pair, pair)
 
 
 @pytest.mark.parametrize("method", ["indirect", "direct"])

@@ -110,8 +110,8 @@ _NO_POSE = (0.0, 0.0, 0.0)
 
 
 # how many numbers a /controller message of each layout kind has
-_WIDTHS = tuple(10 + 2 * bool(k & KIND_W) + 4 * bool(k & KIND_M) + 2 * bool(k & KIND_C)
-                for k in range(8))
+_WIDTHS = {k: 10 + 2 * bool(k & KIND_W) + 4 * bool(k & KIND_M) + 2 * bool(k & KIND_C)
+           for k in (0, KIND_W, KIND_M, KIND_C, KIND_W | KIND_M, KIND_W | KIND_C)}
 
 
 def _controller_state(u_p, winner, c_p, c_o, c, wheel_speeds_m_s, winner_w=None,
@@ -136,11 +136,12 @@ def _controller_state(u_p, winner, c_p, c_o, c, wheel_speeds_m_s, winner_w=None,
             v += (k0, k1)
             kind |= KIND_C
         k = -1 if winner is None else int(winner)
-        if k < -1 or (k == -1 and winner is not None):
+        if not -1 <= k < _MAX_INDEX or (k == -1 and winner is not None):
             raise ValueError
-    except (TypeError, ValueError):
-        raise ValueError("/controller: every pair needs 2 values (winner_M is 2x2) and the "
-                         "winner is None or an index >= 0, got "
+        sum(map(_isfinite, v))  # a real number each (every one: not any()), as '%.9g' takes them
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError("/controller: every pair needs 2 values, each a real number (winner_M "
+                         "is 2x2), and the winner is None or an index >= 0, got "
                          f"{(u_p, winner, c_p, c_o, c, wheel_speeds_m_s, winner_w, winner_M, winner_c)!r}") from None
     return kind, k, v
 
@@ -151,6 +152,64 @@ def _controller_json(ns: int, kind: int, winner: int, v: tuple) -> bytes:
     which gives the same bytes; this is its reference, and its fallback at a rounding tie.)"""
     data = _CTRL[kind] % (*divmod(ns, _NS), "null" if winner < 0 else winner, *v)
     return (_NON_FINITE.sub("null", data) if "nan" in data or "inf" in data else data).encode()
+
+
+class _BadStep(ValueError):
+    """A held step that cannot be encoded: its message, and its index in the batch."""
+
+    def __init__(self, message: str, index: int) -> None:
+        super().__init__(message)
+        self.index = index
+
+
+# what a held number may be without a closer look (anything else: math.isfinite's test of
+# a real number, as '%.9g' applies it)
+_PLAIN = frozenset({float, int, bool, np.float64, np.float32, np.int64, np.int32})
+_MAX_NS = (1 << 32) * _NS  # foxglove.Timestamp's seconds are a uint32
+_MAX_INDEX = 1 << 63  # a winner is an int64
+
+
+def _index(winner: Any) -> int:
+    """``int(winner)``; -2 (refused) for what is not a number."""
+    try:
+        return int(winner)
+    except (TypeError, ValueError, OverflowError):
+        return -2
+
+
+def _checked_rows(ints: list, flat: list) -> tuple:
+    """The held steps as ``_kernels.encode_steps``' arrays; _BadStep naming the first one
+    with a number that is not real, a non-finite pose or a time past 2^32 s."""
+    n, w = len(ints), 3 + _WIDTH
+    if not set(map(type, flat)) <= _PLAIN:
+        _first_bad(ints, flat)
+    try:
+        vals = np.array(flat, np.float64).reshape(n, w)
+        rows = np.array(ints, np.int64)
+    except (TypeError, ValueError, OverflowError):
+        _first_bad(ints, flat)
+        raise
+    bad = ~np.isfinite(vals[:, :3]).all(axis=1) & rows[:, 1].astype(bool) | (rows[:, 0] >= _MAX_NS)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise _BadStep(f"non-finite pose x={vals[i, 0]} y={vals[i, 1]} yaw={vals[i, 2]} at "
+                       f"t={rows[i, 0] / _NS}" if rows[i, 0] < _MAX_NS else
+                       f"simulated time {rows[i, 0] / _NS} s is past 2^32 s", i)
+    return rows, vals
+
+
+def _first_bad(ints: list, flat: list) -> None:
+    """Raise _BadStep for the first held step whose numbers are not all real (or whose
+    winner is not an int64)."""
+    w = 3 + _WIDTH
+    for i in range(len(ints)):
+        step = flat[i * w:(i + 1) * w]
+        try:
+            sum(map(_isfinite, step))
+            np.array(ints[i], np.int64)
+        except (TypeError, ValueError, OverflowError):
+            raise _BadStep(f"/controller: every value must be a real number, got {step!r} "
+                           f"(pose, then the numbers) at {ints[i][0] / _NS} s", i) from None
 
 
 class _ScanLayout:
@@ -367,55 +426,67 @@ class Recorder:
     def training_step(self, t_s: float, pose: tuple, winner: int, kind: int, parts: tuple) -> None:
         """:meth:`tf_and_controller` for a caller that builds its values as the layout
         ``kind`` (KIND_W, KIND_M, KIND_C) lists them (``RunLogger``'s training log, the
-        hot path): ``parts`` are u_p, c_p, c_o, c, the wheel speeds, then winner_w and
-        winner_M's two rows or winner_c, each a sequence; ``winner`` is -1 for none. The
-        count of numbers is checked now, their values when the batch is encoded."""
+        hot path): ``pose`` is (x, y, yaw); ``parts`` are u_p, c_p, c_o, c, the wheel speeds,
+        then winner_w and winner_M's two rows or winner_c, each a sequence; ``winner`` is
+        -1 for none. The layout, the winner and the count of numbers are checked now (not
+        each pair's length), the numbers (real, the pose finite) when the batch is encoded:
+        a bad one is then refused with every message held before it written."""
         if self._writer is None:
             self._require()
         f = self._flat
         n0 = len(f)
-        f += pose
-        for part in parts:
-            f += part
-        n = len(f) - n0
-        if n != 3 + _WIDTHS[kind]:
+        try:
+            f.extend(pose)
+            for part in parts:
+                f.extend(part)
+            width = _WIDTHS.get(kind)
+            if width is None or len(f) - n0 != 3 + width:
+                raise ValueError(f"/controller: layout {kind!r} takes "
+                                 f"{'no' if width is None else width} numbers and a pose, got "
+                                 f"{parts!r} and {pose!r}")
+            if not t_s >= 0.0:  # _ns, inline: the hot path
+                self._ns(t_s)
+            k = winner if type(winner) is int else _index(winner)
+            if not -1 <= k < _MAX_INDEX:
+                raise ValueError(f"/controller: winner {winner!r} (an index >= 0, or -1 for none)")
+            row = (int(t_s * 1e9 + 0.5), True, k, kind)
+        except BaseException:
             del f[n0:]
-            raise ValueError(f"/controller: layout {kind} takes {_WIDTHS[kind]} numbers and a "
-                             f"pose, got {parts!r} and {pose!r}")
-        f += _PAD[n - 3]
-        if not t_s >= 0.0:  # _ns, inline: the hot path
-            del f[n0:]
-            self._ns(t_s)
-        self._ints.append((int(t_s * 1e9 + 0.5), True, winner, kind))
+            raise
+        f += _PAD[width]
+        self._ints.append(row)
         if len(self._ints) + len(self._typed) >= self._batch:
             self._write_steps()
 
     def _write_steps(self) -> None:
         """Encode the training steps held in one compiled call (``_kernels.encode_steps``)
-        and log every message held, in call order."""
+        and log every message held, in call order. A step that cannot be encoded (see
+        :func:`_checked_rows`) is refused with a ValueError once everything held before it
+        is written."""
         if not self._ints:
             return
-        from hybridnav.recording import _kernels
-
         ints, flat, typed = self._ints, self._flat, self._typed
         self._ints, self._flat, self._typed = [], [], []
         try:
-            vals = np.array(flat, np.float64).reshape(len(ints), 3 + _WIDTH)
-        except (TypeError, ValueError, OverflowError):
-            raise ValueError("/controller: every value must be a number, got one of "
-                             f"{flat[:3 + _WIDTH]!r}...") from None
-        rows = np.array(ints, np.int64)
-        posed = rows[:, 1].astype(bool)
-        if not np.isfinite(vals[posed, :3]).all():
-            i = int(np.flatnonzero(posed & ~np.isfinite(vals[:, :3]).all(axis=1))[0])
-            raise ValueError(f"non-finite pose x={vals[i, 0]} y={vals[i, 1]} yaw={vals[i, 2]} "
-                             f"at t={rows[i, 0] / _NS}")
+            rows, vals = _checked_rows(ints, flat)
+        except _BadStep as e:
+            if e.index:
+                rows, vals = _checked_rows(ints[:e.index], flat[:e.index * (3 + _WIDTH)])
+                self._log_steps(rows, vals, [m for m in typed if m[0] <= e.index])
+            raise ValueError(str(e)) from None
+        self._log_steps(rows, vals, typed)
+
+    def _log_steps(self, rows, vals, typed: list) -> None:
+        """Encode steps (``_checked_rows``) and log them with the typed messages held among
+        them: (after how many steps, channel, bytes, ns), in order."""
+        from hybridnav.recording import _kernels
+
         buf, starts, mids, ends, ok = _kernels.encode_steps(rows, vals)
         data = buf.tobytes()
         ctrl, tf, live = self._channel("/controller").log, None, self.live
-        if posed.any():
+        if rows[:, 1].any():
             tf = self._channel("/tf").log
-        typed.append((len(ints), None, b"", 0))  # a sentinel after the last step
+        typed = [*typed, (len(rows), None, b"", 0)]  # a sentinel after the last step
         k, (at, ch, msg, t_msg) = 1, typed[0]
         for i, (t, a, b, c, good) in enumerate(zip(rows[:, 0].tolist(), starts.tolist(),
                                                    mids.tolist(), ends.tolist(), ok.tolist(),
@@ -429,7 +500,7 @@ class Recorder:
             if good:
                 ctrl(data[b:c], t)
             else:  # a rounding tie the kernel left to Python
-                _, _, winner, kind = ints[i]
+                winner, kind = int(rows[i, 2]), int(rows[i, 3])
                 v = tuple(vals[i, 3:3 + _WIDTHS[kind]].tolist())  # the numbers %.9g saw
                 ctrl(_controller_json(t, kind, winner, v), t)
             if live is not None:
