@@ -3,8 +3,9 @@
 Times ``protocols.train`` (default: the config's ``training.steps``, 100,000 in the
 paper's config) and then ``protocols.evaluate`` on each of its snapshots (11 for 100k
 steps every 10k). Bar: under 60 s for 100k steps and 11 evaluations. Then the same trial
-logged to MCAP, for the log's size (bar <= 10 MB), and the logging overhead (bar <= 8 %)
-as the median over interleaved pairs of 10,000-step runs without and with the log.
+logged to MCAP, for the log's size (bar <= 10 MB), and the logging overhead (issue 13's bar
+<= 8 %, issue 30's <= 15 %) as the median over interleaved pairs of 10,000-step runs without
+and with the log.
 
     hybridnav bench train [--config configs/paper.yaml] [--steps N] [--method M] [--json]
 """
@@ -104,7 +105,8 @@ def report(r: dict) -> str:
         f"total: {r['total_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU (bar: < 60 s for 100k steps + 11 evaluations)",
         f"logged to MCAP: {r['train_logged_s']:.1f} s ({100 * r['logging_overhead_single_run']:+.1f} % "
         f"in this one run), log {r['log_mb']:.1f} MB (bar <= 10 MB for 100k steps)",
-        f"logging overhead: {100 * r['logging_overhead']:.1f} % (bar <= 8 %), median CPU-time "
+        f"logging overhead: {100 * r['logging_overhead']:.1f} % (bars: issue 13 <= 8 %, "
+        f"issue 30 <= 15 %), median CPU-time "
         f"ratio of {len(r['logging_overhead_pairs'])} interleaved pairs of {r['pair_steps']:,}-step "
         f"runs: " + ", ".join(f"{100 * x:.1f}" for x in r["logging_overhead_pairs"])
         + f"; fastest logged over fastest unlogged run: {100 * r['logging_overhead_fastest']:.1f} %"
