@@ -126,7 +126,8 @@ def test_training_step_refuses_a_bad_call_whole(tmp_path):
            ((0.0, pose, None, W.KIND_W, (pair,) * 6), "winner None"),
            ((0.0, pose, -2, W.KIND_W, (pair,) * 6), "winner -2"),
            ((0.0, pose, 1, W.KIND_W, (pair, None) + (pair,) * 4), "not iterable"),
-           ((math.inf, pose, 1, W.KIND_W, (pair,) * 6), "infinity"),
+           ((math.inf, pose, 1, W.KIND_W, (pair,) * 6), "simulated time"),
+           ((2.0**32, pose, 1, W.KIND_W, (pair,) * 6), "< 2.32 s"),
            ((-1.0, pose, 1, W.KIND_W, (pair,) * 6), "simulated time")]
     with Recorder(tmp_path / "a.mcap") as rec:
         rec.training_step(0.0, pose, 1, W.KIND_W, (np.array(pair),) * 6)

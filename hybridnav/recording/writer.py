@@ -55,8 +55,9 @@ _isfinite, _sin, _cos = math.isfinite, math.sin, math.cos
 _SCAN_TOL_RAD = math.radians(0.25)
 _SCAN_MAX_BINS = 720
 # /controller messages (a training step's with its /tf) reach the SDK in batches of this
-# many (any other message goes out after those held): back to back on warm caches, a logged
-# training step costs a third less. A kill loses at most these on top of the open chunk.
+# many messages (one of another topic logged among them is held in its place): encoded in
+# one compiled call (_kernels.encode_steps). A kill loses at most these on top of the open
+# chunk.
 STEP_BATCH = 128
 #: The layout of a /controller message (``_kernels.encode_steps``' ``kind``): winner_w given
 #: (bit 0), winner_M (bit 1) or winner_c (bit 2).
@@ -165,7 +166,7 @@ class _BadStep(ValueError):
 # what a held number may be without a closer look (anything else: math.isfinite's test of
 # a real number, as '%.9g' applies it)
 _PLAIN = frozenset({float, int, bool, np.float64, np.float32, np.int64, np.int32})
-_MAX_NS = (1 << 32) * _NS  # foxglove.Timestamp's seconds are a uint32
+_MAX_T_S = float(1 << 32)  # [s] foxglove.Timestamp's seconds are a uint32
 _MAX_INDEX = 1 << 63  # a winner is an int64
 
 
@@ -179,7 +180,7 @@ def _index(winner: Any) -> int:
 
 def _checked_rows(ints: list, flat: list) -> tuple:
     """The held steps as ``_kernels.encode_steps``' arrays; _BadStep naming the first one
-    with a number that is not real, a non-finite pose or a time past 2^32 s."""
+    with a number that is not real or a non-finite pose."""
     n, w = len(ints), 3 + _WIDTH
     if not set(map(type, flat)) <= _PLAIN:
         _first_bad(ints, flat)
@@ -189,24 +190,21 @@ def _checked_rows(ints: list, flat: list) -> tuple:
     except (TypeError, ValueError, OverflowError):
         _first_bad(ints, flat)
         raise
-    bad = ~np.isfinite(vals[:, :3]).all(axis=1) & rows[:, 1].astype(bool) | (rows[:, 0] >= _MAX_NS)
+    bad = ~np.isfinite(vals[:, :3]).all(axis=1) & rows[:, 1].astype(bool)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise _BadStep(f"non-finite pose x={vals[i, 0]} y={vals[i, 1]} yaw={vals[i, 2]} at "
-                       f"t={rows[i, 0] / _NS}" if rows[i, 0] < _MAX_NS else
-                       f"simulated time {rows[i, 0] / _NS} s is past 2^32 s", i)
+                       f"t={rows[i, 0] / _NS}", i)
     return rows, vals
 
 
 def _first_bad(ints: list, flat: list) -> None:
-    """Raise _BadStep for the first held step whose numbers are not all real (or whose
-    winner is not an int64)."""
+    """Raise _BadStep for the first held step whose numbers are not all real."""
     w = 3 + _WIDTH
     for i in range(len(ints)):
         step = flat[i * w:(i + 1) * w]
         try:
             sum(map(_isfinite, step))
-            np.array(ints[i], np.int64)
         except (TypeError, ValueError, OverflowError):
             raise _BadStep(f"/controller: every value must be a real number, got {step!r} "
                            f"(pose, then the numbers) at {ints[i][0] / _NS} s", i) from None
@@ -331,8 +329,8 @@ class Recorder:
 
     @staticmethod
     def _ns(t_s: float) -> int:
-        if not t_s >= 0.0:  # also rejects NaN
-            raise ValueError(f"simulated time must be finite and >= 0, got {t_s!r}")
+        if not 0.0 <= t_s < _MAX_T_S:  # also rejects NaN
+            raise ValueError(f"simulated time must be finite, >= 0 and < 2^32 s, got {t_s!r}")
         return int(t_s * 1e9 + 0.5)
 
     def frame_transform_and_pose(self, t_s: float, x: float, y: float, yaw: float, *,
@@ -444,7 +442,7 @@ class Recorder:
                 raise ValueError(f"/controller: layout {kind!r} takes "
                                  f"{'no' if width is None else width} numbers and a pose, got "
                                  f"{parts!r} and {pose!r}")
-            if not t_s >= 0.0:  # _ns, inline: the hot path
+            if not 0.0 <= t_s < _MAX_T_S:  # _ns's check, inline: the hot path
                 self._ns(t_s)
             k = winner if type(winner) is int else _index(winner)
             if not -1 <= k < _MAX_INDEX:
