@@ -2,13 +2,16 @@
 DAG tests run Snakemake in and the job table of its output (``from conftest import
 copy_workflow, job_counts``), the proportional baseline as a run builds it (``from
 conftest import proportional``), and the import of a script of benchmarks/ that a test
-checks (``from conftest import benchmark_module``)."""
+checks (``from conftest import benchmark_module``), and the ``cfg`` fixture: the paper's
+experiment config, loaded once a module."""
 
 import importlib
 import os
 import shutil
 import sys
 from pathlib import Path
+
+import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -71,3 +74,11 @@ def proportional(cfg, cls=None, **kw):
     from hybridnav.control.baselines import Proportional
 
     return (cls or Proportional)(**run_parameters(cfg.architecture, cfg.load_robot()), **kw)
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    """configs/paper.yaml as ``load_experiment`` reads it."""
+    from hybridnav.experiments.config import load_experiment
+
+    return load_experiment(ROOT / "configs" / "paper.yaml")

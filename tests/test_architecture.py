@@ -12,15 +12,10 @@ import pytest
 from hybridnav.architecture import Architecture, CheckpointMission
 from hybridnav.core.kinematics import bearing_distance, quantize_command
 from hybridnav.experiments import protocols
-from hybridnav.experiments.config import load_experiment
 from hybridnav.sim import Simulation
 
 CONFIG = "configs/paper.yaml"
 
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_experiment(CONFIG)
 
 
 class TRLog:

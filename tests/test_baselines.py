@@ -20,14 +20,9 @@ from hybridnav.core.kinematics import arc_step, speed_response
 from hybridnav.experiments import protocols
 from hybridnav.experiments import scenarios as S
 from hybridnav.experiments.baselines import BASELINES, make_baseline
-from hybridnav.experiments.config import load_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
 
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_experiment(ROOT / "configs" / "paper.yaml")
 
 
 @pytest.fixture(scope="module")

@@ -18,14 +18,9 @@ from conftest import copy_workflow
 from hybridnav.analysis import world_metrics as WM
 from hybridnav.core.world import Door, Pose2D, Wall, WorldConfig, load_world
 from hybridnav.experiments import worldgen as G
-from hybridnav.experiments.config import load_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
 
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_experiment(ROOT / "configs/paper.yaml")
 
 
 @pytest.fixture(scope="module")

@@ -16,17 +16,11 @@ from hybridnav.analysis import metrics
 from hybridnav.architecture import ArchitectureConfig
 from hybridnav.experiments import protocols
 from hybridnav.experiments import scenarios as S
-from hybridnav.experiments.config import load_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
 from conftest import proportional  # noqa: E402
 from proportional_controller import Proportional, scaled_avoidance  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_experiment(ROOT / "configs" / "paper.yaml")
 
 
 def test_proportional_controller_passes_the_test_protocol(cfg):

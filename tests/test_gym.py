@@ -25,16 +25,11 @@ from hybridnav.envs.target_reaching import TargetReachingEnv
 from hybridnav.envs.wrappers import RecordMCAP
 from hybridnav.experiments import protocols
 from hybridnav.experiments import scenarios as S
-from hybridnav.experiments.config import load_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "paper.yaml"
 EPS = [0.005, 0.01, 0.025]
 
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_experiment(CONFIG)
 
 
 @pytest.fixture(scope="module")

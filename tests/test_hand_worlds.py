@@ -21,17 +21,12 @@ import pytest
 from hybridnav.core.world import load_world
 from hybridnav.experiments import scenarios as S
 from hybridnav.experiments.baselines import make_baseline
-from hybridnav.experiments.config import load_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS = sorted((ROOT / "tests" / "worlds").glob("*.yaml"))
 VARIANTS = 20
 BAR = 0.95
 
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_experiment(ROOT / "configs" / "paper.yaml")
 
 
 def test_the_worlds_have_what_issue_21_asks_for():

@@ -16,15 +16,10 @@ from hybridnav.cli import main as cli
 from hybridnav.control import ideal
 from hybridnav.control.ekm import EKM
 from hybridnav.control.motion_model import MotionModel
-from hybridnav.experiments.config import load_experiment
 from hybridnav.experiments.protocols import new_ekm
 
 ROOT = Path(__file__).resolve().parents[1]
 
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_experiment(ROOT / "configs" / "paper.yaml")
 
 
 @pytest.fixture(scope="module")

@@ -12,16 +12,11 @@ import pytest
 from conftest import proportional
 
 from hybridnav.experiments import scenarios as S
-from hybridnav.experiments.config import load_experiment
 from hybridnav.planning.cells import obstacles
 from hybridnav.planning.checkpoints import _grow_seen, plan
 
 ROOT = Path(__file__).resolve().parents[1]
 
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_experiment(ROOT / "configs" / "paper.yaml")
 
 
 @pytest.fixture(scope="module")

@@ -14,14 +14,9 @@ from conftest import proportional
 from hybridnav.core.world import load_world
 from hybridnav.experiments import protocols
 from hybridnav.experiments import scenarios as S
-from hybridnav.experiments.config import load_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
 
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_experiment(ROOT / "configs" / "paper.yaml")
 
 
 def _plot(d: Path, *extra: str) -> subprocess.CompletedProcess:

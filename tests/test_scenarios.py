@@ -57,10 +57,6 @@ class InverseKinematicsMap:
         return c, 0
 
 
-@pytest.fixture(scope="module")
-def cfg():
-    return load_experiment(CONFIG)
-
 
 @pytest.fixture(scope="module")
 def ik(cfg):
