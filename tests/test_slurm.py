@@ -8,8 +8,11 @@ here but the first is skipped. With it set, a missing prerequisite fails the tes
 
 What it checks:
 - the DAG of configs/ci_small.yaml (target `all`, its final `check` job included: the paper's
-  bands are reported, never gate, and a reduced config has no reference to regress against)
-  runs through workflow/profiles/slurm; every job of a rule meant for
+  bands are reported, never gate, and a reduced config has no reference to regress against),
+  without EKM+ (`--config extended=none`: EKM+'s jobs are the same rules loaded a second time
+  as a module, workflow/rules/ekm_plus.smk, so they take the same path to SLURM; leaving them
+  out halves the two runs, issue 30; tests/test_workflow.py builds them locally), runs
+  through workflow/profiles/slurm; every job of a rule meant for
   the cluster ran as a SLURM job, COMPLETED, with its rule's CPUs, memory and time limit,
   by SLURM's own records (`scontrol show job`, kept MinJobAge = 600 s, and slurmctld's job
   completion log); the local rule (report_md) ran in the main process;
@@ -43,6 +46,8 @@ SCRIPT = ROOT / "workflow" / "slurm_local.sh"
 ENABLE = "HYBRIDNAV_SLURM_TEST"
 CONFIG = "configs/ci_small.yaml"
 TARGETS = ["all"]
+# the faithful DAG only (the module docstring says why); every run of this file uses it
+DAG_ARGS = ["--configfile", CONFIG, "--config", "extended=none"]
 SLURM_ARGS = ["--workflow-profile", "workflow/profiles/slurm", "--slurm-init-seconds-before-status-checks", "2"]
 # report_md is in report.smk's localrules; the target rule all has no command, so snakemake
 # runs it in place
@@ -130,7 +135,7 @@ def cluster(tmp_path_factory):
         starter = subprocess.Popen(["bash", str(SCRIPT), "start"], stdout=subprocess.PIPE,
                                    stderr=subprocess.STDOUT, text=True)
         local = copy_workflow(base / "local", reference=True)
-        r_local, t_local = _snakemake(local, "-j2", *TARGETS, "--configfile", CONFIG)
+        r_local, t_local = _snakemake(local, "-j2", *TARGETS, *DAG_ARGS)
         started = starter.communicate(timeout=300)[0]
         assert starter.returncode == 0, f"slurm_local.sh start failed:\n{started}"
         assert r_local.returncode == 0, f"local run failed:\n{r_local.stderr[-6000:]}"
@@ -152,7 +157,7 @@ def cluster(tmp_path_factory):
 def runs(cluster):
     """The SLURM run of the DAG the local reference run built."""
     slurm = copy_workflow(cluster["base"] / "slurm", reference=True)
-    r_slurm, t_slurm = _snakemake(slurm, *SLURM_ARGS, *TARGETS, "--configfile", CONFIG)
+    r_slurm, t_slurm = _snakemake(slurm, *SLURM_ARGS, *TARGETS, *DAG_ARGS)
     jobs = _jobs()  # read at once: slurmctld forgets a job MinJobAge after its end
     assert r_slurm.returncode == 0, f"SLURM run failed:\n{r_slurm.stdout[-3000:]}\n{r_slurm.stderr[-6000:]}"
     print(f"\nwall time: local -j2 {cluster['t_local']:.0f} s, SLURM {t_slurm:.0f} s")
@@ -183,9 +188,8 @@ def test_every_cluster_rule_ran_as_a_slurm_job(runs):
     assert {b["rule"] for b in blocks if b["local"]} == LOCAL_RULES
     cluster_blocks = [b for b in blocks if not b["local"]]
     faithful = {"train", "evaluate", "scenario", "scenario_variants", "aggregate", "figures", "check_table"}
-    # EKM+ (workflow/rules/ekm_plus.smk): the same rules from the Snakefile loaded as a module
-    assert {b["rule"] for b in cluster_blocks} == faithful | {f"ekm_plus_{r}" for r in faithful} | {
-        "check", "ekm_plus_check"}
+    # EKM+ left out (DAG_ARGS): no ekm_plus_* rule
+    assert {b["rule"] for b in cluster_blocks} == faithful | {"check"}
     for b in blocks:
         if b["local"]:
             assert b["jobid"] not in submitted, b
@@ -216,8 +220,6 @@ def _strip_key(obj, key):
 
 def _timing_free(rel: str, path: Path):
     """The file's content with its timing fields (TIMING above) taken out."""
-    if rel.startswith("results/extended/"):  # EKM+'s tree (ekm_plus.smk) is results/'s
-        rel = "results/" + rel.removeprefix("results/extended/")
     if rel.startswith("results/benchmarks/") and rel.endswith(".tsv"):
         lines = path.read_text().splitlines()
         return lines[0], len(lines)
