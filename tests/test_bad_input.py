@@ -332,6 +332,10 @@ CASES: dict[str, Case] = {
         lambda tmp, fx: ["evaluate", "--config", str(fx.config), "--snapshot", str(fx.snapshot),
                          "--out", "{out}", "--holdout-out", "{out}"],
         "out.parquet", ["--holdout-out", "overwrite"]),
+    "arg: --test-out not .parquet": cli(
+        lambda tmp, fx: ["train", "--config", str(fx.config), "--method", "indirect", "--seed", "0",
+                         "--out", "{outdir}", "--test-out", str(tmp / "t.csv")],
+        "train/snap_000000.npz", ["--test-out", "t.csv", ".parquet"]),
     "arg: unknown figure": cli(lambda tmp, fx: ["figures", "--config", str(fx.config), "--only", "12",
                                                 "--out", "{outdir}"],
                                "figs/fig1.png", ["--only", "12"]),

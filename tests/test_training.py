@@ -141,6 +141,23 @@ def test_holdout_out_equals_a_second_call_with_set_holdout(tmp_path):
         "configs/ci_small.yaml").holdout.n_targets
 
 
+def test_train_test_out_equals_a_separate_evaluate(tmp_path):
+    """The sweep trial's one process (train --test-out) writes the parquet that a second
+    process, `evaluate --snapshot FINAL --no-mcap`, writes: byte for byte, no log."""
+    from hybridnav.cli import main
+
+    base = ["--config", "configs/ci_small.yaml", "--method", "direct", "--seed", "1", "--steps", "20"]
+    assert main(["train", *base, "--out", str(tmp_path / "a"), "--no-mcap",
+                 "--test-out", str(tmp_path / "a" / "test.parquet")]) == 0
+    assert main(["train", *base, "--out", str(tmp_path / "b"), "--no-mcap"]) == 0
+    assert main(["evaluate", "--config", "configs/ci_small.yaml", "--snapshot",
+                 str(tmp_path / "b" / "snap_000020.npz"), "--out", str(tmp_path / "b" / "test.parquet"),
+                 "--no-mcap"]) == 0
+    assert (tmp_path / "a" / "test.parquet").read_bytes() == (tmp_path / "b" / "test.parquet").read_bytes()
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == [
+        "snap_000000.npz", "snap_000020.npz", "test.parquet"]
+
+
 def test_training_log_has_one_event_per_ended_target(tmp_path):
     """The training MCAP says when each training checkpoint ended (stopped or step cap),
     as the test's log does: one /log "target_ended" per target the snapshot counts."""

@@ -76,8 +76,10 @@ rule sweep_point_config:
 
 
 rule sweep_trial:
-    """One training trial of a sweep point and the test of its final map (no MCAP logs:
-    a sweep has ~150 trials; rerun a point with hybridnav train for its log)."""
+    """One training trial of a sweep point and the test of its final map, in one process
+    (`--test-out`: the same parquet as `hybridnav evaluate --snapshot FINAL --no-mcap`, one
+    start-up less); no MCAP logs: a sweep has ~150 trials; rerun a point with hybridnav
+    train for its log."""
     input:
         config=f"{SW}/points/{{pid}}/config.yaml",
         files=CONFIG_FILES,
@@ -97,9 +99,8 @@ rule sweep_trial:
         mem_mb=1000,
         runtime=30,
     shell:
-        "(hybridnav train --config {input.config} --method {wildcards.method} --seed {wildcards.seed} "
-        "--out {params.train} --no-mcap && hybridnav evaluate --config {input.config} "
-        "--snapshot {output.snapshot} --out {output.parquet} --no-mcap) > {log} 2>&1"
+        "hybridnav train --config {input.config} --method {wildcards.method} --seed {wildcards.seed} "
+        "--out {params.train} --no-mcap --test-out {output.parquet} > {log} 2>&1"
 
 
 rule sweep_results:
