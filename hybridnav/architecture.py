@@ -68,6 +68,14 @@ class ArchitectureConfig:
     # (a gap narrower than the robot plus twice this is closed to it; less where the robot
     # stands nearer); 0: its outline. Without map_unknown_obstacles it does nothing.
     map_unknown_margin_m: float = field(default=0.0, metadata=rng(min=0, omit_default=True))
+    # Beyond the paper (issue 28, benchmarks/studies/benchmark_validation/ question 5): a
+    # doorway in a horizontal wall is a cell of the planner's decomposition, as a doorway in a
+    # vertical wall is, so it gets the same checkpoints (its centre, or two on its centre
+    # line; hybridnav/planning/cells.py doorway_bands). False (as the planner was): the
+    # vertical slabs run through such a gap, and it gets none. The three-room world has no
+    # horizontal doorway, so its plans are the same either way. Left out of the config's dict
+    # while false (fingerprints unchanged).
+    horizontal_doorways: bool = field(default=False, metadata=rng(omit_default=True))
     checkpoint_reach_m: float = field(default=0.005, metadata=rng(gt=0))  # §3.2: within 5 mm
 
 

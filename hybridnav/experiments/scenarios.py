@@ -214,7 +214,8 @@ def checkpoint_clearance_m(robot, reach_m: float) -> float:
 
 
 def make_planner(world: WorldConfig, robot_radius_m: float,
-                 clearance_m: float = 0.0, unknown_margin_m: float = 0.0) -> Callable[[XY, frozenset], list[XY]]:
+                 clearance_m: float = 0.0, unknown_margin_m: float = 0.0,
+                 horizontal_doorways: bool = False) -> Callable[[XY, frozenset], list[XY]]:
     """The planner the architecture calls: ``(start_xy, closed_doors[, seen]) -> checkpoints``.
 
     Its world model is ``world`` without unknown obstacles (``known_to_planner: false``)
@@ -239,7 +240,7 @@ def make_planner(world: WorldConfig, robot_radius_m: float,
         p = plan(world, start_xy, goal, closed, robot_radius_m,
                  open_doors=frozenset(initially_closed - closed), prune=True,
                  clearance_m=clearance_m, include_unknown=frozenset(seen) if seen else False,
-                 unknown_margin_m=unknown_margin_m)
+                 unknown_margin_m=unknown_margin_m, doorways_across_slabs=horizontal_doorways)
         said.extend(w for w in p.warnings if w not in said)
         return [(float(x), float(y)) for x, y in p.checkpoints]
 
@@ -328,7 +329,8 @@ def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM | TargetReachin
     arch_cfg = cfg.architecture
     streams = seed_streams(int(seed))
     clearance = checkpoint_clearance_m(robot, arch_cfg.checkpoint_reach_m)
-    planner = (make_planner(world, robot.body_radius_m, clearance, arch_cfg.map_unknown_margin_m)
+    planner = (make_planner(world, robot.body_radius_m, clearance, arch_cfg.map_unknown_margin_m,
+                            arch_cfg.horizontal_doorways)
                if arch_cfg.use_planner else None)
     first_plan = planner(world.start.xy, frozenset()) if planner else [tuple(map(float, world.goal))]
     mission = CheckpointMission(first_plan, arch_cfg.checkpoint_reach_m)

@@ -269,13 +269,59 @@ def _is_convex_union(a: Polygon, b: Polygon) -> Polygon | None:
     return None
 
 
-def decompose(free: Polygon | MultiPolygon) -> list[Cell]:
+def doorway_bands(world: WorldConfig) -> list[Polygon]:
+    """The gaps in the world's horizontal wall lines: for each line of horizontal walls
+    (one y, one thickness), the rectangle of that thickness between two consecutive wall
+    pieces on it (walls extended by half their thickness, as :func:`obstacles` builds
+    them). A door standing in such a gap is inside its rectangle."""
+    lines: dict[tuple[float, float], list[tuple[float, float]]] = {}
+    for w in world.walls:
+        (ax, ay), (bx, by) = w.from_, w.to
+        if ay != by:
+            continue
+        h = 0.5 * w.thickness_m
+        lines.setdefault((ay, w.thickness_m), []).append((min(ax, bx) - h, max(ax, bx) + h))
+    out: list[Polygon] = []
+    for (y, t), spans in sorted(lines.items()):
+        spans.sort()
+        end = spans[0][1]
+        for lo, hi in spans[1:]:
+            if lo > end + EPS:
+                out.append(box(end, y - 0.5 * t, lo, y + 0.5 * t))
+            end = max(end, hi)
+    return out
+
+
+def _cut_bands(p: Polygon, xa: float, xb: float, bands: list[Polygon]) -> list[Polygon] | None:
+    """``p`` (a slab piece from ``xa`` to ``xb``) cut along the first of ``bands`` that
+    crosses it from side to side: [the band's piece, the rest ...], else None."""
+    for r in bands:
+        rx0, ry0, rx1, ry1 = r.bounds
+        if rx0 > xa + EPS or rx1 < xb - EPS:
+            continue  # the gap does not span the slab
+        cut = box(xa, ry0, xb, ry1)
+        gap = p.intersection(cut)
+        if not isinstance(gap, Polygon) or abs(gap.area - cut.area) > 1e-12 * max(cut.area, 1e-12) + EPS * EPS:
+            continue  # the band does not lie across the piece
+        rest = [q for q in _polygons(p.difference(cut)) if q.area > EPS * EPS]
+        if not rest:
+            return None  # the piece is the gap already
+        return [gap, *rest]
+    return None
+
+
+def decompose(free: Polygon | MultiPolygon, bands: Iterable[Polygon] = ()) -> list[Cell]:
     """A decomposition of the free workspace into few convex cells.
 
     1. Vertical slab (trapezoidal) decomposition: cut at every vertex x-coordinate; each
        connected piece of a slab has no vertex strictly inside its x-range, so it is a
        convex trapezoid.
-    2. Greedy merging: repeatedly merge the pair of adjacent cells with the longest shared
+    2. With ``bands`` (:func:`doorway_bands`: the gaps of horizontal wall lines), a slab
+       piece that a band crosses from side to side is cut along it, and its pieces in
+       bands merge only with each other: a doorway in a horizontal wall, which spans its
+       slabs, is then a thin cell of its own as a doorway in a vertical wall is (the thin
+       slab inside the wall). Without bands (the default) the decomposition is as it was.
+    3. Greedy merging: repeatedly merge the pair of adjacent cells with the longest shared
        boundary whose union is convex (union area = convex hull area within a relative
        1e-9); the merged cell is that hull (collinear vertices removed).
 
@@ -287,11 +333,22 @@ def decompose(free: Polygon | MultiPolygon) -> list[Cell]:
         return []
     y0, y1 = free.bounds[1] - 1.0, free.bounds[3] + 1.0
     polys: list[Polygon] = []
+    bands = list(bands)
+    gaps: set[int] = set()  # pieces in a band: they merge only with each other
     for xa, xb in zip(xs[:-1], xs[1:], strict=True):
         piece = free.intersection(box(xa, y0, xb, y1))
-        for p in _polygons(piece):
-            if p.area > EPS * EPS:
+        todo = [p for p in _polygons(piece) if p.area > EPS * EPS]
+        while todo:
+            p = todo.pop(0)
+            cut = _cut_bands(p, xa, xb, bands) if bands else None
+            if cut is None:
+                if bands and any(p.difference(r).area <= EPS * EPS for r in bands):
+                    gaps.add(len(polys))  # the piece is a band's piece already
                 polys.append(shapely.normalize(p.simplify(0.0)))
+                continue
+            gaps.add(len(polys))
+            polys.append(shapely.normalize(cut[0].simplify(0.0)))
+            todo = cut[1:] + todo
 
     # adjacency among the current polygons, with shared lengths
     alive: dict[int, Polygon] = dict(enumerate(polys))
@@ -306,7 +363,8 @@ def decompose(free: Polygon | MultiPolygon) -> list[Cell]:
     rejected: set[tuple[int, int]] = set()
     while True:
         cands = sorted(
-            ((L, i, j) for i in nbrs for j, L in nbrs[i].items() if i < j and (i, j) not in rejected),
+            ((L, i, j) for i in nbrs for j, L in nbrs[i].items()
+             if i < j and (i, j) not in rejected and (i in gaps) == (j in gaps)),
             key=lambda t: (-t[0], t[1], t[2]),
         )
         merged = False
@@ -318,6 +376,8 @@ def decompose(free: Polygon | MultiPolygon) -> list[Cell]:
             k = next_id
             next_id += 1
             alive[k] = hull
+            if i in gaps:
+                gaps.add(k)
             near = (set(nbrs[i]) | set(nbrs[j])) - {i, j}
             for n in (i, j):
                 for m in nbrs.pop(n):

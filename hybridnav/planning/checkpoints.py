@@ -69,6 +69,7 @@ from hybridnav.planning.cells import (
     _segment_rect,
     adjacency,
     decompose,
+    doorway_bands,
     free_space_around,
     locate,
     obstacle_union,
@@ -387,6 +388,7 @@ def plan(
     prune: bool = False,
     clearance_m: float = 0.0,
     unknown_margin_m: float = 0.0,
+    doorways_across_slabs: bool = False,
 ) -> Plan:
     """Plan checkpoints from ``start_xy`` to ``goal_xy`` in ``world``.
 
@@ -419,7 +421,8 @@ def plan(
 
     blocked = obstacle_union(obs)  # once per plan: the free space, prune and detours use it
     free = free_space_around(world, blocked)
-    cells = decompose(free)
+    thick = max([w.thickness_m for w in world.walls] + [d.thickness_m for d in world.doors] + [0.0])
+    cells = decompose(free, doorway_bands(world) if doorways_across_slabs else ())
     graph = adjacency(cells)
     diameter = 2.0 * robot_radius_m
     too_narrow = [(u, v) for u, v, L in graph.edges(data="length") if L < diameter]
@@ -431,7 +434,6 @@ def plan(
         which = "start" if s_cell is None else "goal"
         raise PlanningError(f"{which} is not in the free workspace")
 
-    thick = max([w.thickness_m for w in world.walls] + [d.thickness_m for d in world.doors] + [0.0])
     narrow_lim = max(2.0 * thick, diameter)
     narrow = frozenset(c.id for c in cells if c.min_extent <= narrow_lim + 1e-12)
     doorways = frozenset(c.id for c in cells if c.id in narrow and _in_wall_line(c, world))
