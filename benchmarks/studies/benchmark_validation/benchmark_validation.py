@@ -1,7 +1,7 @@
 """The benchmark's validation suite: periodic replanning and reversing, chosen by the rule of
 this folder's README (written before any row ran).
 
-    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2] [--speed | --map | --margin]
+    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2] [--speed | --map | --margin | --doorways]
 
 Generates the validation suite (``hybridnav worlds generate --count 50 --seed 1``), writes one
 config per candidate ``architecture.planner_period_s`` (``hybridnav sweep config``), runs
@@ -18,7 +18,9 @@ pick another setting than the shipped one, it says so, and the scenarios' valida
 shipped controller on the validation suites of seeds 1-4 (200 worlds) and the scenarios'
 validation variants (``benchmark_validation_map.csv``, ``benchmark_validation_map_scenarios.csv``);
 ``--margin``: the fourth, true with each seen obstacle grown by 25 or 50 mm
-(``benchmark_validation_margin.csv``, ``..._scenarios.csv``).
+(``benchmark_validation_margin.csv``, ``..._scenarios.csv``);
+``--doorways``: the fifth, ``architecture.horizontal_doorways`` false and true, the same way
+(``benchmark_validation_doorways.csv``, ``..._scenarios.csv``).
 Runs that exist in ``--work`` are read, not run again.
 """
 
@@ -157,17 +159,21 @@ def _suite_of(work: Path, s: int) -> Path:
     return work / f"suite{s}"
 
 
-def map_unknown(work: Path, jobs: int, margins: bool) -> int:
+def map_unknown(work: Path, jobs: int, margins: bool, doorways: bool = False) -> int:
     """The third question (``margins`` False: the planner told of the unknown obstacles the
-    robot has seen) or the fourth (each seen obstacle grown by a margin)."""
+    robot has seen), the fourth (each seen obstacle grown by a margin) or, with
+    ``doorways``, the fifth (doorways in horizontal walls as cells of the planner's own)."""
     settings = {"false": ["architecture.map_unknown_obstacles=false"],
                 "true": ["architecture.map_unknown_obstacles=true"]}
-    if margins:
+    if doorways:  # "false" is the same config as the third question's (every key at its default)
+        settings = {"false": settings["false"], "doorways": ["architecture.horizontal_doorways=true"]}
+    elif margins:
         settings = {"false": settings["false"], **{
             f"margin{m:g}": ["architecture.map_unknown_obstacles=true", f"architecture.map_unknown_margin_m={m}"]
             for m in MAP_MARGINS}}
     df, sdf = _map_runs(work, jobs, settings)
-    name = "benchmark_validation_margin" if margins else "benchmark_validation_map"
+    name = ("benchmark_validation_doorways" if doorways else
+            "benchmark_validation_margin" if margins else "benchmark_validation_map")
     studylib.write_rows(df.to_dict("records"), HERE / f"{name}.csv")
     studylib.write_rows(sdf.to_dict("records"), HERE / f"{name}_scenarios.csv")
     print(df.to_string(index=False))
@@ -193,6 +199,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--speed", action="store_true", help="the second question (c_max x speed_gain)")
     ap.add_argument("--map", action="store_true", help="the third question (map_unknown_obstacles)")
     ap.add_argument("--margin", action="store_true", help="the fourth question (map_unknown_margin_m)")
+    ap.add_argument("--doorways", action="store_true", help="the fifth question (horizontal_doorways)")
     a = ap.parse_args(argv)
     work = a.work.resolve()
     work.mkdir(parents=True, exist_ok=True)
@@ -201,8 +208,8 @@ def main(argv: list[str] | None = None) -> int:
               "--out", str(work / "suite")])
     if a.speed:
         return speed(work, a.jobs)
-    if a.map or a.margin:
-        return map_unknown(work, a.jobs, margins=a.margin)
+    if a.map or a.margin or a.doorways:
+        return map_unknown(work, a.jobs, margins=a.margin, doorways=a.doorways)
     for p in PERIODS:
         cfg = work / f"p{p:g}.yaml"
         if not cfg.exists():
