@@ -224,3 +224,29 @@ def test_the_ci_benchmark_end_to_end(tmp_path):
 
     text = benchmark_section(B, wd / "results/REPORT.md")
     assert "## The benchmark" in text and "proportional" in text and "benchmark_success.png" in text
+
+
+def test_the_benchmarks_architecture_keys_reach_every_controllers_run_config(tmp_path):
+    """configs/benchmark.yaml `architecture` (here horizontal_doorways) is laid over each
+    controller's run config by benchmark_config, and every benchmark_run reads that file;
+    without the key the runs read the experiment's run config, as before."""
+    wd = copy_workflow(tmp_path / "wf", reference=True)
+    spec = (ROOT / "configs/benchmark_ci.yaml").read_text()
+    (wd / "configs/bench_arch.yaml").write_text(spec + "architecture: {horizontal_doorways: true}\n")
+    target = ["results/benchmark/leaderboard.csv", "--configfile", "configs/ci_small.yaml"]
+
+    def dry(spec_file):
+        r = subprocess.run(["snakemake", "-n", "-p", *target, "--config", f"benchmark={spec_file}"],
+                           cwd=wd, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr[-3000:]
+        return r.stdout + r.stderr
+
+    with_keys = dry("configs/bench_arch.yaml")
+    runs = [ln for ln in with_keys.splitlines() if ln.startswith("Shell command: hybridnav worlds run")]
+    assert len(runs) == 5 and all("--config results/benchmark/config_faithful.yaml" in ln for ln in runs)
+    assert ("hybridnav sweep config --base results/config_run.yaml --set architecture.horizontal_doorways=true "
+            "--out results/benchmark/config_faithful.yaml") in with_keys
+    plain = dry("configs/benchmark_ci.yaml")
+    assert "benchmark_config" not in plain and "config_faithful" not in plain
+    assert sum(ln.startswith("Shell command: hybridnav worlds run --config results/config_run.yaml ")
+               for ln in plain.splitlines()) == 5

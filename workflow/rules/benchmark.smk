@@ -13,6 +13,8 @@ BENCH_SHARDS = int(BENCH_SPEC.get("shards", 1))
 BENCH_CONTROLLERS = list(BENCH_SPEC["controllers"])
 BENCH_EKM_SEED = int(BENCH_SPEC.get("ekm_seed", SCENARIO_SEED))
 BENCH_MAX_TIME = BENCH_SPEC.get("max_time_s")
+# the benchmark's own architecture keys, for every controller ({} or absent: none)
+BENCH_ARCH = dict(BENCH_SPEC.get("architecture") or {})
 BENCH_SUITE = [f"{BENCH}/suite/world_{i:03d}.yaml" for i in range(BENCH_WORLDS)]
 BENCH_BOARD = [f"{BENCH}/{n}" for n in ("leaderboard.csv", "runs.csv", "benchmark.json")] + expand(
     f"{BENCH}/benchmark_success.{{ext}}", ext=("png", "pdf", "json")
@@ -22,6 +24,30 @@ BENCH_BOARD = [f"{BENCH}/{n}" for n in ("leaderboard.csv", "runs.csv", "benchmar
 wildcard_constraints:
     controller="|".join(BENCH_CONTROLLERS),
     shard=r"\d+",
+    kind="faithful|ekm_plus",
+
+
+rule benchmark_config:
+    """A controller's run config with the benchmark's architecture keys laid over it
+    (`hybridnav sweep config`, which checks the result as an experiment config)."""
+    input:
+        base=lambda wc: bench_base_config(wc.kind),
+        files=CONFIG_FILES,
+        spec=BENCHMARK_FILE,
+    output:
+        f"{BENCH}/config_{{kind}}.yaml",
+    params:
+        sets=" ".join(f"--set architecture.{k}={json.dumps(v)}" for k, v in BENCH_ARCH.items()),
+    log:
+        f"{RESULTS}/logs/benchmark/config_{{kind}}.log",
+    threads: 1
+    conda:
+        "../envs/hybridnav.yaml"
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "hybridnav sweep config --base {input.base} {params.sets} --out {output} > {log} 2>&1"
 
 
 rule benchmark_suite:

@@ -12,6 +12,7 @@
 # directory; they are rewritten relative to results/, where the CLI now looks for them.
 
 import copy
+import json
 
 import yaml
 from snakemake.exceptions import WorkflowError
@@ -272,9 +273,17 @@ def bench_snapshot(wildcards):
     return []
 
 
+def bench_base_config(kind):
+    """The run config a benchmark controller starts from: EKM+'s (kind ekm_plus) or the run's."""
+    return f"{EKM_PLUS}/config_run.yaml" if kind == "ekm_plus" else CONFIG_RUN
+
+
 def bench_config(wildcards):
-    """The run config of a benchmark controller: EKM+'s for an EKM+ map, else the run's."""
-    return f"{EKM_PLUS}/config_run.yaml" if wildcards.controller.startswith("ekm_plus_") else CONFIG_RUN
+    """The run config of a benchmark controller: EKM+'s for an EKM+ map, else the run's;
+    with the benchmark's own architecture keys (configs/benchmark.yaml `architecture`) laid
+    over it by the rule benchmark_config."""
+    kind = "ekm_plus" if wildcards.controller.startswith("ekm_plus_") else "faithful"
+    return f"{BENCH}/config_{kind}.yaml" if BENCH_ARCH else bench_base_config(kind)
 
 
 def bench_controller_args(wildcards, input):
