@@ -307,6 +307,14 @@ CASES: dict[str, Case] = {
                                                    "--model", str(fx.snapshot), "--variants", "-1",
                                                    "--out", "{outdir}"],
                                   "scen/variants.json", ["--variants", "-1"]),
+    "arg: --with-variants with --variants": cli(
+        lambda tmp, fx: ["scenario", "static_obstacle", "--config", str(fx.config), "--model", str(fx.snapshot),
+                         "--variants", "2", "--with-variants", "2", "--out", "{outdir}"],
+        "scen/variants.json", ["--with-variants", "--variants"]),
+    "arg: negative --with-variants": cli(
+        lambda tmp, fx: ["scenario", "static_obstacle", "--config", str(fx.config), "--model", str(fx.snapshot),
+                         "--with-variants", "-1", "--out", "{outdir}"],
+        "scen/summary.json", ["--with-variants", "-1"]),
     "arg: unknown scenario": cli(lambda tmp, fx: ["scenario", "flying_obstacle", "--config", str(fx.config),
                                                   "--model", str(fx.snapshot), "--out", "{outdir}"],
                                  "scen/summary.json", ["'flying_obstacle'", "static_obstacle"]),

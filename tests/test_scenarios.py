@@ -187,6 +187,33 @@ def test_variants(cfg, ik, tmp_path):
     assert (tmp_path / "variant_000" / "summary.json").is_file()
 
 
+def _without_wall_time(obj):
+    if isinstance(obj, dict):
+        return {k: _without_wall_time(v) for k, v in obj.items() if k != "wall_time_s"}
+    if isinstance(obj, list):
+        return [_without_wall_time(v) for v in obj]
+    return obj
+
+
+def test_with_variants_equals_a_second_call_with_variants(tmp_path):
+    """The DAG's scenario job: the run, then its variants in the same process; every file is
+    the one a second call (--variants K --out OUT/variants) writes, byte for byte, but for
+    the measured wall times of the summaries."""
+    base = ["moving_obstacle", "--config", "configs/ci_small.yaml", "--baseline", "proportional", "--seed", "0"]
+    assert main(["scenario", *base, "--with-variants", "2", "--out", str(tmp_path / "one")]) == 0
+    assert main(["scenario", *base, "--out", str(tmp_path / "two")]) == 0
+    assert main(["scenario", *base, "--variants", "2", "--out", str(tmp_path / "two" / "variants")]) == 0
+    files = sorted(p.relative_to(tmp_path / "one") for p in (tmp_path / "one").rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(tmp_path / "two") for p in (tmp_path / "two").rglob("*") if p.is_file())
+    assert any(f.name == "variants.json" for f in files) and any(f.suffix == ".mcap" for f in files)
+    for f in files:
+        a, b = (tmp_path / "one" / f), (tmp_path / "two" / f)
+        if f.suffix == ".json":
+            assert _without_wall_time(json.loads(a.read_text())) == _without_wall_time(json.loads(b.read_text())), f
+        else:
+            assert a.read_bytes() == b.read_bytes(), f
+
+
 def test_static_variant_jitter_within_range(cfg):
     w = S.scenario_world(cfg, "static_obstacle")
     for vw, params, _ in S.variant_worlds(w, S.SCENARIOS["static_obstacle"].sample, 10, seed=0):

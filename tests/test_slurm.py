@@ -187,7 +187,7 @@ def test_every_cluster_rule_ran_as_a_slurm_job(runs):
     assert len(blocks) == stats > 0, (len(blocks), stats)
     assert {b["rule"] for b in blocks if b["local"]} == LOCAL_RULES
     cluster_blocks = [b for b in blocks if not b["local"]]
-    faithful = {"train", "evaluate", "scenario", "scenario_variants", "aggregate", "figures", "check_table"}
+    faithful = {"train", "evaluate", "scenario", "aggregate", "figures", "check_table"}
     # EKM+ left out (DAG_ARGS): no ekm_plus_* rule
     assert {b["rule"] for b in cluster_blocks} == faithful | {"check"}
     for b in blocks:

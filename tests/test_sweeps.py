@@ -129,7 +129,7 @@ def test_the_sweeps_and_baselines_targets_plan_on_the_ci_config(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     out = r.stdout + r.stderr
     for rule in ("sweep_point_config", "sweep_trial", "sweep_results", "baseline_evaluate",
-                 "baseline_scenario_variants", "baselines_compare", "report_md"):
+                 "baseline_scenario", "baselines_compare", "report_md"):
         assert f"rule {rule}:" in out or f"localrule {rule}:" in out, rule
     assert "--sweeps results/sweeps" in out and "--baselines results/baselines/aggregate" in out
     plain = subprocess.run(["snakemake", "-n", "-p", "--configfile", "configs/ci_small.yaml"], cwd=d,

@@ -40,6 +40,10 @@ def configure(p) -> None:
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--variants", type=int, default=0,
                    help="run K seeded variants and write DIR/variants.json (default: one run)")
+    p.add_argument("--with-variants", type=int, default=0, metavar="K",
+                   help="the run, then K seeded variants in the same process into OUT/variants "
+                        "(the same files as a second call with --variants K --out OUT/variants, "
+                        "one start-up less; the DAG's scenario job)")
     p.add_argument("--policy-kwargs", metavar="JSON", default=None,
                    help="with --policy: keyword arguments (a JSON object) for CALLABLE when it "
                         "is a class or factory")
@@ -91,38 +95,50 @@ def run(args) -> int:
         raise UserError(f"--variants: {args.variants} (allowed: >= 0)")
     if args.variants and args.live is not None:
         raise UserError("--live serves one run's log: not with --variants (each writes its own file)")
+    if args.with_variants < 0:
+        raise UserError(f"--with-variants: {args.with_variants} (allowed: >= 0)")
+    if args.with_variants and args.variants:
+        raise UserError("--with-variants: not with --variants (that runs the variants alone)")
     cfg = load_config(args)
-    avoidance = None
-    if args.baseline is not None:
-        from hybridnav.experiments.baselines import make_baseline
 
-        ekm, avoidance = make_baseline(cfg, args.baseline)
-    elif args.controller is not None:
-        ekm = load_controller(args.controller, cfg.architecture, cfg.load_robot())
-    elif args.policy is not None:
-        ekm = load_policy(args.policy, args.policy_kwargs, cfg)
-    else:
-        ekm, _header = EKM.load(existing_file(args.model, "snapshot"))
-    if args.world is not None:
-        world = load_world(existing_file(args.world, "world file"))
-        if name != "custom":
-            world = S.get_scenario(name).world(world)
-    else:
-        world = S.scenario_world(cfg, name)
+    def module():
+        """The controller and its avoidance, as read from the arguments (again for the
+        variants of --with-variants: what a second call would read)."""
+        if args.baseline is not None:
+            from hybridnav.experiments.baselines import make_baseline
+
+            return make_baseline(cfg, args.baseline)
+        if args.controller is not None:
+            return load_controller(args.controller, cfg.architecture, cfg.load_robot()), None
+        if args.policy is not None:
+            return load_policy(args.policy, args.policy_kwargs, cfg), None
+        return EKM.load(existing_file(args.model, "snapshot"))[0], None
+
+    def scenario_world():
+        if args.world is not None:
+            w = load_world(existing_file(args.world, "world file"))
+            return w if name == "custom" else S.get_scenario(name).world(w)
+        return S.scenario_world(cfg, name)
+
+    ekm, avoidance = module()
+    world = scenario_world()
     label = world.name if name == "custom" else name
 
-    if args.variants:
+    def variants(k: int, out) -> None:
         def show(i, s):
             print(f"  variant {i}: {one_line(s)}")
 
         freeze_start_up()
-        res = S.run_variants(cfg, label if name != "custom" else "custom", ekm, args.variants,
-                             seed=args.seed, out_dir=args.out, world=world, progress=show,
+        res = S.run_variants(cfg, label if name != "custom" else "custom", ekm, k,
+                             seed=args.seed, out_dir=out, world=world, progress=show,
                              avoidance=avoidance)
         fails = ", ".join(f"{k} {v}" for k, v in res["failures"].items())
         print(f"{label}: {res['n']} variants, success rate {res['success_rate']:.2f}"
-              f"{f' (failures: {fails})' if fails else ''} -> {args.out}/variants.json")
+              f"{f' (failures: {fails})' if fails else ''} -> {out}/variants.json")
         warn_planner(res["variants"])
+
+    if args.variants:
+        variants(args.variants, args.out)
         return 0
     with live_server(args) as live:
         factory = None
@@ -139,4 +155,9 @@ def run(args) -> int:
                            logger_factory=factory, avoidance=avoidance)
     print(f"{one_line(s)} -> {args.out}")
     warn_planner([s])
+    if args.with_variants:
+        from pathlib import Path
+
+        (ekm, avoidance), world = module(), scenario_world()  # fresh, as a second call's
+        variants(args.with_variants, str(Path(args.out) / "variants"))
     return 0

@@ -50,15 +50,19 @@ rule baseline_evaluate:
 
 
 rule baseline_scenario:
-    """One scenario run of one baseline: summary, trajectory, events and the MCAP log."""
+    """One scenario of one baseline: the run (summary, trajectory, events and the MCAP log)
+    and, with scenario_variants > 0, its seeded variants in the same process (as the rule
+    scenario)."""
     input:
         config=CONFIG_RUN,
         files=CONFIG_FILES,
     output:
         multiext(f"{BASE}/scenarios/{{baseline}}/{{scenario}}/", *SCENARIO_FILES),
+        [f"{BASE}/scenarios/{{baseline}}/{{scenario}}/variants/variants.json"] if VARIANTS > 0 else [],
     params:
         out=out_dir,
         seed=SCENARIO_SEED,
+        variants=f"--with-variants {VARIANTS}" if VARIANTS > 0 else "",
     log:
         f"{RESULTS}/logs/baselines/scenarios/{{baseline}}/{{scenario}}.log",
     benchmark:
@@ -68,36 +72,10 @@ rule baseline_scenario:
         "../envs/hybridnav.yaml"
     resources:
         mem_mb=1000,
-        runtime=15,
+        runtime=60 if VARIANTS > 0 else 15,
     shell:
         "hybridnav scenario {wildcards.scenario} --config {input.config} --baseline {wildcards.baseline} "
-        "--seed {params.seed} --out {params.out} > {log} 2>&1"
-
-
-rule baseline_scenario_variants:
-    """The robustness check of one baseline: scenario_variants seeded variants."""
-    input:
-        config=CONFIG_RUN,
-        files=CONFIG_FILES,
-    output:
-        f"{BASE}/scenarios/{{baseline}}/{{scenario}}/variants/variants.json",
-    params:
-        out=out_dir,
-        seed=SCENARIO_SEED,
-        variants=VARIANTS,
-    log:
-        f"{RESULTS}/logs/baselines/scenarios/{{baseline}}/{{scenario}}_variants.log",
-    benchmark:
-        f"{RESULTS}/benchmarks/baselines/scenarios/{{baseline}}/{{scenario}}_variants.tsv"
-    threads: 1
-    conda:
-        "../envs/hybridnav.yaml"
-    resources:
-        mem_mb=1000,
-        runtime=60,
-    shell:
-        "hybridnav scenario {wildcards.scenario} --config {input.config} --baseline {wildcards.baseline} "
-        "--seed {params.seed} --variants {params.variants} --out {params.out} > {log} 2>&1"
+        "--seed {params.seed} {params.variants} --out {params.out} > {log} 2>&1"
 
 
 rule baselines_compare:

@@ -27,7 +27,7 @@ if EKM_PLUS_CONFIG is not None:
         config:
             EKM_PLUS_CONFIG
 
-    use rule train, evaluate, scenario, scenario_variants, aggregate, figures, check_table from ekm_plus_module as ekm_plus_*
+    use rule train, evaluate, scenario, aggregate, figures, check_table from ekm_plus_module as ekm_plus_*
 
     localrules:
         ekm_plus_reference,

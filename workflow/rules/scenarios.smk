@@ -2,16 +2,21 @@
 
 
 rule scenario:
-    """One scenario run of one method: summary, trajectory, events and the MCAP log."""
+    """One scenario of one method: the run (summary, trajectory, events and the MCAP log)
+    and, with scenario_variants > 0, its seeded variants (the robustness check) in the same
+    process (`hybridnav scenario --with-variants`, the same files as a second call with
+    --variants, one start-up less)."""
     input:
         config=CONFIG_RUN,
         files=CONFIG_FILES,
         model=lambda wc: snapshot(wc.method, SCENARIO_SEED, FINAL_STEP),
     output:
         multiext(f"{RESULTS}/scenarios/{{method}}/{{scenario}}/", *SCENARIO_FILES),
+        [f"{RESULTS}/scenarios/{{method}}/{{scenario}}/variants/variants.json"] if VARIANTS > 0 else [],
     params:
         out=out_dir,
         seed=SCENARIO_SEED,
+        variants=f"--with-variants {VARIANTS}" if VARIANTS > 0 else "",
     log:
         f"{RESULTS}/logs/scenarios/{{method}}/{{scenario}}.log",
     benchmark:
@@ -21,34 +26,7 @@ rule scenario:
         "../envs/hybridnav.yaml"
     resources:
         mem_mb=1000,
-        runtime=15,
+        runtime=60 if VARIANTS > 0 else 15,
     shell:
         "hybridnav scenario {wildcards.scenario} --config {input.config} --model {input.model} "
-        "--seed {params.seed} --out {params.out} > {log} 2>&1"
-
-
-rule scenario_variants:
-    """The robustness check: config scenario_variants seeded variants of one scenario."""
-    input:
-        config=CONFIG_RUN,
-        files=CONFIG_FILES,
-        model=lambda wc: snapshot(wc.method, SCENARIO_SEED, FINAL_STEP),
-    output:
-        f"{RESULTS}/scenarios/{{method}}/{{scenario}}/variants/variants.json",
-    params:
-        out=out_dir,
-        seed=SCENARIO_SEED,
-        variants=VARIANTS,
-    log:
-        f"{RESULTS}/logs/scenarios/{{method}}/{{scenario}}_variants.log",
-    benchmark:
-        f"{RESULTS}/benchmarks/scenarios/{{method}}/{{scenario}}_variants.tsv"
-    threads: 1
-    conda:
-        "../envs/hybridnav.yaml"
-    resources:
-        mem_mb=1000,
-        runtime=60,
-    shell:
-        "hybridnav scenario {wildcards.scenario} --config {input.config} --model {input.model} "
-        "--seed {params.seed} --variants {params.variants} --out {params.out} > {log} 2>&1"
+        "--seed {params.seed} {params.variants} --out {params.out} > {log} 2>&1"
