@@ -76,6 +76,11 @@ class ArchitectureConfig:
     # horizontal doorway, so its plans are the same either way. Left out of the config's dict
     # while false (fingerprints unchanged).
     horizontal_doorways: bool = field(default=False, metadata=rng(omit_default=True))
+    # With horizontal_doorways (question 6 of the same study): such a doorway's checkpoints are
+    # dropped where the straight line past them keeps the clearance from every known obstacle,
+    # as a crossing's are (the planner's prune); they stay where it would graze a jamb. False:
+    # they are always kept, as a vertical wall's doorway's are. Left out of the dict while false.
+    horizontal_doorways_prunable: bool = field(default=False, metadata=rng(omit_default=True))
     checkpoint_reach_m: float = field(default=0.005, metadata=rng(gt=0))  # §3.2: within 5 mm
 
 

@@ -215,7 +215,8 @@ def checkpoint_clearance_m(robot, reach_m: float) -> float:
 
 def make_planner(world: WorldConfig, robot_radius_m: float,
                  clearance_m: float = 0.0, unknown_margin_m: float = 0.0,
-                 horizontal_doorways: bool = False) -> Callable[[XY, frozenset], list[XY]]:
+                 horizontal_doorways: bool = False,
+                 horizontal_doorways_prunable: bool = False) -> Callable[[XY, frozenset], list[XY]]:
     """The planner the architecture calls: ``(start_xy, closed_doors[, seen]) -> checkpoints``.
 
     Its world model is ``world`` without unknown obstacles (``known_to_planner: false``)
@@ -240,7 +241,8 @@ def make_planner(world: WorldConfig, robot_radius_m: float,
         p = plan(world, start_xy, goal, closed, robot_radius_m,
                  open_doors=frozenset(initially_closed - closed), prune=True,
                  clearance_m=clearance_m, include_unknown=frozenset(seen) if seen else False,
-                 unknown_margin_m=unknown_margin_m, doorways_across_slabs=horizontal_doorways)
+                 unknown_margin_m=unknown_margin_m, doorways_across_slabs=horizontal_doorways,
+                 prune_across_slabs=horizontal_doorways_prunable)
         said.extend(w for w in p.warnings if w not in said)
         return [(float(x), float(y)) for x, y in p.checkpoints]
 
@@ -330,7 +332,7 @@ def simulate(cfg: ExperimentConfig, world: WorldConfig, ekm: EKM | TargetReachin
     streams = seed_streams(int(seed))
     clearance = checkpoint_clearance_m(robot, arch_cfg.checkpoint_reach_m)
     planner = (make_planner(world, robot.body_radius_m, clearance, arch_cfg.map_unknown_margin_m,
-                            arch_cfg.horizontal_doorways)
+                            arch_cfg.horizontal_doorways, arch_cfg.horizontal_doorways_prunable)
                if arch_cfg.use_planner else None)
     first_plan = planner(world.start.xy, frozenset()) if planner else [tuple(map(float, world.goal))]
     mission = CheckpointMission(first_plan, arch_cfg.checkpoint_reach_m)

@@ -1,7 +1,7 @@
 """The benchmark's validation suite: periodic replanning and reversing, chosen by the rule of
 this folder's README (written before any row ran).
 
-    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2] [--speed | --map | --margin | --doorways]
+    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2] [--speed | --map | --margin | --doorways | --prunable]
 
 Generates the validation suite (``hybridnav worlds generate --count 50 --seed 1``), writes one
 config per candidate ``architecture.planner_period_s`` (``hybridnav sweep config``), runs
@@ -20,7 +20,8 @@ validation variants (``benchmark_validation_map.csv``, ``benchmark_validation_ma
 ``--margin``: the fourth, true with each seen obstacle grown by 25 or 50 mm
 (``benchmark_validation_margin.csv``, ``..._scenarios.csv``);
 ``--doorways``: the fifth, ``architecture.horizontal_doorways`` false and true, the same way
-(``benchmark_validation_doorways.csv``, ``..._scenarios.csv``).
+(``benchmark_validation_doorways.csv``, ``..._scenarios.csv``); ``--prunable``: the sixth,
+with ``horizontal_doorways_prunable`` too (``benchmark_validation_prunable.csv``, ...).
 Runs that exist in ``--work`` are read, not run again.
 """
 
@@ -159,7 +160,8 @@ def _suite_of(work: Path, s: int) -> Path:
     return work / f"suite{s}"
 
 
-def map_unknown(work: Path, jobs: int, margins: bool, doorways: bool = False) -> int:
+def map_unknown(work: Path, jobs: int, margins: bool, doorways: bool = False,
+                prunable: bool = False) -> int:
     """The third question (``margins`` False: the planner told of the unknown obstacles the
     robot has seen), the fourth (each seen obstacle grown by a margin) or, with
     ``doorways``, the fifth (doorways in horizontal walls as cells of the planner's own)."""
@@ -167,12 +169,16 @@ def map_unknown(work: Path, jobs: int, margins: bool, doorways: bool = False) ->
                 "true": ["architecture.map_unknown_obstacles=true"]}
     if doorways:  # "false" is the same config as the third question's (every key at its default)
         settings = {"false": settings["false"], "doorways": ["architecture.horizontal_doorways=true"]}
+    elif prunable:  # the sixth question
+        settings = {"false": settings["false"], "prunable": ["architecture.horizontal_doorways=true",
+                                                             "architecture.horizontal_doorways_prunable=true"]}
     elif margins:
         settings = {"false": settings["false"], **{
             f"margin{m:g}": ["architecture.map_unknown_obstacles=true", f"architecture.map_unknown_margin_m={m}"]
             for m in MAP_MARGINS}}
     df, sdf = _map_runs(work, jobs, settings)
     name = ("benchmark_validation_doorways" if doorways else
+            "benchmark_validation_prunable" if prunable else
             "benchmark_validation_margin" if margins else "benchmark_validation_map")
     studylib.write_rows(df.to_dict("records"), HERE / f"{name}.csv")
     studylib.write_rows(sdf.to_dict("records"), HERE / f"{name}_scenarios.csv")
@@ -200,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--map", action="store_true", help="the third question (map_unknown_obstacles)")
     ap.add_argument("--margin", action="store_true", help="the fourth question (map_unknown_margin_m)")
     ap.add_argument("--doorways", action="store_true", help="the fifth question (horizontal_doorways)")
+    ap.add_argument("--prunable", action="store_true", help="the sixth (horizontal_doorways_prunable)")
     a = ap.parse_args(argv)
     work = a.work.resolve()
     work.mkdir(parents=True, exist_ok=True)
@@ -208,8 +215,8 @@ def main(argv: list[str] | None = None) -> int:
               "--out", str(work / "suite")])
     if a.speed:
         return speed(work, a.jobs)
-    if a.map or a.margin or a.doorways:
-        return map_unknown(work, a.jobs, margins=a.margin, doorways=a.doorways)
+    if a.map or a.margin or a.doorways or a.prunable:
+        return map_unknown(work, a.jobs, margins=a.margin, doorways=a.doorways, prunable=a.prunable)
     for p in PERIODS:
         cfg = work / f"p{p:g}.yaml"
         if not cfg.exists():
