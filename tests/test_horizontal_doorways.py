@@ -76,11 +76,40 @@ def test_a_doorway_band_is_the_gap_between_two_pieces_of_one_wall_line():
 
 def test_the_key_is_off_left_out_of_the_config_and_reaches_the_planner():
     cfg = load_experiment(ROOT / "configs/paper.yaml")
-    assert cfg.architecture.horizontal_doorways is False
-    assert "horizontal_doorways" not in cfg.as_dict()["architecture"]
+    assert cfg.architecture.horizontal_doorways is False and cfg.architecture.horizontal_doorways_prunable is False
+    assert not {"horizontal_doorways", "horizontal_doorways_prunable"} & set(cfg.as_dict()["architecture"])
     on = dataclasses.replace(cfg.architecture, horizontal_doorways=True)
     assert on.horizontal_doorways and cfg.fingerprint() == load_experiment(ROOT / "configs/paper.yaml").fingerprint()
     m = mirrored(load_world(ROOT / "configs/worlds/three_rooms.yaml"))
     planned = make_planner(m, 0.0275, 0.04, horizontal_doorways=True)(m.start.xy, frozenset())
     assert _rounded(planned) == _rounded(plan(m, m.start.xy, m.goal, prune=True, clearance_m=0.04,
                                               doorways_across_slabs=True).checkpoints)
+
+
+def _stacked_rooms(start, goal):
+    """Two 0.6 m x 0.4 m rooms, one above the other; the wall between them has a 200 mm
+    doorway at x = 0 (walls 10 mm thick)."""
+    from hybridnav.core.world import Pose2D, Wall, WorldConfig
+
+    x0, y0, x1, y1 = -0.3, -0.4, 0.3, 0.4
+    walls = [Wall("s", (x0, y0), (x1, y0)), Wall("n", (x0, y1), (x1, y1)), Wall("w", (x0, y0), (x0, y1)),
+             Wall("e", (x1, y0), (x1, y1)), Wall("m0", (x0, 0.0), (-0.1, 0.0)), Wall("m1", (0.1, 0.0), (x1, 0.0))]
+    return WorldConfig(name="stacked", bounds=(x0, y0, x1, y1), walls=walls, start=Pose2D(start, 90.0), goal=goal)
+
+
+@pytest.mark.parametrize("start,goal", [((0.0, -0.25), (0.0, 0.25)), ((-0.2, -0.3), (0.2, 0.3))])
+def test_prunable_drops_a_horizontal_doorways_checkpoint_where_the_straight_line_keeps_clear(start, goal):
+    w = _stacked_rooms(start, goal)
+    kept = plan(w, start, goal, prune=True, clearance_m=0.04, doorways_across_slabs=True).checkpoints
+    assert _rounded(kept) == _rounded([(0.0, 0.0), goal])  # the doorway's centre, then the goal
+    pruned = plan(w, start, goal, prune=True, clearance_m=0.04, doorways_across_slabs=True,
+                  prune_across_slabs=True).checkpoints
+    assert _rounded(pruned) == _rounded([goal])
+
+
+def test_prunable_keeps_a_horizontal_doorways_checkpoints_where_the_line_would_graze():
+    m = mirrored(load_world(ROOT / "configs/worlds/three_rooms.yaml"))
+    for clearance in (0.0, 0.04):
+        args = dict(prune=True, clearance_m=clearance, doorways_across_slabs=True)
+        assert plan(m, m.start.xy, m.goal, prune_across_slabs=True, **args).checkpoints == \
+            plan(m, m.start.xy, m.goal, **args).checkpoints
