@@ -232,7 +232,9 @@ def test_the_benchmarks_architecture_keys_reach_every_controllers_run_config(tmp
     without the key the runs read the experiment's run config, as before."""
     wd = copy_workflow(tmp_path / "wf", reference=True)
     spec = (ROOT / "configs/benchmark_ci.yaml").read_text()
-    (wd / "configs/bench_arch.yaml").write_text(spec + "architecture: {horizontal_doorways: true}\n")
+    # a small float too: JSON would write 1e-05, which YAML reads back as a string
+    (wd / "configs/bench_arch.yaml").write_text(
+        spec + "architecture: {horizontal_doorways: true, map_unknown_margin_m: 0.00001}\n")
     target = ["results/benchmark/leaderboard.csv", "--configfile", "configs/ci_small.yaml"]
 
     def dry(spec_file):
@@ -244,8 +246,16 @@ def test_the_benchmarks_architecture_keys_reach_every_controllers_run_config(tmp
     with_keys = dry("configs/bench_arch.yaml")
     runs = [ln for ln in with_keys.splitlines() if ln.startswith("Shell command: hybridnav worlds run")]
     assert len(runs) == 5 and all("--config results/benchmark/config_faithful.yaml" in ln for ln in runs)
-    assert ("hybridnav sweep config --base results/config_run.yaml --set architecture.horizontal_doorways=true "
+    sets = "--set architecture.horizontal_doorways=true --set architecture.map_unknown_margin_m=1.0e-05"
+    assert (f"hybridnav sweep config --base results/config_run.yaml {sets} "
             "--out results/benchmark/config_faithful.yaml") in with_keys
+    made = subprocess.run(["hybridnav", "sweep", "config", "--base", "configs/ci_small.yaml", *sets.split(),
+                           "--out", str(tmp_path / "point.yaml")], cwd=ROOT, capture_output=True, text=True)
+    assert made.returncode == 0, made.stderr
+    from hybridnav.experiments.config import load_experiment
+
+    arch = load_experiment(tmp_path / "point.yaml").architecture
+    assert arch.horizontal_doorways is True and arch.map_unknown_margin_m == 1e-05
     plain = dry("configs/benchmark_ci.yaml")
     assert "benchmark_config" not in plain and "config_faithful" not in plain
     assert sum(ln.startswith("Shell command: hybridnav worlds run --config results/config_run.yaml ")

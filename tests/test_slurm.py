@@ -46,7 +46,7 @@ SCRIPT = ROOT / "workflow" / "slurm_local.sh"
 ENABLE = "HYBRIDNAV_SLURM_TEST"
 CONFIG = "configs/ci_small.yaml"
 TARGETS = ["all"]
-# the faithful DAG only (the module docstring says why); every run of this file uses it
+# the faithful DAG only (the module docstring says why): the local and the SLURM run of `all`
 DAG_ARGS = ["--configfile", CONFIG, "--config", "extended=none"]
 SLURM_ARGS = ["--workflow-profile", "workflow/profiles/slurm", "--slurm-init-seconds-before-status-checks", "2"]
 # report_md is in report.smk's localrules; the target rule all has no command, so snakemake

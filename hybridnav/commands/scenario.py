@@ -43,7 +43,7 @@ def configure(p) -> None:
     p.add_argument("--with-variants", type=int, default=0, metavar="K",
                    help="the run, then K seeded variants in the same process into OUT/variants "
                         "(the same files as a second call with --variants K --out OUT/variants, "
-                        "one start-up less; the DAG's scenario job)")
+                        "one start-up less; the DAG's scenario job; --live serves the run only)")
     p.add_argument("--policy-kwargs", metavar="JSON", default=None,
                    help="with --policy: keyword arguments (a JSON object) for CALLABLE when it "
                         "is a class or factory")
@@ -103,7 +103,9 @@ def run(args) -> int:
 
     def module():
         """The controller and its avoidance, as read from the arguments (again for the
-        variants of --with-variants: what a second call would read)."""
+        variants of --with-variants: what a second call would read; a --controller or
+        --policy named by an importable module path is imported once, so an object that
+        keeps state between runs without a reset() would carry it into the variants)."""
         if args.baseline is not None:
             from hybridnav.experiments.baselines import make_baseline
 

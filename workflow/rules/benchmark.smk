@@ -37,7 +37,7 @@ rule benchmark_config:
     output:
         f"{BENCH}/config_{{kind}}.yaml",
     params:
-        sets=" ".join(f"--set architecture.{k}={json.dumps(v)}" for k, v in BENCH_ARCH.items()),
+        sets=bench_arch_sets(),
     log:
         f"{RESULTS}/logs/benchmark/config_{{kind}}.log",
     threads: 1

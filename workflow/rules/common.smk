@@ -12,7 +12,7 @@
 # directory; they are rewritten relative to results/, where the CLI now looks for them.
 
 import copy
-import json
+import shlex
 
 import yaml
 from snakemake.exceptions import WorkflowError
@@ -284,6 +284,17 @@ def bench_config(wildcards):
     over it by the rule benchmark_config."""
     kind = "ekm_plus" if wildcards.controller.startswith("ekm_plus_") else "faithful"
     return f"{BENCH}/config_{kind}.yaml" if BENCH_ARCH else bench_base_config(kind)
+
+
+def bench_arch_sets():
+    """`hybridnav sweep config`'s --set items for the benchmark's architecture keys, each
+    value written as YAML (json's 1e-05 reads back as a string, YAML's 1.0e-05 as a number)
+    and shell-quoted."""
+    items = []
+    for k, v in BENCH_ARCH.items():
+        value = yaml.safe_dump(v, default_flow_style=True).split("\n")[0]
+        items.append(f"--set {shlex.quote(f'architecture.{k}={value}')}")
+    return " ".join(items)
 
 
 def bench_controller_args(wildcards, input):
