@@ -188,5 +188,5 @@ def test_the_training_logs_fast_path_writes_the_checked_paths_file(tmp_path, mon
         return (tmp_path / f"{name}.mcap").read_bytes()
 
     fast = run("fast")
-    monkeypatch.setattr(L, "_neuron_layout", lambda ekm: (None, None))
+    monkeypatch.setattr(L, "_neuron_layout", lambda ekm: None)  # every step the checked path
     assert run("checked") == fast

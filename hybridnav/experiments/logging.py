@@ -197,17 +197,17 @@ class RunLogger:
         if not self.full:  # a lean training log: /tf, no /robot/pose duplicate (docs/foxglove.md)
             if self._layout is None or self._layout[0] is not ekm:
                 self._layout = (ekm, _neuron_layout(ekm))
-            kind, out = self._layout[1]
+            kind = self._layout[1]
             sim = self.sim
             parts = (arch.u_p, _list(arch.c_p), _list(arch.c_o), _list(arch.c), sim.wheel_speeds)
             if k < 0:
                 kind = 0
             elif kind:
                 parts += (ekm.w[k].tolist(),)
-                if out == "M":
+                if kind & KIND_M:
                     m = ekm.M[k].tolist()
                     parts += (m[0], m[1])
-                elif out == "c":
+                elif kind & KIND_C:
                     parts += (ekm.c[k].tolist(),)
             if kind is not None:
                 self.rec.training_step(t, sim.pose, k if k >= 0 else -1, kind, parts)
@@ -227,21 +227,22 @@ class RunLogger:
             self.rec.tf_and_controller(t, *self.sim.pose, *values)
 
 
-def _neuron_layout(ekm) -> tuple:
-    """(the /controller layout of ``ekm``'s winner, "M" / "c" / None) where its neurons
-    have the EKM's shapes (``w`` (n, 2), ``M`` (n, 2, 2) or else ``c`` (n, 2)); (0, None)
-    where it has no ``w``; (None, None) for other shapes, which take the checked path."""
+def _neuron_layout(ekm) -> int | None:
+    """The /controller layout bits of ``ekm``'s winner (KIND_W, with KIND_M or KIND_C for
+    its outputs) where its neurons have the EKM's shapes (``w`` (n, 2), ``M`` (n, 2, 2) or
+    else ``c`` (n, 2)); 0 where it has no ``w``; None for other shapes, which take the
+    checked path."""
     w = getattr(ekm, "w", None)
     if w is None:
-        return 0, None
+        return 0
     if getattr(w, "shape", None) is None or w.shape[1:] != (2,):
-        return None, None
+        return None
     M, c = getattr(ekm, "M", None), getattr(ekm, "c", None)
     if M is not None:
-        return (KIND_W | KIND_M, "M") if getattr(M, "shape", (0,))[1:] == (2, 2) else (None, None)
+        return KIND_W | KIND_M if getattr(M, "shape", (0,))[1:] == (2, 2) else None
     if c is not None:
-        return (KIND_W | KIND_C, "c") if getattr(c, "shape", (0,))[1:] == (2,) else (None, None)
-    return KIND_W, None
+        return KIND_W | KIND_C if getattr(c, "shape", (0,))[1:] == (2,) else None
+    return KIND_W
 
 
 def _list(a):
