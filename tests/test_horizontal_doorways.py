@@ -47,7 +47,7 @@ def test_the_mirrored_three_room_world_gets_the_mirrored_plan(clearance):
     m = mirrored(w)
     assert len(doorway_bands(m)) == 3 and doorway_bands(w) == []  # the left doorway, the right two
     want = _rounded(plan(w, w.start.xy, w.goal, prune=True, clearance_m=clearance).checkpoints)
-    on = plan(m, m.start.xy, m.goal, prune=True, clearance_m=clearance, doorways_across_slabs=True)
+    on = plan(m, m.start.xy, m.goal, prune=True, clearance_m=clearance, horizontal_doorways=True)
     assert _rounded(_swap(p) for p in on.checkpoints) == want
     # as the planner was: the vertical slabs run through the mirrored doorways, no checkpoint
     # at their centres (the defect the key answers)
@@ -83,7 +83,7 @@ def test_the_key_is_off_left_out_of_the_config_and_reaches_the_planner():
     m = mirrored(load_world(ROOT / "configs/worlds/three_rooms.yaml"))
     planned = make_planner(m, 0.0275, 0.04, horizontal_doorways=True)(m.start.xy, frozenset())
     assert _rounded(planned) == _rounded(plan(m, m.start.xy, m.goal, prune=True, clearance_m=0.04,
-                                              doorways_across_slabs=True).checkpoints)
+                                              horizontal_doorways=True).checkpoints)
 
 
 def _stacked_rooms(start, goal):
@@ -100,16 +100,16 @@ def _stacked_rooms(start, goal):
 @pytest.mark.parametrize("start,goal", [((0.0, -0.25), (0.0, 0.25)), ((-0.2, -0.3), (0.2, 0.3))])
 def test_prunable_drops_a_horizontal_doorways_checkpoint_where_the_straight_line_keeps_clear(start, goal):
     w = _stacked_rooms(start, goal)
-    kept = plan(w, start, goal, prune=True, clearance_m=0.04, doorways_across_slabs=True).checkpoints
+    kept = plan(w, start, goal, prune=True, clearance_m=0.04, horizontal_doorways=True).checkpoints
     assert _rounded(kept) == _rounded([(0.0, 0.0), goal])  # the doorway's centre, then the goal
-    pruned = plan(w, start, goal, prune=True, clearance_m=0.04, doorways_across_slabs=True,
-                  prune_across_slabs=True).checkpoints
+    pruned = plan(w, start, goal, prune=True, clearance_m=0.04, horizontal_doorways=True,
+                  horizontal_doorways_prunable=True).checkpoints
     assert _rounded(pruned) == _rounded([goal])
 
 
 def test_prunable_keeps_a_horizontal_doorways_checkpoints_where_the_line_would_graze():
     m = mirrored(load_world(ROOT / "configs/worlds/three_rooms.yaml"))
     for clearance in (0.0, 0.04):
-        args = dict(prune=True, clearance_m=clearance, doorways_across_slabs=True)
-        assert plan(m, m.start.xy, m.goal, prune_across_slabs=True, **args).checkpoints == \
+        args = dict(prune=True, clearance_m=clearance, horizontal_doorways=True)
+        assert plan(m, m.start.xy, m.goal, horizontal_doorways_prunable=True, **args).checkpoints == \
             plan(m, m.start.xy, m.goal, **args).checkpoints

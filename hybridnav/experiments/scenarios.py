@@ -241,8 +241,8 @@ def make_planner(world: WorldConfig, robot_radius_m: float,
         p = plan(world, start_xy, goal, closed, robot_radius_m,
                  open_doors=frozenset(initially_closed - closed), prune=True,
                  clearance_m=clearance_m, include_unknown=frozenset(seen) if seen else False,
-                 unknown_margin_m=unknown_margin_m, doorways_across_slabs=horizontal_doorways,
-                 prune_across_slabs=horizontal_doorways_prunable)
+                 unknown_margin_m=unknown_margin_m, horizontal_doorways=horizontal_doorways,
+                 horizontal_doorways_prunable=horizontal_doorways_prunable)
         said.extend(w for w in p.warnings if w not in said)
         return [(float(x), float(y)) for x, y in p.checkpoints]
 

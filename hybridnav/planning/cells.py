@@ -42,10 +42,12 @@ CYLINDER_SEGMENTS = 16
 
 @dataclass(frozen=True)
 class Cell:
-    """A convex cell of the free workspace."""
+    """A convex cell of the free workspace; ``band``: it lies in a doorway band of
+    :func:`decompose` (a gap of a horizontal wall line)."""
 
     id: int
     polygon: Polygon
+    band: bool = False
 
     @property
     def centroid(self) -> XY:
@@ -294,7 +296,8 @@ def doorway_bands(world: WorldConfig) -> list[Polygon]:
 
 def _cut_bands(p: Polygon, xa: float, xb: float, bands: list[Polygon]) -> list[Polygon] | None:
     """``p`` (a slab piece from ``xa`` to ``xb``) cut along the first of ``bands`` that
-    crosses it from side to side: [the band's piece, the rest ...], else None."""
+    crosses it from side to side: [the band's piece, the rest ...] ([p] where p is the
+    band's piece already), else None."""
     for r in bands:
         rx0, ry0, rx1, ry1 = r.bounds
         if rx0 > xa + EPS or rx1 < xb - EPS:
@@ -304,9 +307,7 @@ def _cut_bands(p: Polygon, xa: float, xb: float, bands: list[Polygon]) -> list[P
         if not isinstance(gap, Polygon) or abs(gap.area - cut.area) > 1e-12 * max(cut.area, 1e-12) + EPS * EPS:
             continue  # the band does not lie across the piece
         rest = [q for q in _polygons(p.difference(cut)) if q.area > EPS * EPS]
-        if not rest:
-            return None  # the piece is the gap already
-        return [gap, *rest]
+        return [gap, *rest] if rest else [p]
     return None
 
 
@@ -341,14 +342,10 @@ def decompose(free: Polygon | MultiPolygon, bands: Iterable[Polygon] = ()) -> li
         while todo:
             p = todo.pop(0)
             cut = _cut_bands(p, xa, xb, bands) if bands else None
-            if cut is None:
-                if bands and any(p.difference(r).area <= EPS * EPS for r in bands):
-                    gaps.add(len(polys))  # the piece is a band's piece already
-                polys.append(shapely.normalize(p.simplify(0.0)))
-                continue
-            gaps.add(len(polys))
-            polys.append(shapely.normalize(cut[0].simplify(0.0)))
-            todo = cut[1:] + todo
+            if cut is not None:
+                gaps.add(len(polys))
+                p, todo = cut[0], cut[1:] + todo
+            polys.append(shapely.normalize(p.simplify(0.0)))
 
     # adjacency among the current polygons, with shared lengths
     alive: dict[int, Polygon] = dict(enumerate(polys))
@@ -392,8 +389,8 @@ def decompose(free: Polygon | MultiPolygon, bands: Iterable[Polygon] = ()) -> li
             break
         if not merged:
             break
-    ordered = sorted(alive.values(), key=lambda p: (round(p.bounds[0], 9), round(p.bounds[1], 9)))
-    return [Cell(i, p) for i, p in enumerate(ordered)]
+    ordered = sorted(alive.items(), key=lambda kp: (round(kp[1].bounds[0], 9), round(kp[1].bounds[1], 9)))
+    return [Cell(i, p, k in gaps) for i, (k, p) in enumerate(ordered)]
 
 
 def adjacency(cells: Iterable[Cell]) -> nx.Graph:

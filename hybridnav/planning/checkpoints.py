@@ -388,8 +388,8 @@ def plan(
     prune: bool = False,
     clearance_m: float = 0.0,
     unknown_margin_m: float = 0.0,
-    doorways_across_slabs: bool = False,
-    prune_across_slabs: bool = False,
+    horizontal_doorways: bool = False,
+    horizontal_doorways_prunable: bool = False,
 ) -> Plan:
     """Plan checkpoints from ``start_xy`` to ``goal_xy`` in ``world``.
 
@@ -408,10 +408,10 @@ def plan(
     ``clearance_m`` > 0 places every checkpoint at least that far from the planner's
     obstacles where it can (see the module docstring: clearance-aware checkpoints) and
     lists the ones it cannot place so in ``Plan.warnings``; 0 keeps portal midpoints and
-    doorway centres. ``doorways_across_slabs`` (off: as the planner was) makes a doorway in
+    doorway centres. ``horizontal_doorways`` (off: as the planner was) makes a doorway in
     a horizontal wall a cell of its own (:func:`hybridnav.planning.cells.doorway_bands`), so
-    it gets a doorway's checkpoints; with ``prune_across_slabs`` too, ``prune`` may drop
-    those as it drops a crossing's.
+    it gets a doorway's checkpoints; with ``horizontal_doorways_prunable`` too, ``prune``
+    may drop those as it drops a crossing's (``architecture.horizontal_doorways[_prunable]``).
     """
     start = (float(start_xy[0]), float(start_xy[1]))
     goal = (float(goal_xy[0]), float(goal_xy[1]))
@@ -425,9 +425,7 @@ def plan(
 
     blocked = obstacle_union(obs)  # once per plan: the free space, prune and detours use it
     free = free_space_around(world, blocked)
-    thick = max([w.thickness_m for w in world.walls] + [d.thickness_m for d in world.doors] + [0.0])
-    bands = doorway_bands(world) if doorways_across_slabs else []
-    cells = decompose(free, bands)
+    cells = decompose(free, doorway_bands(world) if horizontal_doorways else ())
     graph = adjacency(cells)
     diameter = 2.0 * robot_radius_m
     too_narrow = [(u, v) for u, v, L in graph.edges(data="length") if L < diameter]
@@ -439,13 +437,13 @@ def plan(
         which = "start" if s_cell is None else "goal"
         raise PlanningError(f"{which} is not in the free workspace")
 
+    thick = max([w.thickness_m for w in world.walls] + [d.thickness_m for d in world.doors] + [0.0])
     narrow_lim = max(2.0 * thick, diameter)
     narrow = frozenset(c.id for c in cells if c.min_extent <= narrow_lim + 1e-12)
     doorways = frozenset(c.id for c in cells if c.id in narrow and _in_wall_line(c, world))
-    # with prune_across_slabs, a doorway cell of a horizontal wall's gap keeps its checkpoints
-    # only where prune would keep a crossing's (the straight line grazes a known obstacle)
-    prunable = frozenset(c.id for c in cells if prune_across_slabs and c.id in doorways
-                         and any(b.buffer(1e-9).covers(c.polygon) for b in bands))
+    # with horizontal_doorways_prunable, a doorway cell of a horizontal wall's gap keeps its
+    # checkpoints only where prune would keep a crossing's (the line grazes a known obstacle)
+    prunable = frozenset(c.id for c in cells if horizontal_doorways_prunable and c.band and c.id in doorways)
 
     # state graph: ("s",) -> (portal, cell entered) -> ... -> ("g",)
     sg = nx.DiGraph()
