@@ -62,7 +62,7 @@ rule baseline_scenario:
     params:
         out=out_dir,
         seed=SCENARIO_SEED,
-        variants=f"--with-variants {VARIANTS}" if VARIANTS > 0 else "",
+        variants=VARIANT_ARGS,
     log:
         f"{RESULTS}/logs/baselines/scenarios/{{baseline}}/{{scenario}}.log",
     benchmark:
@@ -72,7 +72,7 @@ rule baseline_scenario:
         "../envs/hybridnav.yaml"
     resources:
         mem_mb=1000,
-        runtime=60 if VARIANTS > 0 else 15,
+        runtime=SCENARIO_RUNTIME,
     shell:
         "hybridnav scenario {wildcards.scenario} --config {input.config} --baseline {wildcards.baseline} "
         "--seed {params.seed} {params.variants} --out {params.out} > {log} 2>&1"

@@ -86,6 +86,10 @@ SCENARIOS = list(config["scenarios"])
 SCENARIO_METHODS = list(config["scenario_methods"])
 SCENARIO_SEED = SEEDS[0]
 VARIANTS = int(config.get("scenario_variants", 0))
+# a scenario job's variants, run after the run in its process (`hybridnav scenario
+# --with-variants`), and its time limit with them
+VARIANT_ARGS = f"--with-variants {VARIANTS}" if VARIANTS > 0 else ""
+SCENARIO_RUNTIME = 60 if VARIANTS > 0 else 15
 
 
 def snapshot_steps(steps, every):

@@ -16,7 +16,7 @@ rule scenario:
     params:
         out=out_dir,
         seed=SCENARIO_SEED,
-        variants=f"--with-variants {VARIANTS}" if VARIANTS > 0 else "",
+        variants=VARIANT_ARGS,
     log:
         f"{RESULTS}/logs/scenarios/{{method}}/{{scenario}}.log",
     benchmark:
@@ -26,7 +26,7 @@ rule scenario:
         "../envs/hybridnav.yaml"
     resources:
         mem_mb=1000,
-        runtime=60 if VARIANTS > 0 else 15,
+        runtime=SCENARIO_RUNTIME,
     shell:
         "hybridnav scenario {wildcards.scenario} --config {input.config} --model {input.model} "
         "--seed {params.seed} {params.variants} --out {params.out} > {log} 2>&1"
