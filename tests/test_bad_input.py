@@ -1,6 +1,7 @@
 """Bad input everywhere a user can give it, through the real CLI (issue 7, item 3).
 
-Every case runs ``python -m hybridnav ...`` and must end with a non-zero exit, exactly one
+Every case runs ``python -m hybridnav ...`` (a real process, forked from one that has
+imported the package once: tests/forked_cli.py) and must end with a non-zero exit, exactly one
 non-empty stderr line (``hybridnav: error: ...``, naming the file, key or argument), no
 traceback, and an untouched pre-existing file at the output path.
 
@@ -17,11 +18,11 @@ from __future__ import annotations
 
 import copy
 import subprocess
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import forked_cli
 import pytest
 import yaml
 
@@ -55,14 +56,12 @@ def fx(tmp_path_factory) -> Fixture:
     d = tmp_path_factory.mktemp("bad_input")
     cfg = d / "good.yaml"
     cfg.write_text(yaml.safe_dump(base_config(), sort_keys=False))
-    r = subprocess.run([sys.executable, "-m", "hybridnav", "train", "--config", str(cfg),
-                        "--method", "indirect", "--seed", "0", "--out", str(d / "train")],
-                       capture_output=True, text=True, timeout=120)
+    r = run_cli(["train", "--config", str(cfg), "--method", "indirect", "--seed", "0",
+                 "--out", str(d / "train")], d)
     assert r.returncode == 0, r.stderr
     snap = d / "train" / "snap_000020.npz"
-    r = subprocess.run([sys.executable, "-m", "hybridnav", "evaluate", "--config", str(cfg),
-                        "--snapshot", str(snap), "--out", str(d / "ev.parquet"),
-                        "--mcap", str(d / "ev.mcap")], capture_output=True, text=True, timeout=120)
+    r = run_cli(["evaluate", "--config", str(cfg), "--snapshot", str(snap),
+                 "--out", str(d / "ev.parquet"), "--mcap", str(d / "ev.mcap")], d)
     assert r.returncode == 0, r.stderr
     return Fixture(d, cfg, snap, d / "ev.mcap")
 
@@ -388,8 +387,7 @@ CASES: dict[str, Case] = {
 
 
 def run_cli(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "hybridnav", *argv], capture_output=True,
-                          text=True, cwd=cwd, timeout=120)
+    return forked_cli.run(argv, cwd, timeout=120)
 
 
 def error_lines(stderr: str) -> list[str]:

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import subprocess
 import sys
 from pathlib import Path
 
+import forked_cli
 import numpy as np
 import pytest
 from conftest import proportional
@@ -220,8 +220,7 @@ def test_the_example_is_the_package_controller():
 
 
 def test_unknown_baseline_is_a_one_line_error(tmp_path):
-    r = subprocess.run(["hybridnav", "evaluate", "--baseline", "nope", "--out", str(tmp_path / "x.parquet")],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = forked_cli.run(["evaluate", "--baseline", "nope", "--out", str(tmp_path / "x.parquet")], ROOT)
     lines = [ln for ln in r.stderr.splitlines() if not ln.startswith("pybullet build time")]
     assert r.returncode == 2 and lines == ["hybridnav: error: unknown baseline 'nope' (allowed: "
                                            "proportional, proportional_reverse, oracle, oracle_2step, dwa)"]
@@ -237,8 +236,8 @@ def test_a_baseline_evaluation_from_the_cli(tmp_path):
         "worlds/", f"{ROOT}/configs/worlds/").replace("sweeps: sweeps_ci.yaml", "")
     cfg_path.write_text(text)
     out = tmp_path / "eval" / "test.parquet"
-    r = subprocess.run(["hybridnav", "evaluate", "--config", str(cfg_path), "--baseline", "oracle", "--seed", "3",
-                        "--out", str(out)], capture_output=True, text=True)
+    r = forked_cli.run(["evaluate", "--config", str(cfg_path), "--baseline", "oracle", "--seed", "3",
+                        "--out", str(out)])
     assert r.returncode == 0, r.stderr
     df = pd.read_parquet(out)
     assert set(df["method"]) == {"oracle"} and set(df["seed"]) == {3} and len(df) == 3

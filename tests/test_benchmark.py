@@ -11,6 +11,7 @@ import math
 import subprocess
 from pathlib import Path
 
+import forked_cli
 import numpy as np
 import pytest
 from conftest import copy_workflow
@@ -180,8 +181,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, robot, argv, says):
     if "SUITE" in argv:
         G.generate(1, 0, suite, robot, 0.005)
     argv = [str(suite) if a == "SUITE" else a for a in argv]
-    r = subprocess.run(["hybridnav", "worlds", *argv, "--out", str(tmp_path / "out")],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = forked_cli.run(["worlds", *argv, "--out", str(tmp_path / "out")], ROOT)
     assert r.returncode == 2, r.stderr
     lines = [x for x in r.stderr.splitlines() if x.strip() and not x.startswith("pybullet build")]
     assert len(lines) == 1 and lines[0].startswith("hybridnav: error:") and says in lines[0], r.stderr
@@ -215,8 +215,7 @@ def test_the_ci_benchmark_end_to_end(tmp_path):
     # every run draws with `hybridnav plot`, its failure cause with it
     failed = next((x for x in runs if x["success"] != "True"), runs[0])
     run_dir = B / "runs" / failed["controller"] / failed["world"]
-    p = subprocess.run(["hybridnav", "plot", str(run_dir), "--config", "configs/ci_small.yaml"],
-                       cwd=wd, capture_output=True, text=True)
+    p = forked_cli.run(["plot", str(run_dir), "--config", "configs/ci_small.yaml"], wd)
     assert p.returncode == 0, p.stderr
     plotted = json.loads((run_dir / "plot.json").read_text())
     assert plotted.get("failure") == (failed["failure"] or None)
@@ -249,8 +248,8 @@ def test_the_benchmarks_architecture_keys_reach_every_controllers_run_config(tmp
     sets = "--set architecture.horizontal_doorways=true --set architecture.map_unknown_margin_m=1.0e-05"
     assert (f"hybridnav sweep config --base results/config_run.yaml {sets} "
             "--out results/benchmark/config_faithful.yaml") in with_keys
-    made = subprocess.run(["hybridnav", "sweep", "config", "--base", "configs/ci_small.yaml", *sets.split(),
-                           "--out", str(tmp_path / "point.yaml")], cwd=ROOT, capture_output=True, text=True)
+    made = forked_cli.run(["sweep", "config", "--base", "configs/ci_small.yaml", *sets.split(),
+                           "--out", str(tmp_path / "point.yaml")], ROOT)
     assert made.returncode == 0, made.stderr
     from hybridnav.experiments.config import load_experiment
 

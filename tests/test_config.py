@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
+import forked_cli
 import pytest
 
 from hybridnav.core.errors import ConfigError, UserError
@@ -142,10 +142,7 @@ def test_missing_file(tmp_path, loader):
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "hybridnav", *args], capture_output=True, text=True, cwd=ROOT,
-        timeout=120,
-    )
+    return forked_cli.run(list(args), ROOT, timeout=120)
 
 
 @pytest.mark.parametrize(

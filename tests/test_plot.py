@@ -8,6 +8,7 @@ import json
 import subprocess
 from pathlib import Path
 
+import forked_cli
 import pytest
 from conftest import proportional
 
@@ -20,8 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _plot(d: Path, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["hybridnav", "plot", str(d), "--config", str(ROOT / "configs" / "paper.yaml"), *extra],
-                          capture_output=True, text=True)
+    return forked_cli.run(["plot", str(d), "--config", str(ROOT / "configs" / "paper.yaml"), *extra])
 
 
 def _errors(r) -> list[str]:

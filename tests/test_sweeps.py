@@ -6,6 +6,7 @@ import json
 import subprocess
 from pathlib import Path
 
+import forked_cli
 import pandas as pd
 import pytest
 import yaml
@@ -74,14 +75,14 @@ def test_sweep_config_writes_a_valid_point_config(tmp_path):
     from hybridnav.experiments.config import load_experiment
 
     out = tmp_path / "points" / "p" / "config.yaml"
-    r = subprocess.run(["hybridnav", "sweep", "config", "--base", str(CONFIGS / "ci_small.yaml"),
+    r = forked_cli.run(["sweep", "config", "--base", str(CONFIGS / "ci_small.yaml"),
                         "--set=ekm.rows=5", "--set=ekm.cols=5", "--set=robot_overrides.motion_noise=0.2",
-                        "--out", str(out)], capture_output=True, text=True)
+                        "--out", str(out)])
     assert r.returncode == 0, r.stderr
     cfg = load_experiment(out)  # the robot and worlds are found from the new place
     assert (cfg.ekm.rows, cfg.ekm.cols) == (5, 5) and cfg.load_robot().motion_noise == 0.2
-    bad = subprocess.run(["hybridnav", "sweep", "config", "--base", str(CONFIGS / "ci_small.yaml"),
-                          "--set=ekm.rows=-1", "--out", str(tmp_path / "bad.yaml")], capture_output=True, text=True)
+    bad = forked_cli.run(["sweep", "config", "--base", str(CONFIGS / "ci_small.yaml"),
+                          "--set=ekm.rows=-1", "--out", str(tmp_path / "bad.yaml")])
     assert bad.returncode == 2 and "ekm.rows" in bad.stderr and not (tmp_path / "bad.yaml").exists()
 
 
@@ -101,9 +102,9 @@ def test_sweep_results_write_the_table_the_summary_and_the_figure(tmp_path):
         for s in range(3):
             _fake_eval(tmp_path / "points" / pid / "indirect" / f"seed{s}" / "test.parquet", base_err * (1 + 0.1 * s))
     out = tmp_path / "out"
-    args = ["hybridnav", "sweep", "results", "--sweeps", str(sweeps), "--sweep", "beta", "--points",
+    args = ["sweep", "results", "--sweeps", str(sweeps), "--sweep", "beta", "--points",
             str(tmp_path / "points"), "--point", "0.5=architecture.beta-0.5", "--point", "0.8=base", "--out", str(out)]
-    r = subprocess.run(args, capture_output=True, text=True)
+    r = forked_cli.run(args)
     assert r.returncode == 0, r.stderr
     table = pd.read_csv(out / "beta.csv")
     assert len(table) == 2 * 3 and set(table["point"]) == {"architecture.beta-0.5", "base"}
@@ -113,10 +114,9 @@ def test_sweep_results_write_the_table_the_summary_and_the_figure(tmp_path):
     numbers = json.loads((out / "beta.json").read_text())
     assert numbers["methods"]["indirect"]["E_m"]["ci_low"][1] == pytest.approx(e["ci_low"], rel=1e-6)
     png = (out / "beta.png").read_bytes()
-    assert subprocess.run(args, capture_output=True).returncode == 0
+    assert forked_cli.run(args).returncode == 0
     assert (out / "beta.png").read_bytes() == png  # no timestamps: the same bytes
-    missing = subprocess.run(args[:-6] + ["--point", "0.5=architecture.beta-0.5", "--out", str(out)],
-                             capture_output=True, text=True)
+    missing = forked_cli.run(args[:-6] + ["--point", "0.5=architecture.beta-0.5", "--out", str(out)])
     assert missing.returncode == 2 and "no point given" in missing.stderr
 
 
