@@ -3,7 +3,9 @@ DAG tests run Snakemake in and the job table of its output (``from conftest impo
 copy_workflow, job_counts``), the proportional baseline as a run builds it (``from
 conftest import proportional``), and the import of a script of benchmarks/ that a test
 checks (``from conftest import benchmark_module``), and the ``cfg`` fixture: the paper's
-experiment config, loaded once a module."""
+experiment config, loaded once a module. The CLI tests run ``python -m hybridnav`` through
+``forked_cli.run`` (tests/forked_cli.py): real processes, forked from one that has imported
+the package once; ``FORKED_CLI=0`` makes them fresh interpreters."""
 
 import importlib
 import os
