@@ -114,7 +114,7 @@ def test_sweep_results_write_the_table_the_summary_and_the_figure(tmp_path):
     numbers = json.loads((out / "beta.json").read_text())
     assert numbers["methods"]["indirect"]["E_m"]["ci_low"][1] == pytest.approx(e["ci_low"], rel=1e-6)
     png = (out / "beta.png").read_bytes()
-    assert forked_cli.run(args).returncode == 0
+    assert forked_cli.run(args, fresh=True).returncode == 0  # its own hash seed: no set order in the bytes
     assert (out / "beta.png").read_bytes() == png  # no timestamps: the same bytes
     missing = forked_cli.run(args[:-6] + ["--point", "0.5=architecture.beta-0.5", "--out", str(out)])
     assert missing.returncode == 2 and "no point given" in missing.stderr
