@@ -95,10 +95,13 @@ class ForkedCLI:
         self._log = Path(self._dir.name) / "zygote.log"
         self._calls = 0
         if not self._fresh:
-            with open(self._log, "w") as log:
-                self._proc = subprocess.Popen([sys.executable, "-c", _ZYGOTE], stdin=subprocess.PIPE,
-                                              stdout=subprocess.PIPE, stderr=log, text=True,
-                                              bufsize=1)
+            self._start()
+
+    def _start(self) -> None:
+        with open(self._log, "w") as log:
+            self._proc = subprocess.Popen([sys.executable, "-c", _ZYGOTE], stdin=subprocess.PIPE,
+                                          stdout=subprocess.PIPE, stderr=log, text=True, bufsize=1,
+                                          start_new_session=True)  # its children: its group
 
     def run(self, argv: list[str], cwd: Path, timeout: float = 120, *,
             fresh: bool = False) -> subprocess.CompletedProcess:
@@ -106,6 +109,8 @@ class ForkedCLI:
         cmd = [sys.executable, "-m", "hybridnav", *argv]
         if self._fresh or fresh:
             return subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=timeout)
+        if self._proc is None:  # ended after a hang: a new one for the next call
+            self._start()
         self._calls += 1  # each call its own files: a leftover grandchild writes elsewhere
         out = Path(self._dir.name) / f"stdout{self._calls}"
         err = Path(self._dir.name) / f"stderr{self._calls}"
@@ -118,8 +123,10 @@ class ForkedCLI:
             line = self._proc.stdout.readline() if ready else None
         except (BrokenPipeError, OSError):
             line = ""
-        if line is None:  # the child's alarm did not end it: end the zygote (and so the test)
-            self._proc.kill()
+        if line is None:  # the child's alarm did not end it: end the zygote and its child
+            os.killpg(self._proc.pid, signal.SIGKILL)
+            self._proc.wait()
+            self._proc = None
             raise subprocess.TimeoutExpired(cmd, timeout)
         if not line:
             raise RuntimeError("the forked CLI's zygote died (rerun with FORKED_CLI=0): "
