@@ -63,7 +63,7 @@ def _patch(stage: str) -> None:
                 ch.log(msg, ns)
             self._ints, self._flat, self._typed = [], [], []
         W.Recorder._write_steps = write_steps
-    elif stage == "rows":
+    elif stage in ("rows", "floor"):  # one flat row of raw doubles a logged step
         pad, width = W._PAD, 3 + 3 + W._WIDTH
 
         def ltr(self, t, arch, target, applied):
@@ -85,80 +85,54 @@ def _patch(stage: str) -> None:
                 rec.held.extend((t, -1, 0, *sim.pose, *arch.u_p, *arch.c_p.tolist(),
                                  *arch.c_o.tolist(), *arch.c.tolist(), *sim.wheel_speeds, *pad[10]))
             if len(rec.held) // width + len(rec._typed) >= W.STEP_BATCH:
-                rows_out(rec)
+                flush(rec)
 
-        def rows_out(rec):
+        def held_steps(rec):
+            """The rows held, as _kernels.encode_steps' arrays; the recorder holds none after."""
             v = np.frombuffer(rec.held, np.float64).reshape(-1, width)
-            typed, rec.held, rec._typed = rec._typed, array.array("d"), []
+            rec.held = array.array("d")
             ints = np.empty((len(v), 4), np.int64)
             ints[:, 0] = (v[:, 0] * 1e9 + 0.5).astype(np.int64)
             ints[:, 1], ints[:, 2], ints[:, 3] = 1, v[:, 1], v[:, 2]
-            rec._log_steps(ints, np.ascontiguousarray(v[:, 3:]), typed)
+            return ints, np.ascontiguousarray(v[:, 3:])
 
         init, log, close = W.Recorder.__init__, W.Recorder._log, W.Recorder.close
 
         def recorder_init(self, *a, **k):
             init(self, *a, **k)
             self.held = array.array("d")
-
-        def recorder_log(self, topic, msg, ns):
-            if len(self.held):
-                self._typed.append((len(self.held) // width, self._channel(topic), msg.encode(), ns))
-                if len(self.held) // width + len(self._typed) >= self._batch:
-                    rows_out(self)
-            else:
-                log(self, topic, msg, ns)
-
-        def recorder_close(self, success=True):
-            if len(self.held):
-                rows_out(self)
-            close(self, success)
-        W.Recorder.__init__, W.Recorder._log, W.Recorder.close = recorder_init, recorder_log, recorder_close
-        L.RunLogger.log_target_reaching = ltr
-    elif stage == "floor":
-        import zstandard
-
-        pad, width = W._PAD, 3 + 3 + W._WIDTH
-        cctx, out = zstandard.ZstdCompressor(level=1), bytearray()
-
-        def ltr(self, t, arch, target, applied):
-            n = self._n_tr
-            if n == 0:
-                self.log_world(t, arch)
-            self._n_tr = n + 1
-            sim = self.sim
-            if n % self.every:
-                return
-            ekm, k, a = arch.ekm, arch.winner, self.rec.held
-            if k >= 0:
-                a.extend((t, k, 3, *sim.pose, *arch.u_p, *arch.c_p.tolist(), *arch.c_o.tolist(),
-                          *arch.c.tolist(), *sim.wheel_speeds, *ekm.w[k].tolist(),
-                          *ekm.M[k].ravel().tolist()))
-            else:
-                a.extend((t, -1, 0, *sim.pose, *arch.u_p, *arch.c_p.tolist(), *arch.c_o.tolist(),
-                          *arch.c.tolist(), *sim.wheel_speeds, *pad[10]))
-            if len(a) >= W.STEP_BATCH * width:
-                flush(self.rec)
-
-        def flush(rec):
-            v = np.frombuffer(rec.held, np.float64).reshape(-1, width)
-            rec.held = array.array("d")
-            ints = np.empty((len(v), 4), np.int64)
-            ints[:, 0] = (v[:, 0] * 1e9 + 0.5).astype(np.int64)
-            ints[:, 1], ints[:, 2], ints[:, 3] = 1, v[:, 1], v[:, 2]
-            out.extend(K.encode_steps(ints, np.ascontiguousarray(v[:, 3:]))[0])
-            if len(out) >= 1 << 20:
-                cctx.compress(bytes(out))
-                out.clear()
-
-        init = W.Recorder.__init__
-
-        def recorder_init(self, *a, **k):
-            init(self, *a, **k)
-            self.held = array.array("d")
         W.Recorder.__init__ = recorder_init
         L.RunLogger.log_target_reaching = ltr
-        L.RunLogger.target_ended = lambda *a: None
+
+        if stage == "rows":  # the shipped SDK calls, /log events held among the rows
+            def flush(rec):
+                typed, rec._typed = rec._typed, []
+                rec._log_steps(*held_steps(rec), typed)
+
+            def recorder_log(self, topic, msg, ns):
+                if len(self.held):
+                    self._typed.append((len(self.held) // width, self._channel(topic), msg.encode(), ns))
+                    if len(self.held) // width + len(self._typed) >= self._batch:
+                        flush(self)
+                else:
+                    log(self, topic, msg, ns)
+
+            def recorder_close(self, success=True):
+                if len(self.held):
+                    flush(self)
+                close(self, success)
+            W.Recorder._log, W.Recorder.close = recorder_log, recorder_close
+        else:  # floor: encoded and compressed, never written; no /log
+            import zstandard
+
+            cctx, out = zstandard.ZstdCompressor(level=1), bytearray()
+
+            def flush(rec):
+                out.extend(K.encode_steps(*held_steps(rec))[0])
+                if len(out) >= 1 << 20:
+                    cctx.compress(bytes(out))
+                    out.clear()
+            L.RunLogger.target_ended = lambda *a: None
 
 
 def _measure(stage: str, pairs: int, steps: int, config: str) -> str:
