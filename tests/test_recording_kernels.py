@@ -1,7 +1,8 @@
 """hybridnav/recording/_kernels.py writes the bytes of the Python path it replaces: every
 number as ``'%.9g' %`` writes it (or left to Python at a rounding tie), every /tf as the
 SDK's protobuf, every /controller as ``writer._controller_json``; and the training log's
-fast path (``Recorder.training_step``, ``RunLogger``) writes the file the checked path writes."""
+fast path (``Recorder.step_holder``, ``Recorder.training_step``, ``RunLogger``) writes the file
+the checked path writes."""
 
 from __future__ import annotations
 
@@ -190,3 +191,101 @@ def test_the_training_logs_fast_path_writes_the_checked_paths_file(tmp_path, mon
     fast = run("fast")
     monkeypatch.setattr(L, "_neuron_layout", lambda ekm: None)  # every step the checked path
     assert run("checked") == fast
+
+
+def _messages(path):
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        return [(ch.topic, m.log_time, m.data) for _, ch, m in make_reader(f).iter_messages(
+            log_time_order=False)]
+
+
+def _neurons(rng, n=6):
+    return rng.normal(0, 1, (n, 2)), rng.normal(0, 10, (n, 2, 2)), rng.normal(0, 10, (n, 2))
+
+
+@pytest.mark.parametrize("kind", [0, W.KIND_W, W.KIND_W | W.KIND_M, W.KIND_W | W.KIND_C])
+def test_the_step_holder_writes_what_training_step_writes(tmp_path, kind):
+    """Recorder.step_holder's compiled hold (_kernels.hold_step / hold_step_m) gives the
+    messages training_step gives for the same numbers, in every layout, winner -1 (layout
+    0) included, with /log events held among the steps in their places."""
+    rng = np.random.default_rng(kind)
+    w, M, c_out = _neurons(rng)
+    out = M if kind & W.KIND_M else c_out if kind & W.KIND_C else w
+    steps = []
+    for i in range(300):  # more than a batch
+        k = int(rng.integers(-1, len(w))) if kind else -1
+        steps.append((0.512 * i, tuple(rng.normal(0, 1, 3).tolist()), k,
+                      tuple(rng.normal(0, 1, 2).tolist()), rng.normal(0, 9, 2), rng.normal(0, 9, 2),
+                      rng.normal(0, 9, 2), (float(rng.normal()), float(rng.normal()))))
+    with Recorder(tmp_path / "held.mcap") as rec:
+        hold = rec.step_holder(kind)
+        for i, (t, pose, k, u_p, c_p, c_o, c, wheels) in enumerate(steps):
+            hold(t, pose, k, u_p, c_p, c_o, c, wheels, w, out)
+            if i % 37 == 5:
+                rec.log(t, "INFO", "step %d of %s at %.1f mm", name="probe", args=(i, "x", t))
+    with Recorder(tmp_path / "checked.mcap") as rec:
+        for i, (t, pose, k, u_p, c_p, c_o, c, wheels) in enumerate(steps):
+            lay = kind if k >= 0 else 0
+            parts = (u_p, c_p, c_o, c, wheels)
+            if lay & W.KIND_W:
+                parts += (w[k],)
+            if lay & W.KIND_M:
+                parts += tuple(M[k])
+            elif lay & W.KIND_C:
+                parts += (c_out[k],)
+            rec.training_step(t, pose, k, lay, parts)
+            if i % 37 == 5:
+                rec.log(t, "INFO", f"step {i} of x at {t:.1f} mm", name="probe")
+    held, checked = _messages(tmp_path / "held.mcap"), _messages(tmp_path / "checked.mcap")
+    assert len(held) == 600 + 8
+    assert held == checked
+
+
+def test_the_step_holder_refuses_what_training_step_refuses(tmp_path):
+    """What the kernel does not take goes through training_step: a non-finite pose, a bad
+    time, a winner outside the neurons or -1 with a layout that needs one (as layout 0,
+    the winner -1 is held), a number that is not real (with everything before it written),
+    a layout without a holder; a closed recorder refuses as training_step does."""
+    rng = np.random.default_rng(1)
+    w, M, _ = _neurons(rng)
+    pair, arr = (0.5, 0.25), np.array([0.5, 0.25])
+    path = tmp_path / "r.mcap"
+    rec = Recorder(path)
+    with pytest.raises(ValueError, match="has no step holder"):
+        rec.step_holder(W.KIND_M)
+    hold = rec.step_holder(W.KIND_W | W.KIND_M)
+    with pytest.raises(RuntimeError, match="not open"):
+        hold(0.0, (0.0, 0.0, 0.0), 1, pair, arr, arr, arr, pair, w, M)
+    with pytest.raises(ValueError, match="every value must be a real number.*at 2.0 s"):
+        with rec:
+            hold(0.0, (0.0, 0.0, 0.0), 1, pair, arr, arr, arr, pair, w, M)
+            hold(1.0, (0.0, 0.0, 0.0), -1, pair, arr, arr, arr, pair, w, M)  # layout 0
+            with pytest.raises(ValueError, match="non-finite pose"):
+                hold(1.5, (math.nan, 0.0, 0.0), 1, pair, arr, arr, arr, pair, w, M)
+            with pytest.raises(ValueError, match="simulated time"):
+                hold(-1.0, (0.0, 0.0, 0.0), 1, pair, arr, arr, arr, pair, w, M)
+            with pytest.raises(IndexError):
+                hold(1.5, (0.0, 0.0, 0.0), len(w), pair, arr, arr, arr, pair, w, M)
+            hold(2.0, (0.0, 0.0, 0.0), 1, pair, np.array(["x", "y"]), arr, arr, pair, w, M)
+    assert [(t, ns) for t, ns, _ in _messages(W.partial_path(path))] == [
+        ("/tf", 0), ("/controller", 0), ("/tf", 10**9), ("/controller", 10**9)]
+
+
+def test_a_log_message_with_args_is_formatted_as_its_text_would_be(tmp_path):
+    """Recorder.log(..., args=...) writes ``message % args`` (formatted when it is encoded,
+    held among steps or not); a template that does not take the args is refused at the
+    call."""
+    pose, pair = (0.0, 0.0, 0.0), [0.5, 0.25]
+    with Recorder(tmp_path / "a.mcap") as rec:
+        rec.log(0.5, "INFO", "target %d ended (%s): error %.1f mm", args=(3, "stopped", 2.25))
+        rec.training_step(1.0, pose, 1, W.KIND_W, (pair,) * 6)
+        rec.log(1.5, "WARNING", "100%% of %d", args=(7,), name="n")
+        with pytest.raises(TypeError):
+            rec.log(2.0, "INFO", "%d and %d", args=(1,))
+    with Recorder(tmp_path / "b.mcap") as rec:
+        rec.log(0.5, "INFO", "target 3 ended (stopped): error 2.2 mm")
+        rec.training_step(1.0, pose, 1, W.KIND_W, (pair,) * 6)
+        rec.log(1.5, "WARNING", "100% of 7", name="n")
+    assert _messages(tmp_path / "a.mcap") == _messages(tmp_path / "b.mcap")

@@ -179,39 +179,48 @@ class RunLogger:
     def target_ended(self, t, r) -> None:
         """A target of a TargetSequence ended (training and the test): a /log event. The
         Architecture calls it through the mission's ``on_end``."""
-        if not self.full:
+        if not self.full and self.sim.contacts > self._contacts:
             self._contacts_since()  # earlier contacts first: the file stays in time order
-        self.rec.log(t, "INFO", f"target {r.index} ended ({r.reason}): error "
-                     f"{r.final_error_m * 1000:.1f} mm after {len(r.dist_min_m)} steps",
-                     name="target_ended")
+        self.rec.log(t, "INFO", "target %d ended (%s): error %.1f mm after %d steps",
+                     name="target_ended", args=(r.index, r.reason, r.final_error_m * 1000,
+                                                len(r.dist_min_m)))
 
     def log_target_reaching(self, t, arch, target, applied) -> None:
-        if self._n_tr == 0:
+        n = self._n_tr
+        if n == 0:
             self.log_world(t, arch)
-        self._n_tr += 1
-        if not self.full and self.sim.contacts > self._contacts:
-            self._contacts_since()
-        if (self._n_tr - 1) % self.every:
+        self._n_tr = n + 1
+        sim = self.sim
+        if self.full:
+            if n % self.every == 0:
+                self._controller(t, arch, arch.ekm, arch.winner)
             return
-        ekm, k = arch.ekm, arch.winner
-        if not self.full:  # a lean training log: /tf, no /robot/pose duplicate (docs/foxglove.md)
-            if self._layout is None or self._layout[0] is not ekm:
-                self._layout = (ekm, _neuron_layout(ekm))
-            kind = self._layout[1]
-            sim = self.sim
-            parts = (arch.u_p, _list(arch.c_p), _list(arch.c_o), _list(arch.c), sim.wheel_speeds)
-            if k < 0:
-                kind = 0
-            elif kind:
-                parts += (ekm.w[k].tolist(),)
-                if kind & KIND_M:
-                    m = ekm.M[k].tolist()
-                    parts += (m[0], m[1])
-                elif kind & KIND_C:
-                    parts += (ekm.c[k].tolist(),)
-            if kind is not None:
-                self.rec.training_step(t, sim.pose, k if k >= 0 else -1, kind, parts)
-                return
+        if sim.contacts > self._contacts:
+            self._contacts_since()
+        if n % self.every:
+            return
+        # a lean training log: /tf, no /robot/pose duplicate (docs/foxglove.md)
+        ekm, layout = arch.ekm, self._layout
+        if layout is None or layout[0] is not ekm:
+            layout = self._layout = self._lean_layout(ekm)
+        if layout[1] is None:  # a module whose neurons are not the EKM's shapes: the checked path
+            self._controller(t, arch, ekm, arch.winner)
+            return
+        w = ekm.w if layout[2] else _NO_NEURONS  # (a module without neurons: a stand-in)
+        layout[1](t, sim.pose, arch.winner, arch.u_p, arch.c_p, arch.c_o, arch.c,
+                  sim.wheel_speeds, w, getattr(ekm, layout[2]) if layout[2] else w)
+
+    def _lean_layout(self, ekm) -> tuple:
+        """(ekm, the recorder's step holder of its layout or None, the name of its output
+        array: "M", "c", "w" or "" for none)."""
+        kind = _neuron_layout(ekm)
+        if kind is None:
+            return ekm, None, ""
+        out = "M" if kind & KIND_M else "c" if kind & KIND_C else "w" if kind else ""
+        return ekm, self.rec.step_holder(kind), out
+
+    def _controller(self, t, arch, ekm, k) -> None:
+        """A /controller message through the checked path (with its /tf in a lean log)."""
         if k >= 0 and hasattr(ekm, "w"):  # a neuron to show (a module of one's own may have none)
             w_k = ekm.w[k].tolist()
             out_M = ekm.M[k].tolist() if getattr(ekm, "M", None) is not None else None
@@ -243,6 +252,9 @@ def _neuron_layout(ekm) -> int | None:
     if c is not None:
         return KIND_W | KIND_C if getattr(c, "shape", (0,))[1:] == (2,) else None
     return KIND_W
+
+
+_NO_NEURONS = np.zeros((0, 2))
 
 
 def _list(a):

@@ -1,5 +1,7 @@
 """Compiled encoders of a logged training step's two messages, a batch at a time: ``/tf``
-(``foxglove.FrameTransform`` as protobuf) and ``/controller`` (the project's JSON).
+(``foxglove.FrameTransform`` as protobuf) and ``/controller`` (the project's JSON); and
+the step's capture, ``hold_step`` / ``hold_step_m``, which copy its numbers from the
+module's arrays into the recorder's held rows (``Recorder.step_holder``).
 
 They write the bytes the Python path writes (``writer._frame_transform(...).encode()`` and
 ``writer._controller_json``), message for message:
@@ -303,3 +305,68 @@ def format_g9(xs):
             pos += 1
         pos, ok[i] = _g9(buf, pos, xs[i])
     return buf[:pos], ok
+
+
+@njit
+def _hold_common(rows, vals, i, t_s, pose, k, kind, n_neurons, u_p, c_p, c_o, c, wheels):
+    """Row ``i`` of a held training step up to its winner's numbers (see :func:`hold_step`);
+    False where the time, the pose or the winner is not one to hold."""
+    x, y, yaw = pose
+    if not (0.0 <= t_s < 4294967296.0) or not (np.isfinite(x) and np.isfinite(y) and np.isfinite(yaw)):
+        return False
+    if kind == 0:
+        if k != -1:
+            return False
+    elif not 0 <= k < n_neurons:
+        return False
+    rows[i, 0] = np.int64(t_s * 1e9 + 0.5)
+    rows[i, 1] = 1
+    rows[i, 2] = k
+    rows[i, 3] = kind
+    r = vals[i]
+    r[0], r[1], r[2] = x, y, yaw
+    r[3], r[4] = u_p[0], u_p[1]
+    r[5], r[6] = c_p[0], c_p[1]
+    r[7], r[8] = c_o[0], c_o[1]
+    r[9], r[10] = c[0], c[1]
+    r[11], r[12] = wheels[0], wheels[1]
+    for j in range(13, r.shape[0]):
+        r[j] = 0.0
+    return True
+
+
+@njit
+def hold_step(rows, vals, i, t_s, pose, k, kind, u_p, c_p, c_o, c, wheels, w, out):
+    """A logged training step into row ``i`` of the held ``rows`` (int64: time [ns], 1 (a
+    pose), winner, layout kind) and ``vals`` (the pose, then the /controller numbers, padded
+    with 0), as ``Recorder.training_step`` holds it: ``w[k]``, then ``out[k]`` with layout
+    KIND_W | KIND_C (``out`` (n, 2)). Returns True where it did not hold the step (a time
+    outside [0, 2^32) s, a non-finite pose, a winner outside ``w`` or not -1 with layout 0,
+    a layout other than 0, KIND_W and KIND_W | KIND_C; :func:`hold_step_m` takes KIND_W |
+    KIND_M): the caller's checked path then says why."""
+    if kind != 0 and kind != KIND_W and kind != KIND_W | KIND_C or not _hold_common(
+            rows, vals, i, t_s, pose, k, kind, w.shape[0], u_p, c_p, c_o, c, wheels):
+        return True
+    r = vals[i]
+    if kind & KIND_W:
+        r[13], r[14] = w[k, 0], w[k, 1]
+        if kind & KIND_C:
+            if k >= out.shape[0]:
+                return True
+            r[15], r[16] = out[k, 0], out[k, 1]
+    return False
+
+
+@njit
+def hold_step_m(rows, vals, i, t_s, pose, k, kind, u_p, c_p, c_o, c, wheels, w, M):
+    """:func:`hold_step` of layout KIND_W | KIND_M: ``w[k]``, then ``M[k]`` ((n, 2, 2)) row
+    by row; or of layout 0 (``k`` -1: no winner, ``w`` and ``M`` not read)."""
+    if kind != KIND_W | KIND_M and kind != 0 or k >= M.shape[0] or not _hold_common(
+            rows, vals, i, t_s, pose, k, kind, w.shape[0], u_p, c_p, c_o, c, wheels):
+        return True
+    if kind == 0:
+        return False
+    r = vals[i]
+    r[13], r[14] = w[k, 0], w[k, 1]
+    r[15], r[16], r[17], r[18] = M[k, 0, 0], M[k, 0, 1], M[k, 1, 0], M[k, 1, 1]
+    return False

@@ -6,10 +6,12 @@ values that are not strings are JSON, their keys listed under ``_json_keys``.
 docs/foxglove.md says what each channel carries.
 
 The training log's hot path: ``/controller`` messages (with their ``/tf``) are held, as rows
-of numbers, for a batch (``STEP_BATCH``), encoded in one compiled call
-(``_kernels.encode_steps``, the same bytes as :func:`_controller_json` and the SDK's
-protobuf) and handed to the SDK one by one; ``training_step`` is ``tf_and_controller`` for
-a caller that builds the rows itself (``RunLogger``).
+of numbers in two preallocated arrays, for a batch (``STEP_BATCH``), encoded in one compiled
+call (``_kernels.encode_steps``, the same bytes as :func:`_controller_json` and the SDK's
+protobuf) and handed to the SDK one by one. ``training_step`` is ``tf_and_controller`` for a
+caller that builds the numbers itself; ``step_holder`` takes them from a module's arrays in
+one compiled call (``_kernels.hold_step``: ``RunLogger``'s training log). A ``/log`` message
+held among the steps is built (and, given ``args``, its text formatted) at the batch's flush.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import json
 import math
 import os
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from functools import partialmethod
 from importlib import resources
 from pathlib import Path
@@ -62,6 +64,21 @@ STEP_BATCH = 128
 #: The layout of a /controller message (``_kernels.encode_steps``' ``kind``): winner_w given
 #: (bit 0), winner_M (bit 1) or winner_c (bit 2).
 KIND_W, KIND_M, KIND_C = 1, 2, 4
+
+
+class _Held:
+    """``_kernels``' hold_step (``c``) and hold_step_m (``m``), imported at first use (numba
+    and the kernels' cache load only where a training log is written)."""
+
+    def __getattr__(self, name: str) -> Any:
+        from hybridnav.recording import _kernels
+
+        self.c, self.m = _kernels.hold_step, _kernels.hold_step_m
+        return getattr(self, name)
+
+
+_held = _Held()
+assert KIND_W | KIND_M == 3
 
 
 def partial_path(path: str | os.PathLike[str]) -> Path:
@@ -155,14 +172,6 @@ def _controller_json(ns: int, kind: int, winner: int, v: tuple) -> bytes:
     return (_NON_FINITE.sub("null", data) if "nan" in data or "inf" in data else data).encode()
 
 
-class _BadStep(ValueError):
-    """A held step that cannot be encoded: its message, and its index in the batch."""
-
-    def __init__(self, message: str, index: int) -> None:
-        super().__init__(message)
-        self.index = index
-
-
 # what a held number may be without a closer look (anything else: math.isfinite's test of
 # a real number, as '%.9g' applies it)
 _PLAIN = frozenset({float, int, bool, np.float64, np.float32, np.int64, np.int32})
@@ -178,36 +187,19 @@ def _index(winner: Any) -> int:
         return -2
 
 
-def _checked_rows(ints: list, flat: list) -> tuple:
-    """The held steps as ``_kernels.encode_steps``' arrays; _BadStep naming the first one
-    with a number that is not real or a non-finite pose."""
-    n, w = len(ints), 3 + _WIDTH
-    if not set(map(type, flat)) <= _PLAIN:
-        _first_bad(ints, flat)
-    try:
-        vals = np.array(flat, np.float64).reshape(n, w)
-        rows = np.array(ints, np.int64)
-    except (TypeError, ValueError, OverflowError):
-        _first_bad(ints, flat)
-        raise
-    bad = ~np.isfinite(vals[:, :3]).all(axis=1) & rows[:, 1].astype(bool)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise _BadStep(f"non-finite pose x={vals[i, 0]} y={vals[i, 1]} yaw={vals[i, 2]} at "
-                       f"t={rows[i, 0] / _NS}", i)
-    return rows, vals
+class _LogFields(tuple):
+    """A ``/log`` message's fields (ns, level, message, args, name, file, line), made a
+    ``foxglove.Log`` when it is encoded: a message held among training steps (a training
+    log's ended targets and contacts) is built in its batch's flush, not at its call; with
+    ``args`` (not None) its text is ``message % args`` then."""
 
+    __slots__ = ()
 
-def _first_bad(ints: list, flat: list) -> None:
-    """Raise _BadStep for the first held step whose numbers are not all real."""
-    w = 3 + _WIDTH
-    for i in range(len(ints)):
-        step = flat[i * w:(i + 1) * w]
-        try:
-            sum(map(_isfinite, step))
-        except (TypeError, ValueError, OverflowError):
-            raise _BadStep(f"/controller: every value must be a real number, got {step!r} "
-                           f"(pose, then the numbers) at {ints[i][0] / _NS} s", i) from None
+    def encode(self) -> bytes:
+        ns, level, message, args, name, file, line = self
+        return fm.Log(timestamp=_ts(ns), level=_LEVELS[level],
+                      message=message if args is None else message % args, name=name,
+                      file=file, line=line).encode()
 
 
 class _ScanLayout:
@@ -253,12 +245,15 @@ class Recorder:
         self._writer = self._context = None
         self._channels: dict[str, Any] = {}
         self._scan_layouts: dict[tuple[float, ...], _ScanLayout] = {}
-        # held: training steps (their /tf and /controller) as _kernels.encode_steps' rows,
-        # and the typed messages logged among them (after how many steps, channel, bytes, ns)
-        self._ints: list[tuple] = []
-        self._flat: list = []  # 3 + _WIDTH numbers a step: the pose, the /controller numbers
-        self._typed: list[tuple] = []
         self._batch = 1 if live is not None else STEP_BATCH  # a live view sees each at once
+        # held: ``_n`` training steps (their /tf and /controller, checked) as
+        # _kernels.encode_steps' rows: (time [ns], has a pose, winner, layout kind) and the
+        # pose with the /controller numbers, padded; and the typed messages logged among them
+        # (after how many steps, channel, message, ns), encoded when the batch is
+        self._rows = np.zeros((self._batch, 4), np.int64)
+        self._vals = np.zeros((self._batch, 3 + _WIDTH))
+        self._n = 0
+        self._typed: list[tuple] = []
 
     def __enter__(self) -> Recorder:
         self.open()
@@ -320,9 +315,9 @@ class Recorder:
     def _log(self, topic: str, msg: Any, ns: int) -> None:
         """Log a typed message; while training steps are held, it is held after them (file
         order = call order)."""
-        if self._ints:
-            self._typed.append((len(self._ints), self._channel(topic), msg.encode(), ns))
-            if len(self._ints) + len(self._typed) >= self._batch:
+        if self._n:
+            self._typed.append((self._n, self._channel(topic), msg, ns))  # encoded at the flush
+            if self._n + len(self._typed) >= self._batch:
                 self._write_steps()
         else:
             self._channel(topic).log(msg.encode(), ns)
@@ -385,13 +380,20 @@ class Recorder:
         self._log("/scene", fm.SceneUpdate(deletions=dels, entities=ents), ns)
 
     def log(self, t_s: float, level: str | int, message: str, name: str = "hybridnav", *,
-            file: str = "", line: int = 0) -> None:
-        """``/log``: ``foxglove.Log``; ``level`` is a name (``"INFO"``...) or a LogLevel int."""
+            file: str = "", line: int = 0, args: tuple | None = None) -> None:
+        """``/log``: ``foxglove.Log``; ``level`` is a name (``"INFO"``...) or a LogLevel int.
+        With ``args``, the text is ``message % args``, formatted when the message is encoded
+        (for a message held among training steps, at its batch's flush: a hot caller's
+        formatting leaves the training loop); a template that does not take ``args`` is
+        refused now."""
         ns = self._ns(t_s)
         lvl = LOG_LEVELS.get(level.upper(), 0) if isinstance(level, str) else int(level)
-        self._log("/log", fm.Log(
-            timestamp=_ts(ns), level=_LEVELS[lvl if 0 <= lvl <= 5 else 0],
-            message=str(message), name=str(name), file=str(file), line=max(0, int(line))), ns)
+        if args is not None:
+            args = tuple(args)
+            if message.count("%") - 2 * message.count("%%") != len(args):
+                message % args  # noqa: B018 -- raises TypeError naming what is wrong
+        self._log("/log", _LogFields((ns, lvl if 0 <= lvl <= 5 else 0, str(message), args,
+                                      str(name), str(file), max(0, int(line)))), ns)
 
     def controller_values(self, t_s: float, u_p, winner: int | None, c_p, c_o, c,
                           wheel_speeds_m_s, winner_w=None, winner_M=None, winner_c=None) -> None:
@@ -413,98 +415,141 @@ class Recorder:
         """Hold a checked /controller message (its /tf first, with a pose): see STEP_BATCH."""
         self._require()
         kind, winner, v = state
-        self._ints.append((ns, pose is not None, winner, kind))
-        f = self._flat
-        f += pose or _NO_POSE
-        f += v
-        f += _PAD[len(v)]
-        if len(self._ints) + len(self._typed) >= self._batch:
+        n = self._n
+        self._rows[n] = (ns, pose is not None, winner, kind)
+        self._vals[n] = (pose or _NO_POSE) + v + _PAD[len(v)]
+        self._n = n + 1
+        if n + 1 + len(self._typed) >= self._batch:
             self._write_steps()
 
     def training_step(self, t_s: float, pose: tuple, winner: int, kind: int, parts: tuple) -> None:
         """:meth:`tf_and_controller` for a caller that builds its values as the layout
-        ``kind`` (KIND_W, KIND_M, KIND_C) lists them (``RunLogger``'s training log, the
-        hot path): ``pose`` is (x, y, yaw); ``parts`` are u_p, c_p, c_o, c, the wheel speeds,
-        then winner_w and winner_M's two rows or winner_c, each a sequence; ``winner`` is
-        -1 for none. The layout, the winner and the count of numbers are checked now (not
-        each pair's length), the numbers (real, the pose finite) when the batch is encoded:
-        a bad one is then refused with every message held before it written."""
+        ``kind`` (KIND_W, KIND_M, KIND_C) lists them: ``pose`` is (x, y, yaw); ``parts`` are
+        u_p, c_p, c_o, c, the wheel speeds, then winner_w and winner_M's two rows or
+        winner_c, each a sequence; ``winner`` is -1 for none. The layout, the count of
+        numbers, the winner and the time are checked first (a call refused for them leaves
+        nothing behind); then the numbers (real, the pose finite): a bad one is refused with
+        every message held before it written, as a failing run's log should end."""
         if self._writer is None:
             self._require()
-        f = self._flat
-        n0 = len(f)
+        f = [*pose]
+        for part in parts:
+            f.extend(part)
+        width = _WIDTHS.get(kind)
+        if width is None or len(f) != 3 + width:
+            raise ValueError(f"/controller: layout {kind!r} takes "
+                             f"{'no' if width is None else width} numbers and a pose, got "
+                             f"{parts!r} and {pose!r}")
+        if not 0.0 <= t_s < _MAX_T_S:  # _ns's check, inline
+            self._ns(t_s)
+        k = winner if type(winner) is int else _index(winner)
+        if not -1 <= k < _MAX_INDEX:
+            raise ValueError(f"/controller: winner {winner!r} (an index >= 0, or -1 for none)")
+        ns, n = int(t_s * 1e9 + 0.5), self._n
+        row = self._vals[n]
         try:
-            f.extend(pose)
-            for part in parts:
-                f.extend(part)
-            width = _WIDTHS.get(kind)
-            if width is None or len(f) - n0 != 3 + width:
-                raise ValueError(f"/controller: layout {kind!r} takes "
-                                 f"{'no' if width is None else width} numbers and a pose, got "
-                                 f"{parts!r} and {pose!r}")
-            if not 0.0 <= t_s < _MAX_T_S:  # _ns's check, inline: the hot path
-                self._ns(t_s)
-            k = winner if type(winner) is int else _index(winner)
-            if not -1 <= k < _MAX_INDEX:
-                raise ValueError(f"/controller: winner {winner!r} (an index >= 0, or -1 for none)")
-            row = (int(t_s * 1e9 + 0.5), True, k, kind)
-        except BaseException:
-            del f[n0:]
-            raise
-        f += _PAD[width]
-        self._ints.append(row)
-        if len(self._ints) + len(self._typed) >= self._batch:
+            if not set(map(type, f)) <= _PLAIN:
+                sum(map(_isfinite, f))  # a real number each, as '%.9g' takes them
+            row[:3 + width] = f
+        except (TypeError, ValueError, OverflowError):
             self._write_steps()
+            raise ValueError(f"/controller: every value must be a real number, got {f!r} "
+                             f"(pose, then the numbers) at {ns / _NS} s") from None
+        if not (_isfinite(row[0]) and _isfinite(row[1]) and _isfinite(row[2])):
+            self._write_steps()
+            raise ValueError(f"non-finite pose x={row[0]} y={row[1]} yaw={row[2]} at t={ns / _NS}")
+        row[3 + width:] = 0.0
+        self._rows[n] = (ns, 1, k, kind)
+        self._n = n + 1
+        if n + 1 + len(self._typed) >= self._batch:
+            self._write_steps()
+
+    def step_holder(self, kind: int) -> Callable[..., None]:
+        """``hold(t_s, pose, winner, u_p, c_p, c_o, c, wheel_speeds, w, out)``: a
+        :meth:`training_step` of layout ``kind`` (layout 0 where ``winner`` is -1) for a module
+        whose neurons have the EKM's shapes, taken from its arrays by one compiled call
+        (``_kernels.hold_step``; ``RunLogger``'s training log, the hot path). ``u_p`` and
+        ``wheel_speeds`` are pairs, ``c_p``, ``c_o`` and ``c`` float arrays of 2, ``w`` the
+        (n, 2) weights, ``out`` the (n, 2, 2) M (layout KIND_W | KIND_M) or the (n, 2) c
+        (KIND_W | KIND_C; for KIND_W alone or layout 0, any (n, 2) array: it is not read).
+        What the kernel does not take (another type, a bad time, pose or winner) goes through
+        :meth:`training_step`, which holds it or refuses it as it says."""
+        if kind not in (0, KIND_W, KIND_W | KIND_M, KIND_W | KIND_C):
+            raise ValueError(f"/controller: layout {kind!r} has no step holder")
+        kernel = _held.m if kind & KIND_M else _held.c
+        rows, vals = self._rows, self._vals
+
+        def hold(t_s, pose, winner, u_p, c_p, c_o, c, wheel_speeds, w, out) -> None:
+            n, k = self._n, kind if winner >= 0 else 0
+            try:
+                bad = self._writer is None or kernel(rows, vals, n, t_s, pose, winner, k, u_p, c_p,
+                                                     c_o, c, wheel_speeds, w, out)
+            except Exception:  # noqa: BLE001 -- a type the kernel has not: the checked call says why
+                bad = True
+            if bad:
+                self._checked_step(t_s, pose, winner, k, u_p, c_p, c_o, c, wheel_speeds, w, out)
+                return
+            self._n = n + 1
+            if n + 1 + len(self._typed) >= self._batch:
+                self._write_steps()
+
+        return hold
+
+    def _checked_step(self, t_s, pose, winner, kind, u_p, c_p, c_o, c, wheel_speeds, w, out):
+        """A step_holder's step that its kernel did not take, through training_step."""
+        parts = (u_p, c_p, c_o, c, wheel_speeds)
+        if kind & KIND_W:
+            parts += (w[winner],)
+        if kind & KIND_M:
+            parts += tuple(out[winner])
+        elif kind & KIND_C:
+            parts += (out[winner],)
+        self.training_step(t_s, pose, winner, kind, parts)
 
     def _write_steps(self) -> None:
         """Encode the training steps held in one compiled call (``_kernels.encode_steps``)
-        and log every message held, in call order. A step that cannot be encoded (see
-        :func:`_checked_rows`) is refused with a ValueError once everything held before it
-        is written."""
-        if not self._ints:
+        and log every message held, in call order."""
+        n = self._n
+        if not n:
             return
-        ints, flat, typed = self._ints, self._flat, self._typed
-        self._ints, self._flat, self._typed = [], [], []
-        try:
-            rows, vals = _checked_rows(ints, flat)
-        except _BadStep as e:
-            if e.index:
-                rows, vals = _checked_rows(ints[:e.index], flat[:e.index * (3 + _WIDTH)])
-                self._log_steps(rows, vals, [m for m in typed if m[0] <= e.index])
-            raise ValueError(str(e)) from None
-        self._log_steps(rows, vals, typed)
+        typed, self._n, self._typed = self._typed, 0, []
+        self._log_steps(self._rows[:n], self._vals[:n], typed)
 
     def _log_steps(self, rows, vals, typed: list) -> None:
-        """Encode steps (``_checked_rows``) and log them with the typed messages held among
-        them: (after how many steps, channel, bytes, ns), in order."""
+        """Encode steps (rows as ``_kernels.encode_steps`` takes them) and log them with the
+        typed messages held among them: (after how many steps, channel, message, ns), in
+        order."""
         from hybridnav.recording import _kernels
 
         buf, starts, mids, ends, ok = _kernels.encode_steps(rows, vals)
+        live, has_pose = self.live, rows[:, 1]
+        ctrl = self._channel("/controller").log
+        tf = self._channel("/tf").log if has_pose.any() else None
+        plain = live is None and ok.all() and has_pose.all()  # the usual batch (a training log's)
         data = buf.tobytes()
-        ctrl, tf, live = self._channel("/controller").log, None, self.live
-        if rows[:, 1].any():
-            tf = self._channel("/tf").log
-        typed = [*typed, (len(rows), None, b"", 0)]  # a sentinel after the last step
-        k, (at, ch, msg, t_msg) = 1, typed[0]
-        for i, (t, a, b, c, good) in enumerate(zip(rows[:, 0].tolist(), starts.tolist(),
-                                                   mids.tolist(), ends.tolist(), ok.tolist(),
-                                                   strict=True)):
-            while at == i:  # typed messages logged before step i
-                ch.log(msg, t_msg)
-                at, ch, msg, t_msg = typed[k]
-                k += 1
-            if a < b:
-                tf(data[a:b], t)
-            if good:
-                ctrl(data[b:c], t)
-            else:  # a rounding tie the kernel left to Python
-                winner, kind = int(rows[i, 2]), int(rows[i, 3])
-                v = tuple(vals[i, 3:3 + _WIDTHS[kind]].tolist())  # the numbers %.9g saw
-                ctrl(_controller_json(t, kind, winner, v), t)
-            if live is not None:
-                live.tick(t)
-        for _, ch, msg, t_msg in typed[k - 1:-1]:  # those after the last step
-            ch.log(msg, t_msg)
+        ts, st, md, en = rows[:, 0].tolist(), starts.tolist(), mids.tolist(), ends.tolist()
+        i = 0
+        for at, ch, msg, t_msg in [*typed, (len(ts), None, b"", 0)]:  # a sentinel at the end
+            if plain:
+                for t, a, b, c in zip(ts[i:at], st[i:at], md[i:at], en[i:at], strict=True):
+                    tf(data[a:b], t)
+                    ctrl(data[b:c], t)
+            else:
+                for j in range(i, at):
+                    t, a, b = ts[j], md[j], en[j]
+                    if st[j] < a:
+                        tf(data[st[j]:a], t)
+                    if ok[j]:
+                        ctrl(data[a:b], t)
+                    else:  # a rounding tie the kernel left to Python
+                        winner, kind = int(rows[j, 2]), int(rows[j, 3])
+                        v = tuple(vals[j, 3:3 + _WIDTHS[kind]].tolist())  # the numbers %.9g saw
+                        ctrl(_controller_json(t, kind, winner, v), t)
+                    if live is not None:
+                        live.tick(t)
+            if ch is not None:  # a typed message logged after step at - 1
+                ch.log(msg.encode(), t_msg)
+            i = at
 
     def add_metadata(self, name: str, data: Mapping[str, Any]) -> None:
         """Add a metadata record ``name``; non-``str`` values are JSON encoded."""
