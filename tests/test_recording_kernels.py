@@ -224,7 +224,7 @@ def test_the_step_holder_writes_what_training_step_writes(tmp_path, kind):
         for i, (t, pose, k, u_p, c_p, c_o, c, wheels) in enumerate(steps):
             hold(t, pose, k, u_p, c_p, c_o, c, wheels, w, out)
             if i % 37 == 5:
-                rec.log(t, "INFO", "step %d of %s at %.1f mm", name="probe", args=(i, "x", t))
+                rec.log(t, "INFO", f"step {i} at {t:.1f} s", name="probe")
     with Recorder(tmp_path / "checked.mcap") as rec:
         for i, (t, pose, k, u_p, c_p, c_o, c, wheels) in enumerate(steps):
             lay = kind if k >= 0 else 0
@@ -237,7 +237,7 @@ def test_the_step_holder_writes_what_training_step_writes(tmp_path, kind):
                 parts += (c_out[k],)
             rec.training_step(t, pose, k, lay, parts)
             if i % 37 == 5:
-                rec.log(t, "INFO", f"step {i} of x at {t:.1f} mm", name="probe")
+                rec.log(t, "INFO", f"step {i} at {t:.1f} s", name="probe")
     held, checked = _messages(tmp_path / "held.mcap"), _messages(tmp_path / "checked.mcap")
     assert len(held) == 600 + 8
     assert held == checked
@@ -245,9 +245,9 @@ def test_the_step_holder_writes_what_training_step_writes(tmp_path, kind):
 
 def test_the_step_holder_refuses_what_training_step_refuses(tmp_path):
     """What the kernel does not take goes through training_step: a non-finite pose, a bad
-    time, a winner outside the neurons or -1 with a layout that needs one (as layout 0,
-    the winner -1 is held), a number that is not real (with everything before it written),
-    a layout without a holder; a closed recorder refuses as training_step does."""
+    time, a winner outside the neurons, a number that is not real (with everything before
+    it written), a layout without a holder; a closed recorder refuses as training_step
+    does; a negative winner is no winner (layout 0)."""
     rng = np.random.default_rng(1)
     w, M, _ = _neurons(rng)
     pair, arr = (0.5, 0.25), np.array([0.5, 0.25])
@@ -257,35 +257,88 @@ def test_the_step_holder_refuses_what_training_step_refuses(tmp_path):
         rec.step_holder(W.KIND_M)
     hold = rec.step_holder(W.KIND_W | W.KIND_M)
     with pytest.raises(RuntimeError, match="not open"):
-        hold(0.0, (0.0, 0.0, 0.0), 1, pair, arr, arr, arr, pair, w, M)
+        hold(0.0, (0.0, 0.0, 0.0), len(w), pair, arr, arr, arr, pair, w, M)
     with pytest.raises(ValueError, match="every value must be a real number.*at 2.0 s"):
         with rec:
             hold(0.0, (0.0, 0.0, 0.0), 1, pair, arr, arr, arr, pair, w, M)
-            hold(1.0, (0.0, 0.0, 0.0), -1, pair, arr, arr, arr, pair, w, M)  # layout 0
+            hold(1.0, (0.0, 0.0, 0.0), -2, pair, arr, arr, arr, pair, w, M)  # layout 0
             with pytest.raises(ValueError, match="non-finite pose"):
                 hold(1.5, (math.nan, 0.0, 0.0), 1, pair, arr, arr, arr, pair, w, M)
             with pytest.raises(ValueError, match="simulated time"):
                 hold(-1.0, (0.0, 0.0, 0.0), 1, pair, arr, arr, arr, pair, w, M)
             with pytest.raises(IndexError):
                 hold(1.5, (0.0, 0.0, 0.0), len(w), pair, arr, arr, arr, pair, w, M)
-            hold(2.0, (0.0, 0.0, 0.0), 1, pair, np.array(["x", "y"]), arr, arr, pair, w, M)
+            hold(2.0, (0.0, 0.0, 0.0), 1, pair, arr * 1j, arr, arr, pair, w, M)
     assert [(t, ns) for t, ns, _ in _messages(W.partial_path(path))] == [
         ("/tf", 0), ("/controller", 0), ("/tf", 10**9), ("/controller", 10**9)]
 
 
-def test_a_log_message_with_args_is_formatted_as_its_text_would_be(tmp_path):
-    """Recorder.log(..., args=...) writes ``message % args`` (formatted when it is encoded,
-    held among steps or not); a template that does not take the args is refused at the
-    call."""
+def _held_or_refused(tmp_path, name, kind, steps):
+    """Each step through a step holder and through training_step, each in a recorder of
+    its own: what each wrote, or the error's type and message."""
+    out = []
+    for way in ("held", "checked"):
+        path = tmp_path / f"{name}_{way}.mcap"
+        try:
+            with Recorder(path) as rec:
+                hold = rec.step_holder(kind)
+                for t, pose, k, u_p, c_p, c_o, c, wheels, w, o in steps:
+                    if way == "held":
+                        hold(t, pose, k, u_p, c_p, c_o, c, wheels, w, o)
+                        continue
+                    lay = kind if k >= 0 else 0
+                    parts = (u_p, c_p, c_o, c, wheels)
+                    if lay & W.KIND_W:
+                        parts += (w[k],)
+                    if lay & W.KIND_M:
+                        parts += tuple(o[k])
+                    elif lay & W.KIND_C:
+                        parts += (o[k],)
+                    rec.training_step(t, pose, k if k >= 0 else -1, lay,
+                                      tuple(p.tolist() if isinstance(p, np.ndarray) else p
+                                            for p in parts))
+            out.append(_messages(path))
+        except (ValueError, TypeError, IndexError) as e:
+            out.append((type(e).__name__, str(e)[:40]))
+    return out
+
+
+@pytest.mark.parametrize("case", ["c_p of 1", "c_p of 3", "u_p of 3", "wheels of 3", "w of 1 column",
+                                  "w of 3 columns", "M of 3x3", "c of 3 columns", "float32 time",
+                                  "lists", "float16 arrays", "np.int64 winner", "winner -2"])
+def test_the_step_holder_takes_only_what_it_can_hold_as_training_step_would(tmp_path, case):
+    """Numbers of other sizes, types or a time that is not a float go the checked way: the
+    holder writes what training_step writes for them, or refuses as it does (the kernel
+    reads no number it has not checked the size of)."""
+    rng = np.random.default_rng(7)
+    w, M, c_out = _neurons(rng, 4)
+    kind = W.KIND_W | (W.KIND_C if case.startswith("c of") else W.KIND_M)
+    pair, arr = (0.5, 0.25), np.array([0.5, -0.25])
+    step = dict(t=1.0, pose=(0.1, 0.2, 0.3), k=2, u_p=pair, c_p=arr, c_o=arr * 2, c=arr * 3,
+                wheels=pair, w=w, o=c_out if kind & W.KIND_C else M)
+    change = {"c_p of 1": {"c_p": np.array([5.0])}, "c_p of 3": {"c_p": np.array([1.0, 2.0, 3.0])},
+              "u_p of 3": {"u_p": (0.1, 0.2, 0.3)}, "wheels of 3": {"wheels": (0.1, 0.2, 0.3)},
+              "w of 1 column": {"w": w[:, :1].copy()}, "w of 3 columns": {"w": rng.normal(size=(4, 3))},
+              "M of 3x3": {"o": rng.normal(size=(4, 3, 3))},
+              "c of 3 columns": {"o": rng.normal(size=(4, 3))},
+              "float32 time": {"t": np.float32(153.089)},
+              "lists": {"c_p": [0.5, 0.25], "u_p": [0.1, 0.2]},
+              "float16 arrays": {"c_p": arr.astype(np.float16), "c_o": arr.astype(np.float16)},
+              "np.int64 winner": {"k": np.int64(3)}, "winner -2": {"k": -2}}[case]
+    steps = [tuple({**step, "t": 0.0}.values()), tuple({**step, **change}.values()),
+             tuple({**step, "t": 2.0}.values())]
+    held, checked = _held_or_refused(tmp_path, "x", kind, steps)
+    assert held == checked
+
+
+def test_a_held_log_message_is_the_one_logged_at_once(tmp_path):
+    """A /log message held among training steps (built at the flush) has the bytes of one
+    logged with nothing held."""
     pose, pair = (0.0, 0.0, 0.0), [0.5, 0.25]
     with Recorder(tmp_path / "a.mcap") as rec:
-        rec.log(0.5, "INFO", "target %d ended (%s): error %.1f mm", args=(3, "stopped", 2.25))
-        rec.training_step(1.0, pose, 1, W.KIND_W, (pair,) * 6)
-        rec.log(1.5, "WARNING", "100%% of %d", args=(7,), name="n")
-        with pytest.raises(TypeError):
-            rec.log(2.0, "INFO", "%d and %d", args=(1,))
+        rec.log(0.5, "WARNING", "contact with wall/w1 (état)", name="contact", file="x.py", line=7)
     with Recorder(tmp_path / "b.mcap") as rec:
-        rec.log(0.5, "INFO", "target 3 ended (stopped): error 2.2 mm")
-        rec.training_step(1.0, pose, 1, W.KIND_W, (pair,) * 6)
-        rec.log(1.5, "WARNING", "100% of 7", name="n")
-    assert _messages(tmp_path / "a.mcap") == _messages(tmp_path / "b.mcap")
+        rec.training_step(0.25, pose, 1, W.KIND_W, (pair,) * 6)
+        rec.log(0.5, "WARNING", "contact with wall/w1 (état)", name="contact", file="x.py", line=7)
+    held = [m for m in _messages(tmp_path / "b.mcap") if m[0] == "/log"]
+    assert held == _messages(tmp_path / "a.mcap")

@@ -113,7 +113,7 @@ class RunLogger:
         self._contacts = 0
         self._n_tr = 0
         self._scene_ids: set[str] = set()
-        self._layout: tuple | None = None  # (the EKM, _neuron_layout of it)
+        self._layout: tuple | None = None  # (the EKM, its step holder or None, output name)
         self.angles = scan_angles(sim.robot.ir.directions_deg, sim.robot.ir.positions_deg)
         self.rec.open()
 
@@ -181,9 +181,9 @@ class RunLogger:
         Architecture calls it through the mission's ``on_end``."""
         if not self.full and self.sim.contacts > self._contacts:
             self._contacts_since()  # earlier contacts first: the file stays in time order
-        self.rec.log(t, "INFO", "target %d ended (%s): error %.1f mm after %d steps",
-                     name="target_ended", args=(r.index, r.reason, r.final_error_m * 1000,
-                                                len(r.dist_min_m)))
+        self.rec.log(t, "INFO", f"target {r.index} ended ({r.reason}): error "
+                     f"{r.final_error_m * 1000:.1f} mm after {len(r.dist_min_m)} steps",
+                     name="target_ended")
 
     def log_target_reaching(self, t, arch, target, applied) -> None:
         n = self._n_tr

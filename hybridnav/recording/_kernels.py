@@ -310,7 +310,9 @@ def format_g9(xs):
 @njit
 def _hold_common(rows, vals, i, t_s, pose, k, kind, n_neurons, u_p, c_p, c_o, c, wheels):
     """Row ``i`` of a held training step up to its winner's numbers (see :func:`hold_step`);
-    False where the time, the pose or the winner is not one to hold."""
+    False where the time, the pose, a pair's length or the winner is not one to hold."""
+    if len(u_p) != 2 or len(c_p) != 2 or len(c_o) != 2 or len(c) != 2 or len(wheels) != 2:
+        return False
     x, y, yaw = pose
     if not (0.0 <= t_s < 4294967296.0) or not (np.isfinite(x) and np.isfinite(y) and np.isfinite(yaw)):
         return False
@@ -341,7 +343,8 @@ def hold_step(rows, vals, i, t_s, pose, k, kind, u_p, c_p, c_o, c, wheels, w, ou
     pose), winner, layout kind) and ``vals`` (the pose, then the /controller numbers, padded
     with 0), as ``Recorder.training_step`` holds it: ``w[k]``, then ``out[k]`` with layout
     KIND_W | KIND_C (``out`` (n, 2)). Returns True where it did not hold the step (a time
-    outside [0, 2^32) s, a non-finite pose, a winner outside ``w`` or not -1 with layout 0,
+    outside [0, 2^32) s, a non-finite pose, a pair not of 2, ``w`` or ``out`` not of 2
+    columns, a winner outside them or not -1 with layout 0,
     a layout other than 0, KIND_W and KIND_W | KIND_C; :func:`hold_step_m` takes KIND_W |
     KIND_M): the caller's checked path then says why."""
     if kind != 0 and kind != KIND_W and kind != KIND_W | KIND_C or not _hold_common(
@@ -349,9 +352,11 @@ def hold_step(rows, vals, i, t_s, pose, k, kind, u_p, c_p, c_o, c, wheels, w, ou
         return True
     r = vals[i]
     if kind & KIND_W:
+        if w.shape[1] != 2:
+            return True
         r[13], r[14] = w[k, 0], w[k, 1]
         if kind & KIND_C:
-            if k >= out.shape[0]:
+            if k >= out.shape[0] or out.shape[1] != 2:
                 return True
             r[15], r[16] = out[k, 0], out[k, 1]
     return False
@@ -366,6 +371,8 @@ def hold_step_m(rows, vals, i, t_s, pose, k, kind, u_p, c_p, c_o, c, wheels, w, 
         return True
     if kind == 0:
         return False
+    if w.shape[1] != 2 or M.shape[1] != 2 or M.shape[2] != 2:
+        return True
     r = vals[i]
     r[13], r[14] = w[k, 0], w[k, 1]
     r[15], r[16], r[17], r[18] = M[k, 0, 0], M[k, 0, 1], M[k, 1, 0], M[k, 1, 1]

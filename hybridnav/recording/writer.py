@@ -156,7 +156,7 @@ def _controller_state(u_p, winner, c_p, c_o, c, wheel_speeds_m_s, winner_w=None,
         k = -1 if winner is None else int(winner)
         if not -1 <= k < _MAX_INDEX or (k == -1 and winner is not None):
             raise ValueError
-        sum(map(_isfinite, v))  # a real number each (every one: not any()), as '%.9g' takes them
+        _real(v)
     except (TypeError, ValueError, OverflowError):
         raise ValueError("/controller: every pair needs 2 values, each a real number (winner_M "
                          "is 2x2), and the winner is None or an index >= 0, got "
@@ -172,11 +172,26 @@ def _controller_json(ns: int, kind: int, winner: int, v: tuple) -> bytes:
     return (_NON_FINITE.sub("null", data) if "nan" in data or "inf" in data else data).encode()
 
 
-# what a held number may be without a closer look (anything else: math.isfinite's test of
-# a real number, as '%.9g' applies it)
-_PLAIN = frozenset({float, int, bool, np.float64, np.float32, np.int64, np.int32})
+# what a held number may be without a closer look (anything else, a Python int included, which
+# may be too large for a double: math.isfinite's test of a real number, as '%.9g' applies it)
+_PLAIN = frozenset({float, bool, np.float64, np.float32, np.int64, np.int32})
 _MAX_T_S = float(1 << 32)  # [s] foxglove.Timestamp's seconds are a uint32
 _MAX_INDEX = 1 << 63  # a winner is an int64
+
+
+def _real(values: Sequence) -> None:
+    """TypeError (or ValueError, OverflowError) unless each of ``values`` is a real number,
+    as '%.9g' takes them (a complex one is refused, a numpy one included)."""
+    if not set(map(type, values)) <= _PLAIN:
+        for v in values:
+            if isinstance(v, (complex, np.complexfloating)):
+                raise TypeError(f"{v!r} is not a real number")
+            _isfinite(v)
+
+
+def _plain(v: Any) -> Any:
+    """An array as a Python list (its numbers as Python's); anything else as it is."""
+    return v.tolist() if isinstance(v, np.ndarray) else v
 
 
 def _index(winner: Any) -> int:
@@ -188,17 +203,15 @@ def _index(winner: Any) -> int:
 
 
 class _LogFields(tuple):
-    """A ``/log`` message's fields (ns, level, message, args, name, file, line), made a
+    """A ``/log`` message's fields (ns, level, message, name, file, line), made a
     ``foxglove.Log`` when it is encoded: a message held among training steps (a training
-    log's ended targets and contacts) is built in its batch's flush, not at its call; with
-    ``args`` (not None) its text is ``message % args`` then."""
+    log's ended targets and contacts) is built in its batch's flush, not at its call."""
 
     __slots__ = ()
 
     def encode(self) -> bytes:
-        ns, level, message, args, name, file, line = self
-        return fm.Log(timestamp=_ts(ns), level=_LEVELS[level],
-                      message=message if args is None else message % args, name=name,
+        ns, level, message, name, file, line = self
+        return fm.Log(timestamp=_ts(ns), level=_LEVELS[level], message=message, name=name,
                       file=file, line=line).encode()
 
 
@@ -380,20 +393,12 @@ class Recorder:
         self._log("/scene", fm.SceneUpdate(deletions=dels, entities=ents), ns)
 
     def log(self, t_s: float, level: str | int, message: str, name: str = "hybridnav", *,
-            file: str = "", line: int = 0, args: tuple | None = None) -> None:
-        """``/log``: ``foxglove.Log``; ``level`` is a name (``"INFO"``...) or a LogLevel int.
-        With ``args``, the text is ``message % args``, formatted when the message is encoded
-        (for a message held among training steps, at its batch's flush: a hot caller's
-        formatting leaves the training loop); a template that does not take ``args`` is
-        refused now."""
+            file: str = "", line: int = 0) -> None:
+        """``/log``: ``foxglove.Log``; ``level`` is a name (``"INFO"``...) or a LogLevel int."""
         ns = self._ns(t_s)
         lvl = LOG_LEVELS.get(level.upper(), 0) if isinstance(level, str) else int(level)
-        if args is not None:
-            args = tuple(args)
-            if message.count("%") - 2 * message.count("%%") != len(args):
-                message % args  # noqa: B018 -- raises TypeError naming what is wrong
-        self._log("/log", _LogFields((ns, lvl if 0 <= lvl <= 5 else 0, str(message), args,
-                                      str(name), str(file), max(0, int(line)))), ns)
+        self._log("/log", _LogFields((ns, lvl if 0 <= lvl <= 5 else 0, str(message), str(name),
+                                      str(file), max(0, int(line)))), ns)
 
     def controller_values(self, t_s: float, u_p, winner: int | None, c_p, c_o, c,
                           wheel_speeds_m_s, winner_w=None, winner_M=None, winner_c=None) -> None:
@@ -448,8 +453,7 @@ class Recorder:
         ns, n = int(t_s * 1e9 + 0.5), self._n
         row = self._vals[n]
         try:
-            if not set(map(type, f)) <= _PLAIN:
-                sum(map(_isfinite, f))  # a real number each, as '%.9g' takes them
+            _real(f)
             row[:3 + width] = f
         except (TypeError, ValueError, OverflowError):
             self._write_steps()
@@ -466,26 +470,38 @@ class Recorder:
 
     def step_holder(self, kind: int) -> Callable[..., None]:
         """``hold(t_s, pose, winner, u_p, c_p, c_o, c, wheel_speeds, w, out)``: a
-        :meth:`training_step` of layout ``kind`` (layout 0 where ``winner`` is -1) for a module
-        whose neurons have the EKM's shapes, taken from its arrays by one compiled call
-        (``_kernels.hold_step``; ``RunLogger``'s training log, the hot path). ``u_p`` and
-        ``wheel_speeds`` are pairs, ``c_p``, ``c_o`` and ``c`` float arrays of 2, ``w`` the
-        (n, 2) weights, ``out`` the (n, 2, 2) M (layout KIND_W | KIND_M) or the (n, 2) c
-        (KIND_W | KIND_C; for KIND_W alone or layout 0, any (n, 2) array: it is not read).
-        What the kernel does not take (another type, a bad time, pose or winner) goes through
-        :meth:`training_step`, which holds it or refuses it as it says."""
+        :meth:`training_step` of layout ``kind`` (layout 0 where ``winner`` is negative: no
+        winner) for a module whose neurons have the EKM's shapes, taken from its arrays by
+        one compiled call (``_kernels.hold_step``; ``RunLogger``'s training log, the hot
+        path). ``u_p`` and ``wheel_speeds`` are tuples of 2, ``c_p``, ``c_o`` and ``c`` arrays
+        of 2, ``w`` the (n, 2) weights, ``out`` the (n, 2, 2) M (layout KIND_W | KIND_M) or the
+        (n, 2) c (KIND_W | KIND_C; for KIND_W alone or layout 0, any (n, 2) array: it is not
+        read), the time a float. Anything else (other types or sizes, a bad time, pose or
+        winner) goes through :meth:`training_step` with the values as Python numbers, as
+        ``RunLogger`` gave them before, which holds it or refuses it; once the kernel has
+        failed on a type, this holder sends every step that way."""
         if kind not in (0, KIND_W, KIND_W | KIND_M, KIND_W | KIND_C):
             raise ValueError(f"/controller: layout {kind!r} has no step holder")
         kernel = _held.m if kind & KIND_M else _held.c
         rows, vals = self._rows, self._vals
+        compiled = [True]  # False once the kernel has raised: a type it cannot take
+        ndarray = np.ndarray
 
         def hold(t_s, pose, winner, u_p, c_p, c_o, c, wheel_speeds, w, out) -> None:
-            n, k = self._n, kind if winner >= 0 else 0
-            try:
-                bad = self._writer is None or kernel(rows, vals, n, t_s, pose, winner, k, u_p, c_p,
-                                                     c_o, c, wheel_speeds, w, out)
-            except Exception:  # noqa: BLE001 -- a type the kernel has not: the checked call says why
-                bad = True
+            if self._writer is None:
+                self._require()
+            n, k = self._n, kind
+            if winner < 0:
+                winner, k = -1, 0
+            bad = True
+            if (compiled[0] and type(t_s) is float and type(u_p) is tuple
+                    and type(wheel_speeds) is tuple and type(c_p) is ndarray
+                    and type(c_o) is ndarray and type(c) is ndarray):
+                try:
+                    bad = kernel(rows, vals, n, t_s, pose, winner, k, u_p, c_p, c_o, c,
+                                 wheel_speeds, w, out)
+                except Exception:  # noqa: BLE001 -- a type it cannot compile: the checked path says why
+                    compiled[0] = False
             if bad:
                 self._checked_step(t_s, pose, winner, k, u_p, c_p, c_o, c, wheel_speeds, w, out)
                 return
@@ -496,14 +512,16 @@ class Recorder:
         return hold
 
     def _checked_step(self, t_s, pose, winner, kind, u_p, c_p, c_o, c, wheel_speeds, w, out):
-        """A step_holder's step that its kernel did not take, through training_step."""
-        parts = (u_p, c_p, c_o, c, wheel_speeds)
+        """A step_holder's step that its kernel did not take, through training_step, with
+        the arrays as Python lists (RunLogger's values before the holder: a complex number,
+        say, is then refused as not real)."""
+        parts = tuple(_plain(v) for v in (u_p, c_p, c_o, c, wheel_speeds))
         if kind & KIND_W:
-            parts += (w[winner],)
+            parts += (_plain(w[winner]),)
         if kind & KIND_M:
-            parts += tuple(out[winner])
+            parts += tuple(_plain(row) for row in out[winner])
         elif kind & KIND_C:
-            parts += (out[winner],)
+            parts += (_plain(out[winner]),)
         self.training_step(t_s, pose, winner, kind, parts)
 
     def _write_steps(self) -> None:
