@@ -84,6 +84,29 @@ def _scaled(a, e):
     return a / _POW10[-k]
 
 
+_D2 = np.frombuffer("".join(f"{i:02d}" for i in range(100)).encode(), np.uint8).copy()
+_P10U = np.array([10 ** k for k in range(19)], np.uint64)
+
+
+@njit
+def _put_digits(buf, end, v, count):
+    """The ``count`` low decimal digits of ``v >= 0``, zero-padded, ending before ``end``."""
+    p = np.uint64(end)
+    u = np.uint64(v)
+    c = np.uint64(count)
+    hundred, two, one = np.uint64(100), np.uint64(2), np.uint64(1)
+    while c >= two:
+        q = u // hundred
+        r = two * (u - q * hundred)
+        buf[p - two] = _D2[r]
+        buf[p - one] = _D2[r + one]
+        p -= two
+        c -= two
+        u = q
+    if c:
+        buf[p - one] = np.uint8(48) + np.uint8(u % np.uint64(10))
+
+
 @njit
 def _g9(buf, pos, x):
     """Write ``'%.9g' % x`` (``null`` for NaN and infinities, as JSON has neither) at
@@ -115,46 +138,49 @@ def _g9(buf, pos, x):
     if m >= 1_000_000_000:
         m //= 10
         e += 1
-    # the 9 digits go where the fixed notation with e >= 0 puts them (d..d.d..d, the point
-    # after e + 1 digits); the other notations move them once they are known
+    # the digits are written where the notation puts them, two at a time (_put_digits)
     nz = 9  # significant digits once trailing zeros go
-    while nz > 1 and m % 10 == 0:
-        m //= 10
+    m = np.uint64(m)  # (unsigned: division by a constant without the sign's corrections)
+    ten = np.uint64(10)
+    while nz > 1 and m % ten == 0:
+        m //= ten
         nz -= 1
-    for i in range(nz - 1, -1, -1):
-        buf[pos + i] = 48 + m % 10
-        m //= 10
     if e < -4 or e >= 9:  # exponential: d[.ddd]e+XX
+        p = _P10U[nz - 1]
+        lead = m // p
+        buf[pos] = 48 + np.int64(lead)
         if nz > 1:
-            for i in range(nz - 1, 0, -1):
-                buf[pos + i + 1] = buf[pos + i]
             buf[pos + 1] = 46
+            _put_digits(buf, pos + 1 + nz, m - lead * p, nz - 1)
+            pos += nz + 1
+        else:
             pos += 1
-        pos += nz
         buf[pos] = 101  # 'e'
         buf[pos + 1] = 45 if e < 0 else 43
-        pos += 2
         ae = -e if e < 0 else e
-        if ae < 10:
-            buf[pos] = 48
-            pos += 1
-        return _uint(buf, pos, ae), True
+        if ae < 100:
+            _put_digits(buf, pos + 4, ae, 2)
+            return pos + 4, True
+        _put_digits(buf, pos + 5, ae, 3)
+        return pos + 5, True
     if e >= 0:  # ddd[.ddd]
         if nz > e + 1:
-            for i in range(nz - 1, e, -1):
-                buf[pos + i + 1] = buf[pos + i]
+            p = _P10U[nz - e - 1]
+            hi = m // p
+            _put_digits(buf, pos + e + 1, hi, e + 1)
             buf[pos + e + 1] = 46
+            _put_digits(buf, pos + nz + 1, m - hi * p, nz - e - 1)
             return pos + nz + 1, True
+        _put_digits(buf, pos + nz, m, nz)
         for i in range(nz, e + 1):  # trailing zeros of the integer part
             buf[pos + i] = 48
         return pos + e + 1, True
     shift = 1 - e  # 0.000ddd: "0." and -e - 1 zeros before the digits
-    for i in range(nz - 1, -1, -1):
-        buf[pos + i + shift] = buf[pos + i]
     buf[pos] = 48
     buf[pos + 1] = 46
     for i in range(2, shift):
         buf[pos + i] = 48
+    _put_digits(buf, pos + shift + nz, m, nz)
     return pos + shift + nz, True
 
 
