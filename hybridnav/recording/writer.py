@@ -11,7 +11,7 @@ call (``_kernels.encode_steps``, the same bytes as :func:`_controller_json` and 
 protobuf) and handed to the SDK one by one. ``training_step`` is ``tf_and_controller`` for a
 caller that builds the numbers itself; ``step_holder`` takes them from a module's arrays in
 one compiled call (``_kernels.hold_step``: ``RunLogger``'s training log). A ``/log`` message
-held among the steps is built (and, given ``args``, its text formatted) at the batch's flush.
+held among the steps is built at the batch's flush.
 """
 
 from __future__ import annotations
@@ -78,7 +78,6 @@ class _Held:
 
 
 _held = _Held()
-assert KIND_W | KIND_M == 3
 
 
 def partial_path(path: str | os.PathLike[str]) -> Path:
@@ -262,7 +261,7 @@ class Recorder:
         # held: ``_n`` training steps (their /tf and /controller, checked) as
         # _kernels.encode_steps' rows: (time [ns], has a pose, winner, layout kind) and the
         # pose with the /controller numbers, padded; and the typed messages logged among them
-        # (after how many steps, channel, message, ns), encoded when the batch is
+        # (after how many steps, channel, message, ns), encoded when the batch is flushed
         self._rows = np.zeros((self._batch, 4), np.int64)
         self._vals = np.zeros((self._batch, 3 + _WIDTH))
         self._n = 0
