@@ -32,6 +32,9 @@ def configure(p) -> None:
     t.add_argument("--config", default=None, help=f"experiment config (default {DEFAULT_CONFIG})")
     t.add_argument("--steps", type=int, default=None, help="training steps (default the config's)")
     t.add_argument("--method", default="indirect", choices=["indirect", "direct"])
+    t.add_argument("--pairs", type=int, default=8,
+                   help="interleaved pairs of 10,000-step runs for the logging overhead (default 8, "
+                        "the figure issue 30's bar reads; more pairs, a tighter median)")
     t.add_argument("--json", action="store_true", help="print one JSON object")
     e = sub.add_parser("ekm", help="EKM winner search + training update: microseconds per step")
     e.add_argument("--config", default=None, help=f"experiment config (default {DEFAULT_CONFIG})")
@@ -47,7 +50,7 @@ def run(args) -> int:
     elif args.bench == "train":
         from hybridnav.experiments import bench_train as mod
 
-        r = mod.measure(args.config or DEFAULT_CONFIG, args.steps, args.method)
+        r = mod.measure(args.config or DEFAULT_CONFIG, args.steps, args.method, pairs=args.pairs)
     else:
         from hybridnav.experiments import bench_ekm as mod
 

@@ -7,7 +7,7 @@ logged to MCAP, for the log's size (bar <= 10 MB), and the logging overhead (iss
 <= 8 %, issue 30's <= 15 %) as the median over interleaved pairs of 10,000-step runs without
 and with the log.
 
-    hybridnav bench train [--config configs/paper.yaml] [--steps N] [--method M] [--json]
+    hybridnav bench train [--config configs/paper.yaml] [--steps N] [--method M] [--pairs 8] [--json]
 """
 
 from __future__ import annotations
@@ -26,6 +26,8 @@ def measure(config, steps: int | None = None, method: str = "indirect",
     from hybridnav.experiments import protocols
     from hybridnav.experiments.config import load_experiment
 
+    if pairs < 1:
+        raise UserError(f"--pairs: {pairs} (allowed: >= 1)")
     cfg = load_experiment(config)
     if steps is not None:
         if steps < 1:
