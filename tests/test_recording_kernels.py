@@ -205,6 +205,19 @@ def _neurons(rng, n=6):
     return rng.normal(0, 1, (n, 2)), rng.normal(0, 10, (n, 2, 2)), rng.normal(0, 10, (n, 2))
 
 
+def _checked_parts(lay, k, u_p, c_p, c_o, c, wheels, w, out):
+    """training_step's parts of a step of layout ``lay``: the pairs, then w[k] and out[k]
+    (M's two rows or c) as the layout has them, built here apart from the writer's own."""
+    parts = (u_p, c_p, c_o, c, wheels)
+    if lay & W.KIND_W:
+        parts += (w[k],)
+    if lay & W.KIND_M:
+        parts += tuple(out[k])
+    elif lay & W.KIND_C:
+        parts += (out[k],)
+    return parts
+
+
 @pytest.mark.parametrize("kind", [0, W.KIND_W, W.KIND_W | W.KIND_M, W.KIND_W | W.KIND_C])
 def test_the_step_holder_writes_what_training_step_writes(tmp_path, kind):
     """Recorder.step_holder's compiled hold (_kernels.hold_step / hold_step_m) gives the
@@ -228,14 +241,7 @@ def test_the_step_holder_writes_what_training_step_writes(tmp_path, kind):
     with Recorder(tmp_path / "checked.mcap") as rec:
         for i, (t, pose, k, u_p, c_p, c_o, c, wheels) in enumerate(steps):
             lay = kind if k >= 0 else 0
-            parts = (u_p, c_p, c_o, c, wheels)
-            if lay & W.KIND_W:
-                parts += (w[k],)
-            if lay & W.KIND_M:
-                parts += tuple(M[k])
-            elif lay & W.KIND_C:
-                parts += (c_out[k],)
-            rec.training_step(t, pose, k, lay, parts)
+            rec.training_step(t, pose, k, lay, _checked_parts(lay, k, u_p, c_p, c_o, c, wheels, w, out))
             if i % 37 == 5:
                 rec.log(t, "INFO", f"step {i} at {t:.1f} s", name="probe")
     held, checked = _messages(tmp_path / "held.mcap"), _messages(tmp_path / "checked.mcap")
@@ -287,16 +293,9 @@ def _held_or_refused(tmp_path, name, kind, steps):
                         hold(t, pose, k, u_p, c_p, c_o, c, wheels, w, o)
                         continue
                     lay = kind if k >= 0 else 0
-                    parts = (u_p, c_p, c_o, c, wheels)
-                    if lay & W.KIND_W:
-                        parts += (w[k],)
-                    if lay & W.KIND_M:
-                        parts += tuple(o[k])
-                    elif lay & W.KIND_C:
-                        parts += (o[k],)
+                    parts = _checked_parts(lay, k, u_p, c_p, c_o, c, wheels, w, o)
                     rec.training_step(t, pose, k if k >= 0 else -1, lay,
-                                      tuple(p.tolist() if isinstance(p, np.ndarray) else p
-                                            for p in parts))
+                                      tuple(W.as_python(p) for p in parts))
             out.append(_messages(path))
         except (ValueError, TypeError, IndexError) as e:
             out.append((type(e).__name__, str(e)[:40]))

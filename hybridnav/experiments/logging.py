@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from hybridnav.recording import Recorder, provenance
-from hybridnav.recording.writer import KIND_C, KIND_M, KIND_W
+from hybridnav.recording.writer import KIND_C, KIND_M, KIND_W, as_python
 
 WALL_RGBA = [0.35, 0.35, 0.38, 1.0]
 OBSTACLE_RGBA = [0.1, 0.1, 0.1, 1.0]
@@ -206,9 +206,12 @@ class RunLogger:
         if layout[1] is None:  # a module whose neurons are not the EKM's shapes: the checked path
             self._controller(t, arch, ekm, arch.winner)
             return
-        w = ekm.w if layout[2] else _NO_NEURONS  # (a module without neurons: a stand-in)
+        if layout[2]:
+            w, out = ekm.w, getattr(ekm, layout[2])
+        else:  # a module without neurons: a stand-in, never read
+            w = out = _NO_NEURONS
         layout[1](t, sim.pose, arch.winner, arch.u_p, arch.c_p, arch.c_o, arch.c,
-                  sim.wheel_speeds, w, getattr(ekm, layout[2]) if layout[2] else w)
+                  sim.wheel_speeds, w, out)
 
     def _lean_layout(self, ekm) -> tuple:
         """(ekm, the recorder's step holder of its layout or None, the name of its output
@@ -228,7 +231,7 @@ class RunLogger:
         else:
             w_k, out_M, out_c = None, None, None
             k = k if k >= 0 else None
-        values = (arch.u_p, k, _list(arch.c_p), _list(arch.c_o), _list(arch.c),
+        values = (arch.u_p, k, as_python(arch.c_p), as_python(arch.c_o), as_python(arch.c),
                   self.sim.wheel_speeds, w_k, out_M, out_c)
         if self.full:  # the pose is logged at every avoidance tick
             self.rec.controller_values(t, *values)
@@ -255,11 +258,6 @@ def _neuron_layout(ekm) -> int | None:
 
 
 _NO_NEURONS = np.zeros((0, 2))
-
-
-def _list(a):
-    """An array as a Python list (the cheapest input of Recorder.controller_values)."""
-    return a.tolist() if isinstance(a, np.ndarray) else a
 
 
 _PROVENANCE: dict[str, str] = {}  # this process's code and versions (two git calls, once)

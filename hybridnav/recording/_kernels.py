@@ -140,18 +140,18 @@ def _g9(buf, pos, x):
         e += 1
     # the digits are written where the notation puts them, two at a time (_put_digits)
     nz = 9  # significant digits once trailing zeros go
-    m = np.uint64(m)  # (unsigned: division by a constant without the sign's corrections)
+    u = np.uint64(m)  # (unsigned: division by a constant without the sign's corrections)
     ten = np.uint64(10)
-    while nz > 1 and m % ten == 0:
-        m //= ten
+    while nz > 1 and u % ten == 0:
+        u //= ten
         nz -= 1
     if e < -4 or e >= 9:  # exponential: d[.ddd]e+XX
         p = _P10U[nz - 1]
-        lead = m // p
+        lead = u // p
         buf[pos] = 48 + np.int64(lead)
         if nz > 1:
             buf[pos + 1] = 46
-            _put_digits(buf, pos + 1 + nz, m - lead * p, nz - 1)
+            _put_digits(buf, pos + 1 + nz, u - lead * p, nz - 1)
             pos += nz + 1
         else:
             pos += 1
@@ -166,12 +166,12 @@ def _g9(buf, pos, x):
     if e >= 0:  # ddd[.ddd]
         if nz > e + 1:
             p = _P10U[nz - e - 1]
-            hi = m // p
+            hi = u // p
             _put_digits(buf, pos + e + 1, hi, e + 1)
             buf[pos + e + 1] = 46
-            _put_digits(buf, pos + nz + 1, m - hi * p, nz - e - 1)
+            _put_digits(buf, pos + nz + 1, u - hi * p, nz - e - 1)
             return pos + nz + 1, True
-        _put_digits(buf, pos + nz, m, nz)
+        _put_digits(buf, pos + nz, u, nz)
         for i in range(nz, e + 1):  # trailing zeros of the integer part
             buf[pos + i] = 48
         return pos + e + 1, True
@@ -180,7 +180,7 @@ def _g9(buf, pos, x):
     buf[pos + 1] = 46
     for i in range(2, shift):
         buf[pos + i] = 48
-    _put_digits(buf, pos + shift + nz, m, nz)
+    _put_digits(buf, pos + shift + nz, u, nz)
     return pos + shift + nz, True
 
 

@@ -66,20 +66,6 @@ STEP_BATCH = 128
 KIND_W, KIND_M, KIND_C = 1, 2, 4
 
 
-class _Held:
-    """``_kernels``' hold_step (``c``) and hold_step_m (``m``), imported at first use (numba
-    and the kernels' cache load only where a training log is written)."""
-
-    def __getattr__(self, name: str) -> Any:
-        from hybridnav.recording import _kernels
-
-        self.c, self.m = _kernels.hold_step, _kernels.hold_step_m
-        return getattr(self, name)
-
-
-_held = _Held()
-
-
 def partial_path(path: str | os.PathLike[str]) -> Path:
     """The temporary name ``<path>.partial`` a recording is written under."""
     p = Path(path)
@@ -188,8 +174,9 @@ def _real(values: Sequence) -> None:
             _isfinite(v)
 
 
-def _plain(v: Any) -> Any:
-    """An array as a Python list (its numbers as Python's); anything else as it is."""
+def as_python(v: Any) -> Any:
+    """An array as a Python list (its numbers as Python's: the cheapest input of the checked
+    path, and the plainest in its error messages); anything else as it is."""
     return v.tolist() if isinstance(v, np.ndarray) else v
 
 
@@ -479,28 +466,31 @@ class Recorder:
         winner) goes through :meth:`training_step` with the values as Python numbers, as
         ``RunLogger`` gave them before, which holds it or refuses it; once the kernel has
         failed on a type, this holder sends every step that way."""
+        from hybridnav.recording import _kernels  # (numba: only where a log holds steps)
+
         if kind not in (0, KIND_W, KIND_W | KIND_M, KIND_W | KIND_C):
             raise ValueError(f"/controller: layout {kind!r} has no step holder")
-        kernel = _held.m if kind & KIND_M else _held.c
+        kernel = _kernels.hold_step_m if kind & KIND_M else _kernels.hold_step
         rows, vals = self._rows, self._vals
-        compiled = [True]  # False once the kernel has raised: a type it cannot take
+        compiled = True  # False once the kernel has raised: a type it cannot take
         ndarray = np.ndarray
 
         def hold(t_s, pose, winner, u_p, c_p, c_o, c, wheel_speeds, w, out) -> None:
+            nonlocal compiled
             if self._writer is None:
                 self._require()
             n, k = self._n, kind
             if winner < 0:
                 winner, k = -1, 0
             bad = True
-            if (compiled[0] and type(t_s) is float and type(u_p) is tuple
+            if (compiled and type(t_s) is float and type(u_p) is tuple
                     and type(wheel_speeds) is tuple and type(c_p) is ndarray
                     and type(c_o) is ndarray and type(c) is ndarray):
                 try:
                     bad = kernel(rows, vals, n, t_s, pose, winner, k, u_p, c_p, c_o, c,
                                  wheel_speeds, w, out)
                 except Exception:  # noqa: BLE001 -- a type it cannot compile: the checked path says why
-                    compiled[0] = False
+                    compiled = False
             if bad:
                 self._checked_step(t_s, pose, winner, k, u_p, c_p, c_o, c, wheel_speeds, w, out)
                 return
@@ -514,13 +504,13 @@ class Recorder:
         """A step_holder's step that its kernel did not take, through training_step, with
         the arrays as Python lists (RunLogger's values before the holder: a complex number,
         say, is then refused as not real)."""
-        parts = tuple(_plain(v) for v in (u_p, c_p, c_o, c, wheel_speeds))
+        parts = tuple(as_python(v) for v in (u_p, c_p, c_o, c, wheel_speeds))
         if kind & KIND_W:
-            parts += (_plain(w[winner]),)
+            parts += (as_python(w[winner]),)
         if kind & KIND_M:
-            parts += tuple(_plain(row) for row in out[winner])
+            parts += tuple(as_python(row) for row in out[winner])
         elif kind & KIND_C:
-            parts += (_plain(out[winner]),)
+            parts += (as_python(out[winner]),)
         self.training_step(t_s, pose, winner, kind, parts)
 
     def _write_steps(self) -> None:
