@@ -66,7 +66,8 @@ class ArchitectureConfig:
     map_unknown_obstacles: bool = field(default=False, metadata=rng(omit_default=True))
     # [m] with map_unknown_obstacles, each seen obstacle grown by this in the planner's model
     # (a gap narrower than the robot plus twice this is closed to it; less where the robot
-    # stands nearer); 0: its outline. Without map_unknown_obstacles it does nothing.
+    # stands nearer); 0: its outline. Without map_unknown_obstacles (or map_unknown_when_stuck)
+    # it does nothing.
     map_unknown_margin_m: float = field(default=0.0, metadata=rng(min=0, omit_default=True))
     # Beyond the paper (issue 28, benchmarks/studies/benchmark_validation/ question 5): a
     # doorway in a horizontal wall is a cell of the planner's decomposition, as a doorway in a
@@ -81,6 +82,17 @@ class ArchitectureConfig:
     # as a crossing's are (the planner's prune); they stay where it would graze a jamb. False:
     # they are always kept, as a vertical wall's doorway's are. Left out of the dict while false.
     horizontal_doorways_prunable: bool = field(default=False, metadata=rng(omit_default=True))
+    # Beyond the paper (issue 28, benchmarks/studies/benchmark_validation/ question 7): the
+    # unknown static obstacles an IR ray has hit (as for map_unknown_obstacles) are kept, and
+    # told to the planner only when the robot is stuck: when the mission would give up an
+    # intermediate checkpoint because avoidance holds the robot (stalled) or it gets no
+    # nearer (no_progress), and one of them is not in the planner's model yet, they join it
+    # (grown by map_unknown_margin_m) and the planner replans from the robot's position after
+    # planner_delay_s, as for a door that closes; the checkpoint is replaced, not given up.
+    # With nothing new to tell, a failed replan or the same checkpoints, it is given up as
+    # before. False (the paper's): the planner never learns of them. Left out of the config's
+    # dict while false (fingerprints unchanged).
+    map_unknown_when_stuck: bool = field(default=False, metadata=rng(omit_default=True))
     checkpoint_reach_m: float = field(default=0.005, metadata=rng(gt=0))  # §3.2: within 5 mm
 
 
@@ -292,6 +304,10 @@ class CheckpointMission:
         self.stopped_at_goal = False
         self.stalled = 0  # target-reaching ticks in a row that avoidance held the robot
         self.on_reached = None  # callback(index_in_executed_order, record): reached or given up
+        # callback(why) -> bool, asked before an intermediate checkpoint is given up because
+        # avoidance holds the robot ("stalled") or it gets no nearer ("no_progress"): True
+        # (the planner will replan; architecture.map_unknown_when_stuck) keeps it pursued
+        self.on_stuck = None
         self.set_checkpoints(checkpoints, 0.0)
 
     @property
@@ -333,8 +349,11 @@ class CheckpointMission:
             else:
                 self._idle += 1
                 if self._idle >= self.progress_ticks:  # no nearer for a while: give it up
-                    self._end_current(arch, "no_progress")
-                    cur = self.current
+                    if self._stuck("no_progress"):
+                        self._best, self._idle = cur.closest_m, 0
+                    else:
+                        self._end_current(arch, "no_progress")
+                        cur = self.current
         while cur is not None and cur.reached and not cur.is_goal:
             self._end_current(arch, "reached")
             cur = self.current
@@ -367,7 +386,13 @@ class CheckpointMission:
             cur.ended_at_s, cur.ended_by = arch.sim.t, by
             self.done = True
         elif arch.tr_ticks > 1:  # stuck short of an intermediate checkpoint: give it up
+            if by == "stalled" and self._stuck(by):
+                return
             self._end_current(arch, by)
+
+    def _stuck(self, why: str) -> bool:
+        """Whether the hook keeps the current checkpoint pursued (a replan is coming)."""
+        return self.on_stuck is not None and bool(self.on_stuck(why))
 
 
 # ---------------------------------------------------------------------- the architecture
@@ -502,7 +527,11 @@ class Architecture:
         self._pending_plan: int | None = None
         # the unknown obstacles the robot has seen, told to the planner (map_unknown_obstacles)
         self.seen_obstacles: set[str] = set()
-        if config.map_unknown_obstacles and self.planner is not None:
+        # seen but not told yet (map_unknown_when_stuck: told when the robot is stuck)
+        self._seen_untold: set[str] = set()
+        self._tell_when_stuck = (config.map_unknown_when_stuck and not config.map_unknown_obstacles
+                                 and self.planner is not None)
+        if (config.map_unknown_obstacles or config.map_unknown_when_stuck) and self.planner is not None:
             _takes_seen(planner)
             unknown = sim.arena.world.unknown_obstacle_names()
             sim.seen_watch = {body: name for name, body in sim.arena.obstacles if name in unknown}
@@ -533,6 +562,8 @@ class Architecture:
         """Hear of the mission's checkpoints (door triggers, events) and ended targets (logs)."""
         if isinstance(mission, CheckpointMission):
             mission.on_reached = self._on_checkpoint
+            if self._tell_when_stuck:
+                mission.on_stuck = self._on_stuck
             self.checkpoints_reached = 0
         target_ended = getattr(logger, "target_ended", None)
         if isinstance(mission, TargetSequence) and target_ended is not None:
@@ -718,13 +749,40 @@ class Architecture:
     def _saw_obstacles(self) -> None:
         """Unknown obstacles an IR ray has just seen join the planner's world model, which
         replans after the planning delay, as for a door that closes (map_unknown_obstacles)."""
+        if self._tell_when_stuck:  # kept until the robot is stuck (map_unknown_when_stuck)
+            for name in self.sim.seen_new:
+                self._seen_untold.add(name)
+                self.event("obstacle_seen", f"unknown obstacle {name} seen: kept for when the robot is stuck",
+                           obstacle=name)
+            self.sim.seen_new.clear()
+            return
         for name in self.sim.seen_new:
             self.seen_obstacles.add(name)
             self.event("obstacle_seen", f"unknown obstacle {name} seen: the planner is told", obstacle=name)
         self.sim.seen_new.clear()
+        self._plan_after_delay()
+
+    def _plan_after_delay(self) -> None:
         due = self.sim.steps + self.plan_delay
         if self._pending_plan is None or due < self._pending_plan:
             self._pending_plan = due
+
+    def _on_stuck(self, why: str) -> bool:
+        """The mission would give up its checkpoint (``why``: stalled, no_progress): the
+        obstacles seen and not told yet join the planner's model, which replans after the
+        planning delay, and the checkpoint stays pursued until then (map_unknown_when_stuck).
+        False (give it up) with nothing new to tell."""
+        if self._pending_plan is not None:  # a replan is on its way already: wait for it
+            return True
+        if not self._seen_untold:
+            return False
+        told = sorted(self._seen_untold)
+        self.seen_obstacles |= self._seen_untold
+        self._seen_untold.clear()
+        self.event("planner_told", f"stuck ({why}): the planner is told of {', '.join(told)}",
+                   obstacles=told, why=why)
+        self._plan_after_delay()
+        return True
 
     # ------------------------------------------------------------------ command fusion (§2.5)
     def send(self, c: np.ndarray) -> tuple[int, int]:
