@@ -1,7 +1,7 @@
 """The benchmark's validation suite: periodic replanning and reversing, chosen by the rule of
 this folder's README (written before any row ran).
 
-    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2] [--speed | --map | --margin | --doorways | --prunable | --when-stuck]
+    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2] [--speed | --map | --margin | --doorways | --prunable | --when-stuck | --when-stuck-doorways]
 
 Generates the validation suite (``hybridnav worlds generate --count 50 --seed 1``), writes one
 config per candidate ``architecture.planner_period_s`` (``hybridnav sweep config``), runs
@@ -23,7 +23,8 @@ validation variants (``benchmark_validation_map.csv``, ``benchmark_validation_ma
 (``benchmark_validation_doorways.csv``, ``..._scenarios.csv``); ``--prunable``: the sixth,
 with ``horizontal_doorways_prunable`` too (``benchmark_validation_prunable.csv``, ...);
 ``--when-stuck``: the seventh, ``architecture.map_unknown_when_stuck`` false and true
-(``benchmark_validation_when_stuck.csv``, ...).
+(``benchmark_validation_when_stuck.csv``, ...); ``--when-stuck-doorways``: the eighth, with
+``horizontal_doorways`` too (``benchmark_validation_when_stuck_doorways.csv``, ...).
 Runs that exist in ``--work`` are read, not run again.
 """
 
@@ -163,7 +164,7 @@ def _suite_of(work: Path, s: int) -> Path:
 
 
 def map_unknown(work: Path, jobs: int, margins: bool, doorways: bool = False,
-                prunable: bool = False, when_stuck: bool = False) -> int:
+                prunable: bool = False, when_stuck: bool = False, when_stuck_doorways: bool = False) -> int:
     """The third question (``margins`` False: the planner told of the unknown obstacles the
     robot has seen), the fourth (each seen obstacle grown by a margin) or, with
     ``doorways``, the fifth (doorways in horizontal walls as cells of the planner's own)."""
@@ -174,6 +175,9 @@ def map_unknown(work: Path, jobs: int, margins: bool, doorways: bool = False,
     elif prunable:  # the sixth question
         settings = {"false": settings["false"], "prunable": ["architecture.horizontal_doorways=true",
                                                              "architecture.horizontal_doorways_prunable=true"]}
+    elif when_stuck_doorways:  # the eighth question
+        settings = {"false": settings["false"], "when_stuck_doorways": [
+            "architecture.map_unknown_when_stuck=true", "architecture.horizontal_doorways=true"]}
     elif when_stuck:  # the seventh question
         settings = {"false": settings["false"], "when_stuck": ["architecture.map_unknown_when_stuck=true"]}
     elif margins:
@@ -184,6 +188,7 @@ def map_unknown(work: Path, jobs: int, margins: bool, doorways: bool = False,
     name = ("benchmark_validation_doorways" if doorways else
             "benchmark_validation_prunable" if prunable else
             "benchmark_validation_when_stuck" if when_stuck else
+            "benchmark_validation_when_stuck_doorways" if when_stuck_doorways else
             "benchmark_validation_margin" if margins else "benchmark_validation_map")
     studylib.write_rows(df.to_dict("records"), HERE / f"{name}.csv")
     studylib.write_rows(sdf.to_dict("records"), HERE / f"{name}_scenarios.csv")
@@ -213,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--doorways", action="store_true", help="the fifth question (horizontal_doorways)")
     ap.add_argument("--prunable", action="store_true", help="the sixth (horizontal_doorways_prunable)")
     ap.add_argument("--when-stuck", action="store_true", help="the seventh (map_unknown_when_stuck)")
+    ap.add_argument("--when-stuck-doorways", action="store_true", help="the eighth (with horizontal_doorways)")
     a = ap.parse_args(argv)
     work = a.work.resolve()
     work.mkdir(parents=True, exist_ok=True)
@@ -221,9 +227,9 @@ def main(argv: list[str] | None = None) -> int:
               "--out", str(work / "suite")])
     if a.speed:
         return speed(work, a.jobs)
-    if a.map or a.margin or a.doorways or a.prunable or a.when_stuck:
+    if a.map or a.margin or a.doorways or a.prunable or a.when_stuck or a.when_stuck_doorways:
         return map_unknown(work, a.jobs, margins=a.margin, doorways=a.doorways, prunable=a.prunable,
-                           when_stuck=a.when_stuck)
+                           when_stuck=a.when_stuck, when_stuck_doorways=a.when_stuck_doorways)
     for p in PERIODS:
         cfg = work / f"p{p:g}.yaml"
         if not cfg.exists():
