@@ -64,7 +64,15 @@ def settings() -> dict[str, dict]:
     # phase 2 (README, "Phase 2"): min_command_units, no stop far from the target
     for name, keys in list(PHASE2_BASES.items()):
         out[f"{name}+floor"] = {**keys, "min_command_units": FLOOR}
+    # phase 4 (README, "Phase 4"): the pick trained with exploration noise on c_p
+    pick = {**PHASE2_BASES["rls+offset+tolerance"], "min_command_units": FLOOR}
+    for units in EXPLORATION_UNITS:
+        out[f"rls+offset+tolerance+floor+explore{units:g}"] = {
+            **pick, "training": {"exploration_noise_units": float(units)}}
     return out
+
+
+EXPLORATION_UNITS = (2.0, 4.0)  # [speed units] phase 4
 
 
 FLOOR = 1.25  # one speed unit after Eq. 10's beta 0.8
@@ -86,16 +94,24 @@ PHASE2_BASES = {
 
 
 def n_extensions(keys: dict) -> int:
-    return sum(1 for k in ("output_rule", "stop_row", "stop_tolerance_m", "far_scale", "far_clamp",
-                           "output_offset", "min_command_units")
-               if k in keys and keys[k] not in ("lms", False, 0.0))
+    ekm = {k: v for k, v in keys.items() if k != "training"}
+    n = sum(1 for k in ("output_rule", "stop_row", "stop_tolerance_m", "far_scale", "far_clamp",
+                        "output_offset", "min_command_units")
+            if k in ekm and ekm[k] not in ("lms", False, 0.0))
+    # phase 4: keys of the training block (each off at the paper's value) count as well
+    return n + sum(1 for v in keys.get("training", {}).values() if v not in (False, 0.0, 0))
 
 
 def config(keys: dict, config_path: Path):
+    """The config with the setting's ``ekm`` keys; a ``training`` entry (phase 4) holds
+    keys of the training block."""
     from hybridnav.experiments.config import load_experiment
 
     cfg = load_experiment(config_path)
-    return dataclasses.replace(cfg, ekm=dataclasses.replace(cfg.ekm, **keys))
+    keys = dict(keys)
+    training = keys.pop("training", {})
+    return dataclasses.replace(cfg, ekm=dataclasses.replace(cfg.ekm, **keys),
+                               training=dataclasses.replace(cfg.training, **training))
 
 
 def one(job) -> list[dict]:
