@@ -69,6 +69,14 @@ def settings() -> dict[str, dict]:
     for units in EXPLORATION_UNITS:
         out[f"rls+offset+tolerance+floor+explore{units:g}"] = {
             **pick, "training": {"exploration_noise_units": float(units)}}
+    # phase 4's ablation around its pick (explore4): the noise alone, and the pick without
+    # each of its other extensions (the floor needs the tolerance, so both go together)
+    noise = {"training": {"exploration_noise_units": 4.0}}
+    out["explore4"] = dict(noise)
+    out["offset+tolerance+floor+explore4"] = {k: v for k, v in pick.items() if k != "output_rule"} | noise
+    out["rls+tolerance+floor+explore4"] = {k: v for k, v in pick.items() if k != "output_offset"} | noise
+    out["rls+offset+explore4"] = {"output_rule": "rls", "output_offset": True} | noise
+    out["rls+offset+tolerance+explore4"] = {k: v for k, v in pick.items() if k != "min_command_units"} | noise
     return out
 
 
