@@ -1,13 +1,15 @@
 # EKM+ (issue 27): configs/paper.yaml with the EKM+ keys that the rule of
 # benchmarks/studies/ekm_plus/README.md picked on the validation targets (seeds 10-14).
-# No setting has mean E <= 2 mm with >= 95 % stopped, so the rule's fallback chose the lowest
-# E among those stopped on >= 95 % (phase 2, with min_command_units): rls + offset + stop
-# tolerance 2 mm + no stop far from the target (E 2.21 mm, stopped 0.992, T(10 mm) 11.2 on
-# validation; benchmarks/studies/ekm_plus/results.csv). Phase 1's pick, the same with far
-# scaling in place of the floor, had E 2.82 mm, T 21.3.
+# Phase 4's pick, the first setting to meet the rule's bar (mean E <= 2 mm with >= 95 %
+# stopped), then the lowest T(10 mm): rls + offset + stop tolerance 2 mm + no stop far from
+# the target + exploration noise of 4 speed units on c_p while training (E 1.33 mm, stopped
+# 0.996, P(10 mm) 1.000, T(10 mm) 10.91, farthest end 3.4 mm on validation;
+# benchmarks/studies/ekm_plus/results.csv). Phase 2's pick, the same without the noise, had
+# E 2.21 mm, T 11.2, a far end of 184 mm; phase 1's, with far scaling, E 2.82 mm, T 21.3.
 # Every other key is the paper config's. The same values serve both maps; the direct map
-# uses those that apply to it (output_rule, stop_tolerance_m, min_command_units; the others
-# are indirect only). `snakemake -j2` runs it beside the faithful run (results/extended/).
+# uses those that apply to it (output_rule, stop_tolerance_m, min_command_units and the
+# exploration noise; the others are indirect only). `snakemake -j2` runs it beside the
+# faithful run (results/extended/).
 # The experiment of the paper (§3.1-3.2). Paths are relative to this file.
 # Every key is validated (hybridnav/experiments/config.py); `snakemake -j2` reads this too.
 robot: robots/khepera.yaml
@@ -91,8 +93,9 @@ training:
   checkpoints: around_robot
   around_distance_m: [0.0, 0.5]   # [m]
   step_cap: 30              # steps before an unreached training checkpoint is replaced
-  exploration_noise_units: 0.0    # not in the paper: N(0, s^2) added to c_p while training
-                            # (off; 2.0 was tried in the search, see tune_ekm_results.csv)
+  exploration_noise_units: 4.0    # EKM+ (phase 4), not in the paper: N(0, s^2) [speed units]
+                            # added to c_p while training, so that some moves go to the side
+                            # bearings, which the map's own moves seldom do (0.1-0.5 % without it)
   attributable_within_units: 0.0  # not in the paper, which trains at every step: > 0 skips
                             # the moves whose wheels started further than this [speed
                             # units] from their command (coasting, reversing). Off; search

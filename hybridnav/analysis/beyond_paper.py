@@ -218,12 +218,16 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
     if not isinstance(checks, list):
         raise DataError(f"{ext / 'check.json'}: not a check list")
     meta = metrics.get("meta", {})
-    ekm = {}
+    ekm, training, faithful_training = {}, {}, {}
     cfg_path = ext / "config.yaml"
     if cfg_path.is_file():
         import yaml
 
-        ekm = (yaml.safe_load(cfg_path.read_text()) or {}).get("ekm", {})
+        run = yaml.safe_load(cfg_path.read_text()) or {}
+        ekm, training = run.get("ekm", {}), run.get("training", {})
+        faithful = ext.parent / "config.yaml"  # the faithful run's, beside results/extended/
+        if faithful.is_file():
+            faithful_training = (yaml.safe_load(faithful.read_text()) or {}).get("training", {})
     import dataclasses
 
     from hybridnav.control.ekm import EKMConfig
@@ -234,10 +238,14 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
     def yaml_value(v):
         return str(v).lower() if isinstance(v, bool) else str(v)
 
-    shown = ", ".join(f"`{k}: {yaml_value(ekm[k])}`" for k in keys if k in ekm) or "(config not found)"
+    shown = ", ".join([f"`{k}: {yaml_value(ekm[k])}`" for k in keys if k in ekm]
+                      # and the training block's keys EKM+ sets apart from the faithful run
+                      + [f"`training.{k}: {yaml_value(v)}`" for k, v in training.items()
+                         if faithful_training and k in faithful_training and faithful_training[k] != v]
+                      ) or "(config not found)"
     L = ["## Beyond the paper: EKM+", "",
          "The paper's EKM with the named extensions of `configs/extended.yaml` (DESIGN.md, README "
-         "\"EKM+\"), each one key of the `ekm` block whose default is the paper's behaviour, picked on "
+         "\"EKM+\"), each one key of the `ekm` (or `training`) block whose default is the paper's behaviour, picked on "
          "validation targets by the rule written before its rows ran "
          f"([{study}/README.md]({_rel(study / 'README.md', out)})): {shown}. The same DAG as the "
          "faithful run (workflow/rules/ekm_plus.smk), with its own reference "

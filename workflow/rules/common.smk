@@ -206,32 +206,40 @@ EKM_PLUS = f"{RESULTS}/extended"
 EKM_PLUS_REFERENCE = f"{REFERENCE_DIR}/extended"
 
 
-def _ekm_block(path):
+def _ekm_block(path, name="ekm"):
     try:
         with open(path) as f:
-            ekm = (yaml.safe_load(f) or {}).get("ekm")
+            block = (yaml.safe_load(f) or {}).get(name, {} if name != "ekm" else None)
     except (OSError, yaml.YAMLError, AttributeError) as e:
-        raise WorkflowError(f"{path}: cannot read the config's `ekm` block ({e})")
-    if not isinstance(ekm, dict):
-        raise WorkflowError(f"{path}: no `ekm` mapping")
-    return ekm
+        raise WorkflowError(f"{path}: cannot read the config's `{name}` block ({e})")
+    if not isinstance(block, dict):
+        raise WorkflowError(f"{path}: no `{name}` mapping")
+    return block
+
+
+# the blocks whose EKM+ keys the EKM+ file lays over the run config (issue 27: "each a key of
+# the ekm (or training) block"); the training block's is phase 4's exploration noise
+EKM_PLUS_BLOCKS = ("ekm", "training")
 
 
 def _ekm_plus_config():
     """The module's config, or None when EKM+ is left out (`extended=none`, or a copy of the
     workflow without the default file; a file named by `--config extended=` must exist).
-    What is laid over the run's `ekm` block is what the EKM+ file changes in the shipped
-    paper config's (its EKM+ keys), so a run config's own `ekm` values stay in both runs."""
+    What is laid over the run's `ekm` and `training` blocks is what the EKM+ file changes in
+    the shipped paper config's (its EKM+ keys), so a run config's own values stay in both runs."""
     if IN_MODULE or EXTENDED_FILE.lower() == "none":
         return None
     if not os.path.exists(EXTENDED_FILE):
         if not EXTENDED_NAMED:
             return None
         raise WorkflowError(f"extended={EXTENDED_FILE}: file not found (extended=none leaves EKM+ out)")
-    ekm = _ekm_block(EXTENDED_FILE)
-    paper = _ekm_block(SHIPPED_CONFIG) if os.path.exists(SHIPPED_CONFIG) else {}
     c = copy.deepcopy(dict(config))
-    c["ekm"] = {**c.get("ekm", {}), **{k: v for k, v in ekm.items() if paper.get(k, object()) != v}}
+    for name in EKM_PLUS_BLOCKS:
+        plus = _ekm_block(EXTENDED_FILE, name)
+        paper = _ekm_block(SHIPPED_CONFIG, name) if os.path.exists(SHIPPED_CONFIG) else {}
+        changed = {k: v for k, v in plus.items() if paper.get(k, object()) != v}
+        if changed or name == "ekm":
+            c[name] = {**(c.get(name) or {}), **changed}
     c.update(_results_dir=EKM_PLUS, _reference_dir=EKM_PLUS_REFERENCE,
              _shipped_config=EXTENDED_FILE, _module=True, extended="none")
     for k in ("baselines", "sweeps"):  # the targets beyond the paper stay the faithful run's
