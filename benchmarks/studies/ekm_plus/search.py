@@ -77,6 +77,9 @@ def settings() -> dict[str, dict]:
     out["rls+tolerance+floor+explore4"] = {k: v for k, v in pick.items() if k != "output_offset"} | noise
     out["rls+offset+explore4"] = {"output_rule": "rls", "output_offset": True} | noise
     out["rls+offset+tolerance+explore4"] = {k: v for k, v in pick.items() if k != "min_command_units"} | noise
+    # phase 5 (README, "Phase 5"): phase 2's rows with far steps at the motor limit, with the noise
+    for name in ("rls+tolerance+far_scale", "rls+stop_row+tolerance+far_scale", "rls+offset+tolerance+far_scale"):
+        out[f"{name}+floor+explore4"] = {**PHASE2_BASES[name], "min_command_units": FLOOR} | noise
     return out
 
 
