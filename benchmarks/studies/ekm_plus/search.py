@@ -80,6 +80,12 @@ def settings() -> dict[str, dict]:
     # phase 5 (README, "Phase 5"): phase 2's rows with far steps at the motor limit, with the noise
     for name in ("rls+tolerance+far_scale", "rls+stop_row+tolerance+far_scale", "rls+offset+tolerance+far_scale"):
         out[f"{name}+floor+explore4"] = {**PHASE2_BASES[name], "min_command_units": FLOOR} | noise
+    # phase 5's ablation around its pick (rls+tolerance+far_scale+floor+explore4): without each
+    # extension the other rows do not already give (no rls; no tolerance, so no floor; no floor)
+    pick5 = out["rls+tolerance+far_scale+floor+explore4"]
+    out["tolerance+far_scale+floor+explore4"] = {k: v for k, v in pick5.items() if k != "output_rule"}
+    out["rls+far_scale+explore4"] = {"output_rule": "rls", "far_scale": True} | noise
+    out["rls+tolerance+far_scale+explore4"] = {k: v for k, v in pick5.items() if k != "min_command_units"}
     return out
 
 
