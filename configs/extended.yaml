@@ -1,15 +1,16 @@
 # EKM+ (issue 27): configs/paper.yaml with the EKM+ keys that the rule of
 # benchmarks/studies/ekm_plus/README.md picked on the validation targets (seeds 10-14).
-# Phase 4's pick, the first setting to meet the rule's bar (mean E <= 2 mm with >= 95 %
-# stopped), then the lowest T(10 mm): rls + offset + stop tolerance 2 mm + no stop far from
-# the target + exploration noise of 4 speed units on c_p while training (E 1.33 mm, stopped
-# 0.996, P(10 mm) 1.000, T(10 mm) 10.91, farthest end 3.4 mm on validation;
-# benchmarks/studies/ekm_plus/results.csv). Phase 2's pick, the same without the noise, had
-# E 2.21 mm, T 11.2, a far end of 184 mm; phase 1's, with far scaling, E 2.82 mm, T 21.3.
+# Phase 5's pick: among the settings with mean E <= 2 mm and >= 95 % stopped, the lowest
+# T(10 mm), a tie within one paired SE going to fewer extensions: rls + a stop tolerance of
+# 2 mm + far steps scaled to the motor limit + exploration noise of 4 speed units on c_p
+# while training (validation E 1.38 mm, stopped 1.000, P(10 mm) 1.000, T(10 mm) 9.28,
+# farthest end 9 mm; benchmarks/studies/ekm_plus/results.csv). The noise is what lets the
+# far-step rows stop and reach: without it the same keys gave E 4.16 mm at 0.83 stopped
+# (phase 1); phase 2's pick (rls + offset + tolerance + floor, no noise) had E 2.21 mm,
+# T 11.2 and a far end of 184 mm.
 # Every other key is the paper config's. The same values serve both maps; the direct map
-# uses those that apply to it (output_rule, stop_tolerance_m, min_command_units and the
-# exploration noise; the others are indirect only). `snakemake -j2` runs it beside the
-# faithful run (results/extended/).
+# uses those that apply to it (output_rule, stop_tolerance_m and the exploration noise; the
+# others are indirect only). `snakemake -j2` runs it beside the faithful run (results/extended/).
 # The experiment of the paper (§3.1-3.2). Paths are relative to this file.
 # Every key is validated (hybridnav/experiments/config.py); `snakemake -j2` reads this too.
 robot: robots/khepera.yaml
@@ -73,13 +74,13 @@ ekm:
                             # by G(k, i): recursive least squares instead of Eq. 8's gradient step
   rls_forgetting: 0.99      # per update, older samples discounted by 1 - (1 - this) G(k, i)
   rls_p0: 10.0              # P_i at the start (x identity): a weak prior on the initial M_i
-  output_offset: true       # indirect: c = M_i u + b_i (the local linear map), so the pivot near
-                            # d = 0, affine in alpha, is matched (Eq. 1 has no offset)
+  output_offset: false      # indirect: c = M_i u + b_i (the local linear map): not picked (phase 5;
+                            # phase 2's pick had it)
   stop_tolerance_m: 0.002   # [m] c_p = 0 once the target is nearer than this (a goal checker)
-  min_command_units: 1.25   # no stop far from the target: a command that would round to the stop
-                            # while d >= the tolerance is scaled up to 1.25 units (one speed unit
-                            # after Eq. 10's beta 0.8), wheel ratio kept
-  far_scale: false          # M_k u_p scaled to c* when unrealisable: not picked (phase 2)
+  min_command_units: 0.0    # no stop far from the target (a command that would round to the stop
+                            # scaled up to 1.25 units): not picked (phase 5; a tie, one extension more)
+  far_scale: true           # an unrealisable M_k u_p scaled uniformly to c* (wheel ratio, hence the
+                            # arc, kept) instead of Eq. 5's fallback M_k w_k: far steps at the motor limit
   stop_row: false           # the structural stop (row 0 pinned at d = 0, zero output): not picked
   far_clamp: false          # far targets seen at the winner's d_k: not picked
 
