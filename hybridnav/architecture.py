@@ -93,6 +93,11 @@ class ArchitectureConfig:
     # before. False (the paper's): the planner never learns of them. Left out of the config's
     # dict while false (fingerprints unchanged).
     map_unknown_when_stuck: bool = field(default=False, metadata=rng(omit_default=True))
+    # Beyond the paper (issue 27, benchmarks/studies/ekm_plus/ phase 6): the avoidance
+    # module's command c_o times this before fusion (Eq. 10: beta c_p + (1 - beta) gain c_o),
+    # the same gain at every tick and reading (Z scaled; not a switch on the situation).
+    # 1 (the paper's): c_o as Eq. 9 gives it. Left out of the config's dict while 1.
+    avoidance_gain: float = field(default=1.0, metadata=rng(gt=0, omit_default=True))
     checkpoint_reach_m: float = field(default=0.005, metadata=rng(gt=0))  # §3.2: within 5 mm
 
 
@@ -495,6 +500,7 @@ class Architecture:
         )
         self.plan_delay = round(config.planner_delay_s / dt)
         self.avoid = avoidance if avoidance is not None else Avoidance.from_robot(sim.robot)
+        self._avoidance_gain = float(config.avoidance_gain)
         self.av_period = period_steps(config.avoidance_period_s, dt)
         self.ekm = ekm
         self.tr_period = period_steps(config.target_reaching_period_s, dt)
@@ -731,6 +737,8 @@ class Architecture:
         sim = self.sim
         readings = sim.read_ir()
         c_o = self.avoid(readings)
+        if self._avoidance_gain != 1.0:  # EKM+ phase 6 (architecture.avoidance_gain)
+            c_o = c_o * self._avoidance_gain
         # In free space c_o is 0 at most ticks. When it was 0 before as well, the fused
         # command is unchanged, and so is the motor command unless sending one draws noise
         # (motion_noise_per: command): skip the resend (a third of a trial's time).

@@ -204,6 +204,9 @@ def _farthest_ends(ext: Path, final_step: int) -> dict[str, float]:
     return out
 
 
+_ABSENT = object()  # a key a config leaves out
+
+
 def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Path,
                      study: str | Path = EKM_PLUS_STUDY) -> str:
     """"Beyond the paper: EKM+" (``snakemake -j2 ekm_plus``, workflow/rules/ekm_plus.smk):
@@ -218,16 +221,16 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
     if not isinstance(checks, list):
         raise DataError(f"{ext / 'check.json'}: not a check list")
     meta = metrics.get("meta", {})
-    ekm, training, faithful_training = {}, {}, {}
+    ekm, run, faithful_run = {}, {}, {}
     cfg_path = ext / "config.yaml"
     if cfg_path.is_file():
         import yaml
 
         run = yaml.safe_load(cfg_path.read_text()) or {}
-        ekm, training = run.get("ekm", {}), run.get("training", {})
+        ekm = run.get("ekm", {})
         faithful = ext.parent / "config.yaml"  # the faithful run's, beside results/extended/
         if faithful.is_file():
-            faithful_training = (yaml.safe_load(faithful.read_text()) or {}).get("training", {})
+            faithful_run = yaml.safe_load(faithful.read_text()) or {}
     import dataclasses
 
     from hybridnav.control.ekm import EKMConfig
@@ -239,9 +242,11 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
         return str(v).lower() if isinstance(v, bool) else str(v)
 
     shown = ", ".join([f"`{k}: {yaml_value(ekm[k])}`" for k in keys if k in ekm]
-                      # and the training block's keys EKM+ sets apart from the faithful run
-                      + [f"`training.{k}: {yaml_value(v)}`" for k, v in training.items()
-                         if faithful_training and k in faithful_training and faithful_training[k] != v]
+                      # and the training and architecture keys EKM+ sets apart from the faithful run
+                      # (a key the faithful config leaves out holds its default there)
+                      + [f"`{b}.{k}: {yaml_value(v)}`" for b in ("training", "architecture")
+                         for k, v in (run.get(b) or {}).items()
+                         if faithful_run and (faithful_run.get(b) or {}).get(k, _ABSENT) != v]
                       ) or "(config not found)"
     L = ["## Beyond the paper: EKM+", "",
          "The paper's EKM with the named extensions of `configs/extended.yaml` (DESIGN.md, README "

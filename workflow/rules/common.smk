@@ -218,8 +218,9 @@ def _ekm_block(path, name="ekm"):
 
 
 # the blocks whose EKM+ keys the EKM+ file lays over the run config (issue 27: "each a key of
-# the ekm (or training) block"); the training block's is phase 4's exploration noise
-EKM_PLUS_BLOCKS = ("ekm", "training")
+# the ekm (or training) block", and of avoidance or fusion); the training block's is phase 4's
+# exploration noise, the architecture block's phase 6's avoidance gain
+EKM_PLUS_BLOCKS = ("ekm", "training", "architecture")
 
 
 def _ekm_plus_config():

@@ -1,0 +1,101 @@
+"""EKM+ phase 6: the avoidance gain (``architecture.avoidance_gain``) for EKM+'s speeds, chosen
+on validation maps and validation scenario variants by the rule of README.md ("Phase 6").
+
+    python benchmarks/studies/ekm_plus/avoidance_gain.py [--work DIR] [--jobs 2]
+
+Trains EKM+'s indirect map (configs/extended.yaml) for the validation seeds 10-14 (``hybridnav
+train``, no log), writes one config per candidate gain (``hybridnav sweep config``), runs the
+three scenarios' validation variants (20 each, noise seed 1000, the at-fault success rule of
+``hybridnav scenario``) of every map at every gain, writes ``avoidance_gain.csv`` here (one
+row per gain, map and scenario) and applies the rule. Runs that exist in ``--work`` are read,
+not run again. Nothing here uses the test targets, the DAG's seeds (0-4) or its variant seed (0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pandas as pd
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[2]
+SEEDS = (10, 11, 12, 13, 14)  # the validation seeds of the EKM+ search
+GAINS = (1.0, 1.5, 2.0)  # 1: the paper's
+SCENARIOS = ("static_obstacle", "moving_obstacle", "changed_environment")
+VARIANTS, VARIANT_SEED = 20, 1000
+TIE = 0.03  # a gain whose score is within this of the best ties with it ...
+GAIN_NEEDED = 0.05  # ... and a gain other than 1 is taken only with this much over 1's score
+CONFIG = ROOT / "configs" / "extended.yaml"
+
+
+def _run(cmd: list[str]) -> None:
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if r.returncode != 0:
+        tail = (r.stderr.strip().splitlines() or ["?"])[-1]
+        raise SystemExit(f"avoidance_gain: {' '.join(cmd[:3])} failed: {tail}")
+
+
+def _map(work: Path, seed: int) -> Path:
+    out = work / "maps" / f"seed{seed}"
+    snap = out / "snap_100000.npz"
+    if not snap.exists():
+        _run(["hybridnav", "train", "--config", str(CONFIG), "--method", "indirect", "--seed", str(seed),
+              "--out", str(out), "--no-mcap"])
+    return snap
+
+
+def _config(work: Path, gain: float) -> Path:
+    cfg = work / f"gain{gain:g}.yaml"
+    if not cfg.exists():
+        _run(["hybridnav", "sweep", "config", "--base", str(CONFIG), "--set",
+              f"architecture.avoidance_gain={gain}", "--out", str(cfg)])
+    return cfg
+
+
+def _variants(work: Path, gain: float, seed: int, scenario: str) -> dict:
+    out = work / "runs" / f"gain{gain:g}" / f"seed{seed}" / scenario
+    if not (out / "variants.json").exists():
+        _run(["hybridnav", "scenario", scenario, "--config", str(_config(work, gain)), "--model",
+              str(_map(work, seed)), "--variants", str(VARIANTS), "--seed", str(VARIANT_SEED),
+              "--out", str(out)])
+    res = json.loads((out / "variants.json").read_text())
+    ok = [bool(v["success"]) for v in res["variants"]]
+    return {"gain": gain, "seed": seed, "scenario": scenario, "variants": len(ok), "success": sum(ok)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--work", type=Path, default=Path("/tmp/ekm_plus_avoidance_gain"))
+    ap.add_argument("--jobs", type=int, default=2)
+    a = ap.parse_args(argv)
+    work = a.work.resolve()
+    work.mkdir(parents=True, exist_ok=True)
+    with ThreadPoolExecutor(a.jobs) as pool:
+        list(pool.map(lambda s: _map(work, s), SEEDS))
+        for g in GAINS:
+            _config(work, g)
+        rows = list(pool.map(lambda j: _variants(work, *j),
+                             [(g, s, sc) for g in GAINS for s in SEEDS for sc in SCENARIOS]))
+    df = pd.DataFrame(rows)
+    df.to_csv(HERE / "avoidance_gain.csv", index=False)
+    rate = df.groupby(["gain", "scenario"])[["success", "variants"]].sum()
+    rate = (rate.success / rate.variants).unstack("scenario")[list(SCENARIOS)]
+    score = rate.min(axis=1)  # the lowest scenario's success rate over the five maps
+    print(rate.round(3).assign(score=score.round(3)).to_string())
+    best = score.max()
+    tied = [g for g in GAINS if score[g] >= best - TIE]
+    pick = min(tied)  # ties go to the smaller gain (1, the paper's, the smallest)
+    take = pick != 1.0 and score[pick] >= score[1.0] + GAIN_NEEDED
+    print(f"best score {best:.3f}; tied within {TIE}: {tied}; the smallest tied gain {pick:g} "
+          f"({score[pick]:.3f} against the paper's {score[1.0]:.3f}, needs +{GAIN_NEEDED}) -> "
+          + (f"avoidance_gain {pick:g} for configs/extended.yaml" if take else "nothing changes (1)"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
