@@ -7,7 +7,8 @@
 # farthest end 9 mm; benchmarks/studies/ekm_plus/results.csv). The noise is what lets the
 # far-step rows stop and reach: without it the same keys gave E 4.16 mm at 0.83 stopped
 # (phase 1); phase 2's pick (rls + offset + tolerance + floor, no noise) had E 2.21 mm,
-# T 11.2 and a far end of 184 mm.
+# T 11.2 and a far end of 184 mm. Phase 6 (an avoidance gain for EKM+'s speeds, on the
+# scenarios' validation variants of the validation maps): architecture.avoidance_gain 1.5.
 # Every other key is the paper config's. The same values serve both maps; the direct map
 # uses those that apply to it (output_rule, stop_tolerance_m and the exploration noise; the
 # others are indirect only). `snakemake -j2` runs it beside the faithful run (results/extended/).
@@ -31,6 +32,8 @@ architecture:
                                     # to c* / beta (Eq. 5), so beta c_p can reach the motor limit.
   use_planner: true
   checkpoint_reach_m: 0.005         # [m] §3.2
+  avoidance_gain: 1.5               # EKM+ phase 6, not in the paper: c_o x 1.5 before fusion, for EKM+'s
+                                    # speeds (validation variants: lowest scenario 0.47 -> 0.69; 1 in paper.yaml)
 
 # EKM hyper-parameters: not in the paper; the same for both methods. Chosen by the
 # recorded search in benchmarks/studies/ekm_search/tune_ekm.py on the validation targets (seed below),

@@ -2,6 +2,11 @@
 on validation maps and validation scenario variants by the rule of README.md ("Phase 6").
 
     python benchmarks/studies/ekm_plus/avoidance_gain.py [--work DIR] [--jobs 2]
+    python benchmarks/studies/ekm_plus/avoidance_gain.py --alone --work DIR   # the table only
+
+``--alone``: the gain measured alone, for the table (it chooses nothing): the faithful maps
+(configs/paper.yaml, the same validation seeds and variants) at gains 1 and 1.5, into
+``avoidance_gain_alone.csv``.
 
 Trains EKM+'s indirect map (configs/extended.yaml) for the validation seeds 10-14 (``hybridnav
 train``, no log), writes one config per candidate gain (``hybridnav sweep config``), runs the
@@ -72,21 +77,28 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--work", type=Path, default=Path("/tmp/ekm_plus_avoidance_gain"))
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--alone", action="store_true", help="the faithful maps at gains 1 and 1.5 (the table only)")
     a = ap.parse_args(argv)
-    work = a.work.resolve()
+    global CONFIG
+    gains = GAINS
+    if a.alone:
+        CONFIG, gains = ROOT / "configs" / "paper.yaml", (1.0, 1.5)
+    work = a.work.resolve() / ("alone" if a.alone else "")
     work.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(a.jobs) as pool:
         list(pool.map(lambda s: _map(work, s), SEEDS))
-        for g in GAINS:
+        for g in gains:
             _config(work, g)
         rows = list(pool.map(lambda j: _variants(work, *j),
-                             [(g, s, sc) for g in GAINS for s in SEEDS for sc in SCENARIOS]))
+                             [(g, s, sc) for g in gains for s in SEEDS for sc in SCENARIOS]))
     df = pd.DataFrame(rows)
-    df.to_csv(HERE / "avoidance_gain.csv", index=False)
+    df.to_csv(HERE / ("avoidance_gain_alone.csv" if a.alone else "avoidance_gain.csv"), index=False)
     rate = df.groupby(["gain", "scenario"])[["success", "variants"]].sum()
     rate = (rate.success / rate.variants).unstack("scenario")[list(SCENARIOS)]
     score = rate.min(axis=1)  # the lowest scenario's success rate over the five maps
     print(rate.round(3).assign(score=score.round(3)).to_string())
+    if a.alone:
+        return 0
     best = score.max()
     tied = [g for g in GAINS if score[g] >= best - TIE]
     pick = min(tied)  # ties go to the smaller gain (1, the paper's, the smallest)
