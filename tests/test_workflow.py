@@ -135,16 +135,23 @@ def test_report_opens_with_the_scorecard_and_fills_in_the_findings(run_dir):
 
 
 def test_ekm_plus_runs_beside_the_faithful_run_with_its_section(run_dir):
-    """EKM+ (configs/extended.yaml's ekm block over the run's config) through the same rules
-    into results/extended/, and its section after the faithful scorecard and findings."""
+    """EKM+ (what configs/extended.yaml's ekm, training and architecture blocks change in
+    configs/paper.yaml's, over the run's config) through the same rules into
+    results/extended/, and its section after the faithful scorecard and findings."""
     import yaml
 
     res = run_dir / "results"
     ext = yaml.safe_load((res / "extended" / "config.yaml").read_text())
     faithful = yaml.safe_load((res / "config.yaml").read_text())
-    shipped = yaml.safe_load((ROOT / "configs" / "extended.yaml").read_text())["ekm"]
-    assert ext["ekm"] == {**faithful["ekm"], **shipped} and ext["ekm"] != faithful["ekm"]
-    same = ("ekm", "robot", "train_world", "scenario_world")  # paths: relative to results/extended/
+    shipped = yaml.safe_load((ROOT / "configs" / "extended.yaml").read_text())
+    paper = yaml.safe_load((ROOT / "configs" / "paper.yaml").read_text())
+    blocks = ("ekm", "training", "architecture")
+    for b in blocks:
+        changed = {k: v for k, v in shipped[b].items() if paper[b].get(k, object()) != v}
+        assert ext[b] == {**faithful[b], **changed}, b
+        assert (ext[b] != faithful[b]) == bool(changed), b
+    assert ext["ekm"] != faithful["ekm"]
+    same = blocks + ("robot", "train_world", "scenario_world")  # paths: relative to results/extended/
     assert {k: v for k, v in ext.items() if k not in same} == \
         {k: v for k, v in faithful.items() if k not in same + ("baselines", "sweeps")}
     m_ext = json.loads((res / "extended" / "aggregate" / "metrics.json").read_text())

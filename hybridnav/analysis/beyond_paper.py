@@ -205,6 +205,35 @@ def _farthest_ends(ext: Path, final_step: int) -> dict[str, float]:
 
 
 _ABSENT = object()  # a key a config leaves out
+SCENARIO_ORDER = ("static_obstacle", "moving_obstacle", "changed_environment")
+
+
+def _gain_table(study: Path) -> list[str]:
+    """Phase 6's rows (``avoidance_gain.csv``, and ``avoidance_gain_alone.csv`` for the gain on
+    the faithful maps): the success rate of each gain in each scenario over the validation
+    maps' validation variants; nothing when the study has not run."""
+    import pandas as pd
+
+    out = []
+    for name, what in (("avoidance_gain.csv", "EKM+"), ("avoidance_gain_alone.csv", "the faithful maps, alone")):
+        f = study / name
+        if not f.is_file():
+            continue
+        try:
+            d = pd.read_csv(f)
+            rate = d.groupby(["gain", "scenario"])[["success", "variants"]].sum()
+        except (ValueError, KeyError, pd.errors.ParserError) as e:
+            raise DataError(f"{f}: not the avoidance-gain table ({e})") from None
+        rate = (rate.success / rate.variants).unstack("scenario")
+        if not out:
+            out += ["### The avoidance gain (phase 6: `architecture.avoidance_gain`; validation seeds 10–14, "
+                    "the scenarios' validation variants)", "",
+                    "| Maps | Gain | " + " | ".join(SCENARIO_ORDER) + " |",
+                    "|---|---|" + "---|" * len(SCENARIO_ORDER)]
+        for g, r in rate.iterrows():
+            out.append(f"| {what} | {g:g} | " + " | ".join(
+                f"{r[s]:.2f}" if s in r and pd.notna(r[s]) else "–" for s in SCENARIO_ORDER) + " |")
+    return out + [""] if out else []
 
 
 def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Path,
@@ -301,6 +330,7 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
                      f"{r.get('E_mm')} | {r.get('stopped')} | {r.get('P10')} | {r.get('T10')} | "
                      f"{r.get('far_end_mm')} |")
         L.append("")
+    L += _gain_table(study)
     figs = ext / "figures"
     L += ["### EKM+'s figures (the paper's figures, drawn for EKM+)", ""]
     for n, what in ((4, "E against training steps"), (5, "P(ε) and T(ε) after training"),
