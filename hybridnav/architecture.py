@@ -34,15 +34,16 @@ from hybridnav.core.errors import PlanningError
 from hybridnav.core.kinematics import bearing_distance, quantize_command, wrap_angle
 
 
-def _takes_seen(planner) -> None:
-    """A planner for map_unknown_obstacles takes (start_xy, closed_doors, seen); one that
-    cannot is a one-line error now, not a TypeError at the first obstacle seen."""
+def _takes_seen(planner, key: str = "map_unknown_obstacles") -> None:
+    """A planner for map_unknown_obstacles (or map_unknown_when_stuck, ``key``) takes
+    (start_xy, closed_doors, seen); one that cannot is a one-line error now, not a TypeError
+    at the first obstacle seen."""
     import inspect
 
     try:
         inspect.signature(planner).bind(None, None, None)
     except TypeError:
-        raise ValueError("architecture.map_unknown_obstacles: the planner must take a third argument, "
+        raise ValueError(f"architecture.{key}: the planner must take a third argument, "
                          "the names of the unknown obstacles seen (start_xy, closed_doors, seen)") from None
     except ValueError:  # no signature to read (a builtin): assume it does
         pass
@@ -380,7 +381,8 @@ class CheckpointMission:
             return
         lim = arch.sim.robot.speed_limit_units
         b = arch.config.beta
-        if quantize_command(b * arch.c_p[0], lim) or quantize_command(b * arch.c_p[1], lim):
+        held = bool(quantize_command(b * arch.c_p[0], lim) or quantize_command(b * arch.c_p[1], lim))
+        if held:
             self.stalled += 1  # avoidance holds the robot: wait, it may pass
             if self.stalled < self.stall_ticks:
                 return
@@ -391,7 +393,9 @@ class CheckpointMission:
             cur.ended_at_s, cur.ended_by = arch.sim.t, by
             self.done = True
         elif arch.tr_ticks > 1:  # stuck short of an intermediate checkpoint: give it up
-            if by == "stalled" and self._stuck(by):
+            # the hook only where avoidance holds the robot at this very tick (a stop that
+            # target reaching commands after a stalled tick is labelled as before, not asked)
+            if held and self._stuck(by):
                 return
             self._end_current(arch, by)
 
@@ -538,7 +542,7 @@ class Architecture:
         self._tell_when_stuck = (config.map_unknown_when_stuck and not config.map_unknown_obstacles
                                  and self.planner is not None)
         if (config.map_unknown_obstacles or config.map_unknown_when_stuck) and self.planner is not None:
-            _takes_seen(planner)
+            _takes_seen(planner, "map_unknown_obstacles" if config.map_unknown_obstacles else "map_unknown_when_stuck")
             unknown = sim.arena.world.unknown_obstacle_names()
             sim.seen_watch = {body: name for name, body in sim.arena.obstacles if name in unknown}
             sim.seen_threshold = getattr(self.avoid, "threshold", sim.robot.ir.background_max)
@@ -778,10 +782,8 @@ class Architecture:
     def _on_stuck(self, why: str) -> bool:
         """The mission would give up its checkpoint (``why``: stalled, no_progress): the
         obstacles seen and not told yet join the planner's model, which replans after the
-        planning delay, and the checkpoint stays pursued until then (map_unknown_when_stuck).
-        False (give it up) with nothing new to tell."""
-        if self._pending_plan is not None:  # a replan is on its way already: wait for it
-            return True
+        planning delay (or at a replan already due sooner), and the checkpoint stays pursued
+        until then (map_unknown_when_stuck). False (give it up) with nothing new to tell."""
         if not self._seen_untold:
             return False
         told = sorted(self._seen_untold)

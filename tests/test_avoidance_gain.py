@@ -30,9 +30,9 @@ def test_a_gain_not_above_zero_is_a_one_line_config_error():
         load_experiment(root / "configs" / "paper.yaml", {"architecture": {"avoidance_gain": 0.0}})
 
 
-def test_the_gain_scales_c_o_and_only_c_o(cfg):
-    """The static-obstacle scenario: each logged c_o of the run with gain 2 is twice the
-    avoidance module's output for that tick's readings, and c_p is fused with it by Eq. 10."""
+def test_the_gain_scales_c_o(cfg):
+    """The static-obstacle scenario: each logged c_o of the run with gain 2 is twice an
+    output of the avoidance module in that run."""
     world = S.scenario_world(cfg, "static_obstacle")
     seen = []
 
@@ -56,9 +56,25 @@ def test_the_gain_scales_c_o_and_only_c_o(cfg):
     assert len(nonzero) and all((round(r.c_o_l, 9), round(r.c_o_r, 9)) in raw for r in nonzero.itertuples())
 
 
-def test_gain_one_is_the_same_run(cfg):
+def test_a_gain_changes_a_run_that_meets_an_obstacle(cfg):
+    """The moving-obstacle scenario: 1.5 drives another path than the paper's gain, so the
+    key reaches the run; the target tests have no obstacle, c_o = 0, and would not move."""
     world = S.scenario_world(cfg, "moving_obstacle")
-    one = dataclasses.replace(cfg, architecture=dataclasses.replace(cfg.architecture, avoidance_gain=1.0))
+    on = dataclasses.replace(cfg, architecture=dataclasses.replace(cfg.architecture, avoidance_gain=1.5))
     a = S.simulate(cfg, world, proportional(cfg), seed=3)
-    b = S.simulate(one, world, proportional(one), seed=3)
-    assert a.trajectory.equals(b.trajectory) and a.events == b.events
+    b = S.simulate(on, world, proportional(on), seed=3)
+    assert not a.trajectory[["x", "y"]].equals(b.trajectory[["x", "y"]])
+
+
+def test_the_reports_gain_table_reads_the_study_and_refuses_a_bad_one(tmp_path):
+    from hybridnav.analysis.beyond_paper import _gain_table
+    from hybridnav.core.errors import DataError
+
+    assert _gain_table(tmp_path) == []  # the study has not run: no table
+    (tmp_path / "avoidance_gain.csv").write_text(
+        "gain,seed,scenario,variants,success\n1.0,10,static_obstacle,20,10\n1.5,10,static_obstacle,20,15\n")
+    lines = _gain_table(tmp_path)
+    assert "| EKM+ | 1 | 0.50 | – | – |" in lines and "| EKM+ | 1.5 | 0.75 | – | – |" in lines
+    (tmp_path / "avoidance_gain.csv").write_text("gain,seed,scenario,variants,success\nx,10,static_obstacle,20,y\n")
+    with pytest.raises(DataError, match="not the avoidance-gain table"):
+        _gain_table(tmp_path)

@@ -62,6 +62,21 @@ def test_a_stop_commanded_by_target_reaching_is_given_up_without_asking():
     assert mission.history[0].ended_by == "stopped"
 
 
+def test_a_stop_after_a_stalled_tick_is_given_up_without_asking():
+    """A tick where avoidance holds the robot, then one where target reaching itself stops
+    it: the stop is labelled as before (stalled) but the hook is not asked."""
+    mission = CheckpointMission([(0.1, 0.0), (0.3, 0.0)], 0.005, stall_ticks=3)
+    mission.on_stuck = lambda w: pytest.fail("asked")
+    arch = _fake_arch()
+    mission.target(arch)
+    mission.after_command(arch, (0, 0))  # held by avoidance: a stall, wait
+    assert mission.stalled == 1 and mission.current.x == 0.1
+    arch.c_p = np.array([0.0, 0.0])  # now target reaching commands the stop
+    mission.target(arch)
+    mission.after_command(arch, (0, 0))
+    assert mission.history[0].ended_by == "stalled" and mission.current.x == 0.3
+
+
 def test_off_by_default_and_left_out_of_the_config(cfg):
     arch = cfg.architecture
     assert arch.map_unknown_when_stuck is False
@@ -77,7 +92,7 @@ def test_a_planner_of_two_arguments_is_a_one_line_error_with_the_key(cfg):
     world = S.scenario_world(cfg, "static_obstacle")
     on = dataclasses.replace(cfg.architecture, map_unknown_when_stuck=True)
     with Simulation(world, cfg.load_robot(), np.random.default_rng(0)) as sim:
-        with pytest.raises(ValueError, match="third argument"):
+        with pytest.raises(ValueError, match="map_unknown_when_stuck: the planner must take a third argument"):
             Architecture(sim, proportional(cfg), on, CheckpointMission([world.goal], 0.005),
                          rng=np.random.default_rng(1), planner=lambda start, closed: [world.goal])
 
@@ -113,12 +128,11 @@ def test_stuck_with_a_seen_box_tells_the_planner_which_replans_after_the_delay(c
         told = [e for e in s.arch.events if e["kind"] == "planner_told"]
         assert told and told[0]["obstacles"] == ["static_box"] and told[0]["why"] == "stalled"
         assert s.arch._pending_plan == s.sim.steps + s.arch.plan_delay
-        assert s.arch.mission.on_stuck("stalled") is True  # a replan on its way: wait for it
+        assert s.arch.mission.on_stuck("stalled") is False  # nothing new to tell: give it up
         s.arch._pending_plan = None  # the delay has run out (planner_tick's first half)
         s.arch.replan()
         assert s.calls[-1] == frozenset({"static_box"})
         assert s.arch.mission.history[0].replaced  # the old checkpoints are replaced, not given up
-        assert s.arch.mission.on_stuck("stalled") is False  # nothing new to tell: give it up
     finally:
         s.close()
 

@@ -205,6 +205,21 @@ def _farthest_ends(ext: Path, final_step: int) -> dict[str, float]:
 
 
 _ABSENT = object()  # a key a config leaves out
+
+
+def _config_blocks(path: Path) -> dict:
+    """A run's config.yaml as a dict whose ekm, training and architecture entries are dicts;
+    an unreadable or malformed file is a DataError naming it."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as e:
+        raise DataError(f"{path}: cannot read the run's config ({e})") from None
+    if not isinstance(data, dict) or not all(isinstance(data.get(b) or {}, dict)
+                                             for b in ("ekm", "training", "architecture")):
+        raise DataError(f"{path}: not a run config (a mapping with ekm, training and architecture mappings)")
+    return {**data, **{b: data.get(b) or {} for b in ("ekm", "training", "architecture")}}
 SCENARIO_ORDER = ("static_obstacle", "moving_obstacle", "changed_environment")
 
 
@@ -221,10 +236,12 @@ def _gain_table(study: Path) -> list[str]:
             continue
         try:
             d = pd.read_csv(f)
+            for col in ("gain", "success", "variants"):
+                d[col] = pd.to_numeric(d[col], errors="raise")
             rate = d.groupby(["gain", "scenario"])[["success", "variants"]].sum()
-        except (ValueError, KeyError, pd.errors.ParserError) as e:
+            rate = (rate.success / rate.variants).unstack("scenario")
+        except (OSError, ValueError, TypeError, KeyError, pd.errors.ParserError) as e:
             raise DataError(f"{f}: not the avoidance-gain table ({e})") from None
-        rate = (rate.success / rate.variants).unstack("scenario")
         if not out:
             out += ["### The avoidance gain (phase 6: `architecture.avoidance_gain`; validation seeds 10–14, "
                     "the scenarios' validation variants)", "",
@@ -253,13 +270,11 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
     ekm, run, faithful_run = {}, {}, {}
     cfg_path = ext / "config.yaml"
     if cfg_path.is_file():
-        import yaml
-
-        run = yaml.safe_load(cfg_path.read_text()) or {}
+        run = _config_blocks(cfg_path)
         ekm = run.get("ekm", {})
         faithful = ext.parent / "config.yaml"  # the faithful run's, beside results/extended/
         if faithful.is_file():
-            faithful_run = yaml.safe_load(faithful.read_text()) or {}
+            faithful_run = _config_blocks(faithful)
     import dataclasses
 
     from hybridnav.control.ekm import EKMConfig
@@ -272,14 +287,15 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
 
     shown = ", ".join([f"`{k}: {yaml_value(ekm[k])}`" for k in keys if k in ekm]
                       # and the training and architecture keys EKM+ sets apart from the faithful run
-                      # (a key the faithful config leaves out holds its default there)
+                      # (a key the faithful config leaves out, at its default there, is shown;
+                      # without the faithful run's config beside it, none is)
                       + [f"`{b}.{k}: {yaml_value(v)}`" for b in ("training", "architecture")
                          for k, v in (run.get(b) or {}).items()
                          if faithful_run and (faithful_run.get(b) or {}).get(k, _ABSENT) != v]
                       ) or "(config not found)"
     L = ["## Beyond the paper: EKM+", "",
          "The paper's EKM with the named extensions of `configs/extended.yaml` (DESIGN.md, README "
-         "\"EKM+\"), each one key of the `ekm` (or `training`) block whose default is the paper's behaviour, picked on "
+         "\"EKM+\"), each one key of the `ekm`, `training` or `architecture` block whose default is the paper's behaviour, picked on "
          "validation targets by the rule written before its rows ran "
          f"([{study}/README.md]({_rel(study / 'README.md', out)})): {shown}. The same DAG as the "
          "faithful run (workflow/rules/ekm_plus.smk), with its own reference "

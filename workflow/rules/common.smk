@@ -226,8 +226,9 @@ EKM_PLUS_BLOCKS = ("ekm", "training", "architecture")
 def _ekm_plus_config():
     """The module's config, or None when EKM+ is left out (`extended=none`, or a copy of the
     workflow without the default file; a file named by `--config extended=` must exist).
-    What is laid over the run's `ekm` and `training` blocks is what the EKM+ file changes in
-    the shipped paper config's (its EKM+ keys), so a run config's own values stay in both runs."""
+    What is laid over the run's `ekm`, `training` and `architecture` blocks is what the EKM+
+    file changes in the shipped paper config's (its EKM+ keys), so a run config's own values
+    stay in both runs."""
     if IN_MODULE or EXTENDED_FILE.lower() == "none":
         return None
     if not os.path.exists(EXTENDED_FILE):

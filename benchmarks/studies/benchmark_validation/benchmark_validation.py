@@ -166,8 +166,10 @@ def _suite_of(work: Path, s: int) -> Path:
 def map_unknown(work: Path, jobs: int, margins: bool, doorways: bool = False,
                 prunable: bool = False, when_stuck: bool = False, when_stuck_doorways: bool = False) -> int:
     """The third question (``margins`` False: the planner told of the unknown obstacles the
-    robot has seen), the fourth (each seen obstacle grown by a margin) or, with
-    ``doorways``, the fifth (doorways in horizontal walls as cells of the planner's own)."""
+    robot has seen), the fourth (each seen obstacle grown by a margin), the fifth
+    (``doorways``: doorways in horizontal walls as cells of the planner's own), the sixth
+    (``prunable``: their checkpoints prunable), the seventh (``when_stuck``: told only when
+    the robot is stuck) or the eighth (``when_stuck_doorways``: the seventh with the fifth)."""
     settings = {"false": ["architecture.map_unknown_obstacles=false"],
                 "true": ["architecture.map_unknown_obstacles=true"]}
     if doorways:  # "false" is the same config as the third question's (every key at its default)
@@ -212,13 +214,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--work", type=Path, default=Path("/tmp/benchmark_validation"),
                     help="where the suite, the configs and the runs go")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--speed", action="store_true", help="the second question (c_max x speed_gain)")
-    ap.add_argument("--map", action="store_true", help="the third question (map_unknown_obstacles)")
-    ap.add_argument("--margin", action="store_true", help="the fourth question (map_unknown_margin_m)")
-    ap.add_argument("--doorways", action="store_true", help="the fifth question (horizontal_doorways)")
-    ap.add_argument("--prunable", action="store_true", help="the sixth (horizontal_doorways_prunable)")
-    ap.add_argument("--when-stuck", action="store_true", help="the seventh (map_unknown_when_stuck)")
-    ap.add_argument("--when-stuck-doorways", action="store_true", help="the eighth (with horizontal_doorways)")
+    q = ap.add_mutually_exclusive_group()  # one question a run (each writes its own tables)
+    q.add_argument("--speed", action="store_true", help="the second question (c_max x speed_gain)")
+    q.add_argument("--map", action="store_true", help="the third question (map_unknown_obstacles)")
+    q.add_argument("--margin", action="store_true", help="the fourth question (map_unknown_margin_m)")
+    q.add_argument("--doorways", action="store_true", help="the fifth question (horizontal_doorways)")
+    q.add_argument("--prunable", action="store_true", help="the sixth (horizontal_doorways_prunable)")
+    q.add_argument("--when-stuck", action="store_true", help="the seventh (map_unknown_when_stuck)")
+    q.add_argument("--when-stuck-doorways", action="store_true", help="the eighth (with horizontal_doorways)")
     a = ap.parse_args(argv)
     work = a.work.resolve()
     work.mkdir(parents=True, exist_ok=True)

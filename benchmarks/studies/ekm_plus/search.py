@@ -115,8 +115,11 @@ def n_extensions(keys: dict) -> int:
     n = sum(1 for k in ("output_rule", "stop_row", "stop_tolerance_m", "far_scale", "far_clamp",
                         "output_offset", "min_command_units")
             if k in ekm and ekm[k] not in ("lms", False, 0.0))
-    # phase 4: keys of the training block (each off at the paper's value) count as well
-    return n + sum(1 for v in keys.get("training", {}).values() if v not in (False, 0.0, 0))
+    # phase 4: keys of the training block count as well, where they leave the paper's value
+    from hybridnav.experiments.config import TrainingConfig
+
+    paper = {f.name: f.default for f in dataclasses.fields(TrainingConfig)}
+    return n + sum(1 for k, v in keys.get("training", {}).items() if paper.get(k, object()) != v)
 
 
 def config(keys: dict, config_path: Path):
