@@ -761,18 +761,15 @@ class Architecture:
     def _saw_obstacles(self) -> None:
         """Unknown obstacles an IR ray has just seen join the planner's world model, which
         replans after the planning delay, as for a door that closes (map_unknown_obstacles)."""
-        if self._tell_when_stuck:  # kept until the robot is stuck (map_unknown_when_stuck)
-            for name in self.sim.seen_new:
-                self._seen_untold.add(name)
-                self.event("obstacle_seen", f"unknown obstacle {name} seen: kept for when the robot is stuck",
-                           obstacle=name)
-            self.sim.seen_new.clear()
-            return
+        keep = self._tell_when_stuck  # kept until the robot is stuck (map_unknown_when_stuck)
+        into, what = ((self._seen_untold, "kept for when the robot is stuck") if keep
+                      else (self.seen_obstacles, "the planner is told"))
         for name in self.sim.seen_new:
-            self.seen_obstacles.add(name)
-            self.event("obstacle_seen", f"unknown obstacle {name} seen: the planner is told", obstacle=name)
+            into.add(name)
+            self.event("obstacle_seen", f"unknown obstacle {name} seen: {what}", obstacle=name)
         self.sim.seen_new.clear()
-        self._plan_after_delay()
+        if not keep:
+            self._plan_after_delay()
 
     def _plan_after_delay(self) -> None:
         due = self.sim.steps + self.plan_delay

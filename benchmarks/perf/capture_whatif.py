@@ -62,23 +62,17 @@ def main() -> None:
         n = self._n_tr
         self._n_tr = n + 1
 
-    def pyno(self, t, arch, target, applied):
-        n = self._n_tr
-        self._n_tr = n + 1
-        if n % self.every:
-            return
-        sim, ekm = self.sim, arch.ekm
-        nothing(rows, vals, n & 127, t, sim.pose, arch.winner, 3, arch.u_p, arch.c_p, arch.c_o,
-                arch.c, sim.wheel_speeds, ekm.w, ekm.M)
-
-    def nb14(self, t, arch, target, applied):
-        n = self._n_tr
-        self._n_tr = n + 1
-        if n % self.every:
-            return
-        sim, ekm = self.sim, arch.ekm
-        K.hold_step_m(rows, vals, n & 127, t, sim.pose, arch.winner, 3, arch.u_p, arch.c_p,
-                      arch.c_o, arch.c, sim.wheel_speeds, ekm.w, ekm.M)
+    def reads(callee):
+        """A hook that reads the step's 14 values and hands them to ``callee``."""
+        def hook(self, t, arch, target, applied):
+            n = self._n_tr
+            self._n_tr = n + 1
+            if n % self.every:
+                return
+            sim, ekm = self.sim, arch.ekm
+            callee(rows, vals, n & 127, t, sim.pose, arch.winner, 3, arch.u_p, arch.c_p, arch.c_o,
+                   arch.c, sim.wheel_speeds, ekm.w, ekm.M)
+        return hook
 
     def nb3(self, t, arch, target, applied):
         n = self._n_tr
@@ -87,7 +81,7 @@ def main() -> None:
             return
         three(vals, n & 127, arch.winner)
 
-    variants = {"none": None, "base": base, "pyno": pyno, "nb14": nb14, "nb3": nb3}
+    variants = {"none": None, "base": base, "pyno": reads(nothing), "nb14": reads(K.hold_step_m), "nb3": nb3}
     L.RunLogger.target_ended = lambda *args: None
     cpu: dict[str, list[float]] = {v: [] for v in variants}
     with tempfile.TemporaryDirectory(prefix="capture_whatif_") as tmp:

@@ -220,6 +220,8 @@ def _config_blocks(path: Path) -> dict:
                                              for b in ("ekm", "training", "architecture")):
         raise DataError(f"{path}: not a run config (a mapping with ekm, training and architecture mappings)")
     return {**data, **{b: data.get(b) or {} for b in ("ekm", "training", "architecture")}}
+
+
 SCENARIO_ORDER = ("static_obstacle", "moving_obstacle", "changed_environment")
 
 
@@ -290,8 +292,8 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
                       # (a key the faithful config leaves out, at its default there, is shown;
                       # without the faithful run's config beside it, none is)
                       + [f"`{b}.{k}: {yaml_value(v)}`" for b in ("training", "architecture")
-                         for k, v in (run.get(b) or {}).items()
-                         if faithful_run and (faithful_run.get(b) or {}).get(k, _ABSENT) != v]
+                         for k, v in run.get(b, {}).items()
+                         if faithful_run and faithful_run[b].get(k, _ABSENT) != v]
                       ) or "(config not found)"
     L = ["## Beyond the paper: EKM+", "",
          "The paper's EKM with the named extensions of `configs/extended.yaml` (DESIGN.md, README "

@@ -206,15 +206,18 @@ EKM_PLUS = f"{RESULTS}/extended"
 EKM_PLUS_REFERENCE = f"{REFERENCE_DIR}/extended"
 
 
-def _ekm_block(path, name="ekm"):
+def _config_blocks(path, names):
+    """The mappings ``names`` of a config file (a missing block other than `ekm` is empty)."""
     try:
         with open(path) as f:
-            block = (yaml.safe_load(f) or {}).get(name, {} if name != "ekm" else None)
+            data = yaml.safe_load(f) or {}
+        blocks = {n: data.get(n, {} if n != "ekm" else None) for n in names}
     except (OSError, yaml.YAMLError, AttributeError) as e:
-        raise WorkflowError(f"{path}: cannot read the config's `{name}` block ({e})")
-    if not isinstance(block, dict):
-        raise WorkflowError(f"{path}: no `{name}` mapping")
-    return block
+        raise WorkflowError(f"{path}: cannot read the config's {', '.join(f'`{n}`' for n in names)} blocks ({e})")
+    for n, block in blocks.items():
+        if not isinstance(block, dict):
+            raise WorkflowError(f"{path}: no `{n}` mapping")
+    return blocks
 
 
 # the blocks whose EKM+ keys the EKM+ file lays over the run config (issue 27: "each a key of
@@ -236,10 +239,10 @@ def _ekm_plus_config():
             return None
         raise WorkflowError(f"extended={EXTENDED_FILE}: file not found (extended=none leaves EKM+ out)")
     c = copy.deepcopy(dict(config))
+    plus = _config_blocks(EXTENDED_FILE, EKM_PLUS_BLOCKS)
+    paper = _config_blocks(SHIPPED_CONFIG, EKM_PLUS_BLOCKS) if os.path.exists(SHIPPED_CONFIG) else {}
     for name in EKM_PLUS_BLOCKS:
-        plus = _ekm_block(EXTENDED_FILE, name)
-        paper = _ekm_block(SHIPPED_CONFIG, name) if os.path.exists(SHIPPED_CONFIG) else {}
-        changed = {k: v for k, v in plus.items() if paper.get(k, object()) != v}
+        changed = {k: v for k, v in plus[name].items() if paper.get(name, {}).get(k, object()) != v}
         if changed or name == "ekm":
             c[name] = {**(c.get(name) or {}), **changed}
     c.update(_results_dir=EKM_PLUS, _reference_dir=EKM_PLUS_REFERENCE,

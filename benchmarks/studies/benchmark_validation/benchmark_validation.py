@@ -163,35 +163,33 @@ def _suite_of(work: Path, s: int) -> Path:
     return work / f"suite{s}"
 
 
-def map_unknown(work: Path, jobs: int, margins: bool, doorways: bool = False,
-                prunable: bool = False, when_stuck: bool = False, when_stuck_doorways: bool = False) -> int:
-    """The third question (``margins`` False: the planner told of the unknown obstacles the
-    robot has seen), the fourth (each seen obstacle grown by a margin), the fifth
-    (``doorways``: doorways in horizontal walls as cells of the planner's own), the sixth
-    (``prunable``: their checkpoints prunable), the seventh (``when_stuck``: told only when
-    the robot is stuck) or the eighth (``when_stuck_doorways``: the seventh with the fifth)."""
-    settings = {"false": ["architecture.map_unknown_obstacles=false"],
-                "true": ["architecture.map_unknown_obstacles=true"]}
-    if doorways:  # "false" is the same config as the third question's (every key at its default)
-        settings = {"false": settings["false"], "doorways": ["architecture.horizontal_doorways=true"]}
-    elif prunable:  # the sixth question
-        settings = {"false": settings["false"], "prunable": ["architecture.horizontal_doorways=true",
-                                                             "architecture.horizontal_doorways_prunable=true"]}
-    elif when_stuck_doorways:  # the eighth question
-        settings = {"false": settings["false"], "when_stuck_doorways": [
-            "architecture.map_unknown_when_stuck=true", "architecture.horizontal_doorways=true"]}
-    elif when_stuck:  # the seventh question
-        settings = {"false": settings["false"], "when_stuck": ["architecture.map_unknown_when_stuck=true"]}
-    elif margins:
-        settings = {"false": settings["false"], **{
-            f"margin{m:g}": ["architecture.map_unknown_obstacles=true", f"architecture.map_unknown_margin_m={m}"]
-            for m in MAP_MARGINS}}
+# Questions 3-8 by name (the tables they write: benchmark_validation_<name>[_scenarios].csv),
+# each with its candidate settings (a label and its --set items) beside "false", every key at
+# its default (the same config in every question)
+MAP_QUESTIONS = {
+    "map": {"true": ["architecture.map_unknown_obstacles=true"]},
+    "margin": {f"margin{m:g}": ["architecture.map_unknown_obstacles=true", f"architecture.map_unknown_margin_m={m}"]
+               for m in MAP_MARGINS},
+    "doorways": {"doorways": ["architecture.horizontal_doorways=true"]},
+    "prunable": {"prunable": ["architecture.horizontal_doorways=true",
+                              "architecture.horizontal_doorways_prunable=true"]},
+    "when_stuck": {"when_stuck": ["architecture.map_unknown_when_stuck=true"]},
+    "when_stuck_doorways": {"when_stuck_doorways": ["architecture.map_unknown_when_stuck=true",
+                                                    "architecture.horizontal_doorways=true"]},
+}
+
+
+def map_unknown(work: Path, jobs: int, question: str) -> int:
+    """One of questions 3-8 (``MAP_QUESTIONS``): the third (``map``: the planner told of the
+    unknown obstacles the robot has seen), the fourth (``margin``: each seen obstacle grown
+    by a margin), the fifth (``doorways``: doorways in horizontal walls as cells of the
+    planner's own), the sixth (``prunable``: their checkpoints prunable), the seventh
+    (``when_stuck``: told only when the robot is stuck) or the eighth
+    (``when_stuck_doorways``: the seventh with the fifth)."""
+    margins = question == "margin"
+    settings = {"false": ["architecture.map_unknown_obstacles=false"], **MAP_QUESTIONS[question]}
     df, sdf = _map_runs(work, jobs, settings)
-    name = ("benchmark_validation_doorways" if doorways else
-            "benchmark_validation_prunable" if prunable else
-            "benchmark_validation_when_stuck" if when_stuck else
-            "benchmark_validation_when_stuck_doorways" if when_stuck_doorways else
-            "benchmark_validation_margin" if margins else "benchmark_validation_map")
+    name = f"benchmark_validation_{question}"
     studylib.write_rows(df.to_dict("records"), HERE / f"{name}.csv")
     studylib.write_rows(sdf.to_dict("records"), HERE / f"{name}_scenarios.csv")
     print(df.to_string(index=False))
@@ -230,9 +228,9 @@ def main(argv: list[str] | None = None) -> int:
               "--out", str(work / "suite")])
     if a.speed:
         return speed(work, a.jobs)
-    if a.map or a.margin or a.doorways or a.prunable or a.when_stuck or a.when_stuck_doorways:
-        return map_unknown(work, a.jobs, margins=a.margin, doorways=a.doorways, prunable=a.prunable,
-                           when_stuck=a.when_stuck, when_stuck_doorways=a.when_stuck_doorways)
+    question = next((q for q in MAP_QUESTIONS if getattr(a, q)), None)
+    if question is not None:
+        return map_unknown(work, a.jobs, question)
     for p in PERIODS:
         cfg = work / f"p{p:g}.yaml"
         if not cfg.exists():
