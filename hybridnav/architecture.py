@@ -99,6 +99,14 @@ class ArchitectureConfig:
     # the same gain at every tick and reading (Z scaled; not a switch on the situation).
     # 1 (the paper's): c_o as Eq. 9 gives it. Left out of the config's dict while 1.
     avoidance_gain: float = field(default=1.0, metadata=rng(gt=0, omit_default=True))
+    # Beyond the paper (issue 27, benchmarks/studies/ekm_plus/ phase 7) [speed units]: in
+    # operation (target tests, scenarios, benchmark runs; not while training, so a map
+    # trains on the same moves), a fused command whose backward speed, -(c_l + c_r) / 2, is
+    # above this is scaled uniformly down to it before it is sent: the wheel ratio, and so
+    # the arc, is kept, and nothing else is touched. The same limit at every tick (not a
+    # switch on the situation): the Khepera's two rear sensors leave its rear quarters
+    # unseen. 0 (the paper's): no limit. Left out of the config's dict while 0.
+    reverse_speed_cap_units: float = field(default=0.0, metadata=rng(min=0, omit_default=True))
     checkpoint_reach_m: float = field(default=0.005, metadata=rng(gt=0))  # §3.2: within 5 mm
 
 
@@ -505,6 +513,7 @@ class Architecture:
         self.plan_delay = round(config.planner_delay_s / dt)
         self.avoid = avoidance if avoidance is not None else Avoidance.from_robot(sim.robot)
         self._avoidance_gain = float(config.avoidance_gain)
+        self._reverse_cap = float(config.reverse_speed_cap_units) if not train else 0.0
         self.av_period = period_steps(config.avoidance_period_s, dt)
         self.ekm = ekm
         self.tr_period = period_steps(config.target_reaching_period_s, dt)
@@ -794,7 +803,12 @@ class Architecture:
     # ------------------------------------------------------------------ command fusion (§2.5)
     def send(self, c: np.ndarray) -> tuple[int, int]:
         """The global motor state's new fused command c (Eq. 10) to the motors; returns
-        the integer command applied."""
+        the integer command applied (with reverse_speed_cap_units, c's backward speed
+        limited first)."""
+        if self._reverse_cap:  # EKM+ phase 7 (architecture.reverse_speed_cap_units)
+            back = -0.5 * (c[0] + c[1])
+            if back > self._reverse_cap:
+                c = c * (self._reverse_cap / back)
         self.c = c
         return self.sim.command(c[0], c[1])
 

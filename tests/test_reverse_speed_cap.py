@@ -1,0 +1,76 @@
+"""architecture.reverse_speed_cap_units (beyond the paper, 0 by default; benchmarks/studies/
+ekm_plus/ phase 7): in operation, a fused command's backward speed is limited by scaling the
+command uniformly; 0 leaves every run as it was, and training is never touched."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import proportional
+
+from hybridnav.experiments import scenarios as S
+
+
+def _with(cfg, cap):
+    return dataclasses.replace(cfg, architecture=dataclasses.replace(cfg.architecture, reverse_speed_cap_units=cap))
+
+
+def test_zero_by_default_and_left_out_of_the_config(cfg):
+    assert cfg.architecture.reverse_speed_cap_units == 0.0
+    assert "reverse_speed_cap_units" not in cfg.as_dict()["architecture"]
+    on = _with(cfg, 4.0)
+    assert on.as_dict()["architecture"]["reverse_speed_cap_units"] == 4.0
+    assert on.fingerprint() != cfg.fingerprint()
+
+
+def test_a_negative_cap_is_a_one_line_config_error():
+    from hybridnav.core.errors import ConfigError
+    from hybridnav.experiments.config import load_experiment
+
+    root = Path(__file__).resolve().parents[1]
+    with pytest.raises(ConfigError, match="reverse_speed_cap_units"):
+        load_experiment(root / "configs" / "paper.yaml", {"architecture": {"reverse_speed_cap_units": -1.0}})
+
+
+def test_the_cap_limits_backward_speed_and_keeps_the_wheel_ratio(cfg):
+    """The moving-obstacle scenario backs away from the circler at 3 units (the paper's
+    fusion); with a cap of 1 no command is sent backward faster than 1 unit (and the
+    half-unit of rounding), and each capped command is the uncapped fusion of its c_p and
+    c_o scaled by one factor, then rounded as every command is."""
+    from hybridnav.core.kinematics import quantize_command
+
+    world = S.scenario_world(cfg, "moving_obstacle")
+    free = S.simulate(cfg, world, proportional(cfg), seed=0).trajectory
+    assert ((free.c_l + free.c_r) / 2).min() < -1.5  # the test can fail: it does back away
+    on = _with(cfg, 1.0)
+    t = S.simulate(on, world, proportional(on), seed=0).trajectory  # c_l, c_r: the integer commands
+    assert (-(t.c_l + t.c_r) / 2).max() <= 1.5
+    beta = cfg.architecture.beta
+    fused = np.c_[beta * t.c_p_l + (1 - beta) * t.c_o_l, beta * t.c_p_r + (1 - beta) * t.c_o_r]
+    back = -(fused[:, 0] + fused[:, 1]) / 2
+    capped = back > 1.0 + 1e-9
+    assert capped.any()
+    lim = on.load_robot().speed_limit_units
+    want = [(quantize_command(l / b, lim), quantize_command(r / b, lim)) for (l, r), b in zip(fused[capped], back[capped], strict=True)]
+    assert [tuple(v) for v in t.loc[capped, ["c_l", "c_r"]].to_numpy().tolist()] == want
+
+
+def test_training_is_not_touched(cfg):
+    """A short training run gives the same map with and without the cap."""
+    from tempfile import TemporaryDirectory
+
+    from hybridnav.control.ekm import EKM
+    from hybridnav.experiments import protocols
+
+    short = dataclasses.replace(cfg, training=dataclasses.replace(cfg.training, steps=300, snapshot_every=300, log_every=0))
+    maps = []
+    for c in (short, _with(short, 1.0)):
+        with TemporaryDirectory() as tmp:
+            paths = protocols.train(c, "indirect", 0, tmp, show_progress=False)
+            maps.append(EKM.load(paths[-1])[0])
+    a, b = maps
+    np.testing.assert_array_equal(a.w, b.w)
+    np.testing.assert_array_equal(a.M, b.M)
