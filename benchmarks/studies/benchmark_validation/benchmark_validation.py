@@ -1,7 +1,7 @@
 """The benchmark's validation suite: periodic replanning and reversing, chosen by the rule of
 this folder's README (written before any row ran).
 
-    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2] [--speed | --map | --margin | --doorways | --prunable | --when-stuck | --when-stuck-doorways]
+    python benchmarks/studies/benchmark_validation/benchmark_validation.py [--work DIR] [--jobs 2] [--speed | --map | --margin | --doorways | --prunable | --when-stuck | --when-stuck-doorways | --avoidance-gain]
 
 Generates the validation suite (``hybridnav worlds generate --count 50 --seed 1``), writes one
 config per candidate ``architecture.planner_period_s`` (``hybridnav sweep config``), runs
@@ -24,7 +24,9 @@ validation variants (``benchmark_validation_map.csv``, ``benchmark_validation_ma
 with ``horizontal_doorways_prunable`` too (``benchmark_validation_prunable.csv``, ...);
 ``--when-stuck``: the seventh, ``architecture.map_unknown_when_stuck`` false and true
 (``benchmark_validation_when_stuck.csv``, ...); ``--when-stuck-doorways``: the eighth, with
-``horizontal_doorways`` too (``benchmark_validation_when_stuck_doorways.csv``, ...).
+``horizontal_doorways`` too (``benchmark_validation_when_stuck_doorways.csv``, ...);
+``--avoidance-gain``: the ninth, ``architecture.avoidance_gain`` 1 and 1.5
+(``benchmark_validation_avoidance_gain.csv``, ...).
 Runs that exist in ``--work`` are read, not run again.
 """
 
@@ -163,7 +165,7 @@ def _suite_of(work: Path, s: int) -> Path:
     return work / f"suite{s}"
 
 
-# Questions 3-8 by name (the tables they write: benchmark_validation_<name>[_scenarios].csv),
+# Questions 3-9 by name (the tables they write: benchmark_validation_<name>[_scenarios].csv),
 # each with its candidate settings (a label and its --set items) beside "false", every key at
 # its default (the same config in every question)
 MAP_QUESTIONS = {
@@ -176,16 +178,18 @@ MAP_QUESTIONS = {
     "when_stuck": {"when_stuck": ["architecture.map_unknown_when_stuck=true"]},
     "when_stuck_doorways": {"when_stuck_doorways": ["architecture.map_unknown_when_stuck=true",
                                                     "architecture.horizontal_doorways=true"]},
+    "avoidance_gain": {"gain1.5": ["architecture.avoidance_gain=1.5"]},
 }
 
 
 def map_unknown(work: Path, jobs: int, question: str) -> int:
-    """One of questions 3-8 (``MAP_QUESTIONS``): the third (``map``: the planner told of the
+    """One of questions 3-9 (``MAP_QUESTIONS``): the third (``map``: the planner told of the
     unknown obstacles the robot has seen), the fourth (``margin``: each seen obstacle grown
     by a margin), the fifth (``doorways``: doorways in horizontal walls as cells of the
     planner's own), the sixth (``prunable``: their checkpoints prunable), the seventh
-    (``when_stuck``: told only when the robot is stuck) or the eighth
-    (``when_stuck_doorways``: the seventh with the fifth)."""
+    (``when_stuck``: told only when the robot is stuck), the eighth
+    (``when_stuck_doorways``: the seventh with the fifth) or the ninth (``avoidance_gain``:
+    c_o times 1.5, EKM+'s gain, for the shipped controller)."""
     margins = question == "margin"
     settings = {"false": ["architecture.map_unknown_obstacles=false"], **MAP_QUESTIONS[question]}
     df, sdf = _map_runs(work, jobs, settings)
@@ -220,6 +224,7 @@ def main(argv: list[str] | None = None) -> int:
     q.add_argument("--prunable", action="store_true", help="the sixth (horizontal_doorways_prunable)")
     q.add_argument("--when-stuck", action="store_true", help="the seventh (map_unknown_when_stuck)")
     q.add_argument("--when-stuck-doorways", action="store_true", help="the eighth (with horizontal_doorways)")
+    q.add_argument("--avoidance-gain", action="store_true", help="the ninth (architecture.avoidance_gain 1.5)")
     a = ap.parse_args(argv)
     work = a.work.resolve()
     work.mkdir(parents=True, exist_ok=True)
