@@ -74,3 +74,22 @@ def test_training_is_not_touched(cfg):
     a, b = maps
     np.testing.assert_array_equal(a.w, b.w)
     np.testing.assert_array_equal(a.M, b.M)
+
+
+def test_the_reports_cap_table_joins_the_targets_and_refuses_a_bad_one(tmp_path):
+    from hybridnav.analysis.beyond_paper import _gain_table
+    from hybridnav.core.errors import DataError
+
+    (tmp_path / "reverse_cap.csv").write_text(
+        "cap,seed,scenario,variants,success\n0.0,10,static_obstacle,20,14\n4.0,10,static_obstacle,20,8\n")
+    lines = _gain_table(tmp_path)
+    assert "| EKM+ | 4 | 0.40 | – | – |" in lines  # no targets table: the scenarios only
+    (tmp_path / "reverse_cap_targets.csv").write_text(
+        "cap,seed,E_mm,stopped,P10,T10,far_end_mm\n0.0,10,1.5,1.0,1.0,9.0,4\n0.0,11,2.5,0.98,1.0,10.0,5\n"
+        "4.0,10,1.2,1.0,1.0,15.5,3\n")
+    lines = _gain_table(tmp_path)
+    assert "| EKM+ | 0 | 0.70 | – | – | 2.00 | 0.990 | 9.50 |" in lines
+    assert "| EKM+ | 4 | 0.40 | – | – | 1.20 | 1.000 | 15.50 |" in lines
+    (tmp_path / "reverse_cap_targets.csv").write_text("cap,seed,E_mm\n0.0,10,x\n")
+    with pytest.raises(DataError, match="not the reverse-cap targets table"):
+        _gain_table(tmp_path)

@@ -225,34 +225,65 @@ def _config_blocks(path: Path) -> dict:
 SCENARIO_ORDER = ("static_obstacle", "moving_obstacle", "changed_environment")
 
 
-def _gain_table(study: Path) -> list[str]:
-    """Phase 6's rows (``avoidance_gain.csv``, and ``avoidance_gain_alone.csv`` for the gain on
-    the faithful maps): the success rate of each gain in each scenario over the validation
-    maps' validation variants; nothing when the study has not run."""
+# The scenario-chosen phases of the study: (its tables' stem, the value's column, the table's
+# heading, the value's header); each ``<stem>.csv`` (EKM+) and ``<stem>_alone.csv`` (the faithful
+# maps), and, where the phase read them too, ``<stem>_targets.csv`` (the validation targets)
+SCENARIO_PHASES = (
+    ("avoidance_gain", "gain", "The avoidance gain (phase 6: `architecture.avoidance_gain`", "Gain"),
+    ("reverse_cap", "cap", "The backward-speed cap (phase 7: `architecture.reverse_speed_cap_units`, "
+     "0: none", "Cap [units]"),
+)
+
+
+def _phase_table(study: Path, stem: str, col: str, heading: str, header: str) -> list[str]:
+    """One scenario-chosen phase's rows: the success rate of each value in each scenario over
+    the validation maps' validation variants (and, with a targets table, the mean validation
+    E, stopped and T(10 mm) of its maps); nothing when the study has not run."""
     import pandas as pd
 
+    def read(f: Path, cols: tuple[str, ...], what: str):
+        try:
+            d = pd.read_csv(f)
+            for c in cols:
+                d[c] = pd.to_numeric(d[c], errors="raise")
+            return d
+        except (OSError, ValueError, TypeError, KeyError, pd.errors.ParserError) as e:
+            raise DataError(f"{f}: not the {what} table ({e})") from None
+
+    tf = study / f"{stem}_targets.csv"
+    targets = None
+    if tf.is_file():
+        targets = read(tf, (col, "E_mm", "stopped", "T10"), f"{stem.replace('_', '-')} targets").groupby(col).mean()
+    extra = ("E [mm]", "Stopped", "T(10 mm)") if targets is not None else ()
     out = []
-    for name, what in (("avoidance_gain.csv", "EKM+"), ("avoidance_gain_alone.csv", "the faithful maps, alone")):
+    for name, what in ((f"{stem}.csv", "EKM+"), (f"{stem}_alone.csv", "the faithful maps, alone")):
         f = study / name
         if not f.is_file():
             continue
+        what_table = stem.replace("_", "-")
+        d = read(f, (col, "success", "variants"), what_table)
         try:
-            d = pd.read_csv(f)
-            for col in ("gain", "success", "variants"):
-                d[col] = pd.to_numeric(d[col], errors="raise")
-            rate = d.groupby(["gain", "scenario"])[["success", "variants"]].sum()
-            rate = (rate.success / rate.variants).unstack("scenario")
-        except (OSError, ValueError, TypeError, KeyError, pd.errors.ParserError) as e:
-            raise DataError(f"{f}: not the avoidance-gain table ({e})") from None
+            rate = d.groupby([col, "scenario"])[["success", "variants"]].sum()
+        except KeyError as e:
+            raise DataError(f"{f}: not the {what_table} table ({e})") from None
+        rate = (rate.success / rate.variants).unstack("scenario")
         if not out:
-            out += ["### The avoidance gain (phase 6: `architecture.avoidance_gain`; validation seeds 10–14, "
-                    "the scenarios' validation variants)", "",
-                    "| Maps | Gain | " + " | ".join(SCENARIO_ORDER) + " |",
-                    "|---|---|" + "---|" * len(SCENARIO_ORDER)]
+            out += [f"### {heading}; validation seeds 10–14, the scenarios' validation variants)", "",
+                    f"| Maps | {header} | " + " | ".join((*SCENARIO_ORDER, *extra)) + " |",
+                    "|---|---|" + "---|" * (len(SCENARIO_ORDER) + len(extra))]
         for g, r in rate.iterrows():
-            out.append(f"| {what} | {g:g} | " + " | ".join(
-                f"{r[s]:.2f}" if s in r and pd.notna(r[s]) else "–" for s in SCENARIO_ORDER) + " |")
+            cells = [f"{r[s]:.2f}" if s in r and pd.notna(r[s]) else "–" for s in SCENARIO_ORDER]
+            if extra:
+                t = targets.loc[g] if what == "EKM+" and g in targets.index else None
+                cells += ([f"{t.E_mm:.2f}", f"{t.stopped:.3f}", f"{t.T10:.2f}"] if t is not None else ["–"] * 3)
+            out.append(f"| {what} | {g:g} | " + " | ".join(cells) + " |")
     return out + [""] if out else []
+
+
+def _gain_table(study: Path) -> list[str]:
+    """The tables of the scenario-chosen phases (SCENARIO_PHASES: 6, the avoidance gain; 7,
+    the backward-speed cap), each only where the study has run."""
+    return [line for spec in SCENARIO_PHASES for line in _phase_table(study, *spec)]
 
 
 def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Path,
