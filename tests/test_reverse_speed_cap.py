@@ -56,6 +56,9 @@ def test_the_cap_limits_backward_speed_and_keeps_the_wheel_ratio(cfg):
     lim = on.load_robot().speed_limit_units
     want = [(quantize_command(l / b, lim), quantize_command(r / b, lim)) for (l, r), b in zip(fused[capped], back[capped], strict=True)]
     assert [tuple(v) for v in t.loc[capped, ["c_l", "c_r"]].to_numpy().tolist()] == want
+    # and every other command, forward or backward within the cap, is the fusion as it was
+    rest = [(quantize_command(l, lim), quantize_command(r, lim)) for l, r in fused[~capped]]
+    assert [tuple(v) for v in t.loc[~capped, ["c_l", "c_r"]].to_numpy().tolist()] == rest
 
 
 def test_training_is_not_touched(cfg):
@@ -90,6 +93,10 @@ def test_the_reports_cap_table_joins_the_targets_and_refuses_a_bad_one(tmp_path)
     lines = _gain_table(tmp_path)
     assert "| EKM+ | 0 | 0.70 | – | – | 2.00 | 0.990 | 9.50 |" in lines
     assert "| EKM+ | 4 | 0.40 | – | – | 1.20 | 1.000 | 15.50 |" in lines
-    (tmp_path / "reverse_cap_targets.csv").write_text("cap,seed,E_mm\n0.0,10,x\n")
+    (tmp_path / "reverse_cap_targets.csv").write_text(  # other columns are not read; a blank cell is "–"
+        "cap,seed,E_mm,stopped,P10,T10,far_end_mm,note\n0.0,10,,1.0,n/a,9.0,4,x\n4.0,10,1.2,1.0,1.0,15.5,3,y\n")
+    lines = _gain_table(tmp_path)
+    assert "| EKM+ | 0 | 0.70 | – | – | – | 1.000 | 9.00 |" in lines
+    (tmp_path / "reverse_cap_targets.csv").write_text("cap,seed,E_mm,stopped,T10\n0.0,10,x,1,9\n")
     with pytest.raises(DataError, match="not the reverse-cap targets table"):
         _gain_table(tmp_path)

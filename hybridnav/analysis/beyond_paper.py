@@ -231,7 +231,7 @@ SCENARIO_ORDER = ("static_obstacle", "moving_obstacle", "changed_environment")
 SCENARIO_PHASES = (
     ("avoidance_gain", "gain", "The avoidance gain (phase 6: `architecture.avoidance_gain`", "Gain"),
     ("reverse_cap", "cap", "The backward-speed cap (phase 7: `architecture.reverse_speed_cap_units`, "
-     "0: none", "Cap [units]"),
+     "0: none; E, stopped and T(10 mm) on the validation targets", "Cap [units]"),
 )
 
 
@@ -253,7 +253,9 @@ def _phase_table(study: Path, stem: str, col: str, heading: str, header: str) ->
     tf = study / f"{stem}_targets.csv"
     targets = None
     if tf.is_file():
-        targets = read(tf, (col, "E_mm", "stopped", "T10"), f"{stem.replace('_', '-')} targets").groupby(col).mean()
+        t_cols = ("E_mm", "stopped", "T10")
+        targets = read(tf, (col, *t_cols), f"{stem.replace('_', '-')} targets")
+        targets = targets.groupby(col)[list(t_cols)].mean()
     extra = ("E [mm]", "Stopped", "T(10 mm)") if targets is not None else ()
     out = []
     for name, what in ((f"{stem}.csv", "EKM+"), (f"{stem}_alone.csv", "the faithful maps, alone")):
@@ -275,7 +277,8 @@ def _phase_table(study: Path, stem: str, col: str, heading: str, header: str) ->
             cells = [f"{r[s]:.2f}" if s in r and pd.notna(r[s]) else "–" for s in SCENARIO_ORDER]
             if extra:
                 t = targets.loc[g] if what == "EKM+" and g in targets.index else None
-                cells += ([f"{t.E_mm:.2f}", f"{t.stopped:.3f}", f"{t.T10:.2f}"] if t is not None else ["–"] * 3)
+                cells += ([f"{v:.{n}f}" if pd.notna(v) else "–" for v, n in ((t.E_mm, 2), (t.stopped, 3), (t.T10, 2))]
+                          if t is not None else ["–"] * 3)
             out.append(f"| {what} | {g:g} | " + " | ".join(cells) + " |")
     return out + [""] if out else []
 

@@ -42,7 +42,7 @@ def _run(cmd: list[str]) -> None:
     r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     if r.returncode != 0:
         tail = (r.stderr.strip().splitlines() or ["?"])[-1]
-        raise SystemExit(f"avoidance_gain: {' '.join(cmd[:3])} failed: {tail}")
+        raise SystemExit(f"{Path(sys.argv[0]).stem}: {' '.join(cmd[:3])} failed: {tail}")
 
 
 def _map(work: Path, seed: int) -> Path:
