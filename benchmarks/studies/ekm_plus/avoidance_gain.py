@@ -54,27 +54,27 @@ def _map(work: Path, seed: int) -> Path:
     return snap
 
 
-def _config(work: Path, gain: float, key: str = "architecture.avoidance_gain", label: str = "gain") -> Path:
-    """configs/extended.yaml (CONFIG) with ``key`` set to ``gain``, once per value."""
-    cfg = work / f"{label}{gain:g}.yaml"
+def _config(work: Path, value: float, key: str = "architecture.avoidance_gain", label: str = "gain") -> Path:
+    """configs/extended.yaml (CONFIG) with ``key`` set to ``value``, once per value."""
+    cfg = work / f"{label}{value:g}.yaml"
     if not cfg.exists():
         _run(["hybridnav", "sweep", "config", "--base", str(CONFIG), "--set",
-              f"{key}={gain}", "--out", str(cfg)])
+              f"{key}={value}", "--out", str(cfg)])
     return cfg
 
 
-def _variants(work: Path, gain: float, seed: int, scenario: str, key: str = "architecture.avoidance_gain",
+def _variants(work: Path, value: float, seed: int, scenario: str, key: str = "architecture.avoidance_gain",
               label: str = "gain") -> dict:
     """One map's validation variants of one scenario at one value of ``key``; its row
     (``label``: the value's column, and the name of its run and config files)."""
-    out = work / "runs" / f"{label}{gain:g}" / f"seed{seed}" / scenario
+    out = work / "runs" / f"{label}{value:g}" / f"seed{seed}" / scenario
     if not (out / "variants.json").exists():
-        _run(["hybridnav", "scenario", scenario, "--config", str(_config(work, gain, key, label)), "--model",
+        _run(["hybridnav", "scenario", scenario, "--config", str(_config(work, value, key, label)), "--model",
               str(_map(work, seed)), "--variants", str(VARIANTS), "--seed", str(VARIANT_SEED),
               "--out", str(out)])
     res = json.loads((out / "variants.json").read_text())
     ok = [bool(v["success"]) for v in res["variants"]]
-    return {label: gain, "seed": seed, "scenario": scenario, "variants": len(ok), "success": sum(ok)}
+    return {label: value, "seed": seed, "scenario": scenario, "variants": len(ok), "success": sum(ok)}
 
 
 def main(argv: list[str] | None = None) -> int:
