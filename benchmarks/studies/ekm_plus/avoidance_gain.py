@@ -77,6 +77,24 @@ def _variants(work: Path, value: float, seed: int, scenario: str, key: str = "ar
     return {label: value, "seed": seed, "scenario": scenario, "variants": len(ok), "success": sum(ok)}
 
 
+def scores(df: pd.DataFrame, label: str = "gain") -> tuple[pd.DataFrame, pd.Series]:
+    """Each value's success rate in each scenario over the five maps, and its score: the
+    lowest of its scenarios' rates."""
+    rate = df.groupby([label, "scenario"])[["success", "variants"]].sum()
+    rate = (rate.success / rate.variants).unstack("scenario")[list(SCENARIOS)]
+    return rate, rate.min(axis=1)
+
+
+def pick(score: pd.Series, paper: float, prefer, needed: float = GAIN_NEEDED) -> tuple[float, list, float, bool]:
+    """The rule's pick among ``score``'s values: the best score, the values within TIE of it,
+    the tied value ``prefer`` ranks first (``min(tied, key=prefer)``), and whether it is taken
+    (not the paper's value, and at least ``needed`` above the paper's score)."""
+    best = score.max()
+    tied = [v for v in score.index if score[v] >= best - TIE]
+    chosen = min(tied, key=prefer)
+    return best, tied, chosen, chosen != paper and score[chosen] >= score[paper] + needed
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--work", type=Path, default=Path("/tmp/ekm_plus_avoidance_gain"))
@@ -97,19 +115,14 @@ def main(argv: list[str] | None = None) -> int:
                              [(g, s, sc) for g in gains for s in SEEDS for sc in SCENARIOS]))
     df = pd.DataFrame(rows)
     df.to_csv(HERE / ("avoidance_gain_alone.csv" if a.alone else "avoidance_gain.csv"), index=False)
-    rate = df.groupby(["gain", "scenario"])[["success", "variants"]].sum()
-    rate = (rate.success / rate.variants).unstack("scenario")[list(SCENARIOS)]
-    score = rate.min(axis=1)  # the lowest scenario's success rate over the five maps
+    rate, score = scores(df)
     print(rate.round(3).assign(score=score.round(3)).to_string())
     if a.alone:
         return 0
-    best = score.max()
-    tied = [g for g in GAINS if score[g] >= best - TIE]
-    pick = min(tied)  # ties go to the smaller gain (1, the paper's, the smallest)
-    take = pick != 1.0 and score[pick] >= score[1.0] + GAIN_NEEDED
-    print(f"best score {best:.3f}; tied within {TIE}: {tied}; the smallest tied gain {pick:g} "
-          f"({score[pick]:.3f} against the paper's {score[1.0]:.3f}, needs +{GAIN_NEEDED}) -> "
-          + (f"avoidance_gain {pick:g} for configs/extended.yaml" if take else "nothing changes (1)"))
+    best, tied, chosen, take = pick(score, 1.0, prefer=lambda g: g)  # ties: the smaller gain (1 the smallest)
+    print(f"best score {best:.3f}; tied within {TIE}: {tied}; the smallest tied gain {chosen:g} "
+          f"({score[chosen]:.3f} against the paper's {score[1.0]:.3f}, needs +{GAIN_NEEDED}) -> "
+          + (f"avoidance_gain {chosen:g} for configs/extended.yaml" if take else "nothing changes (1)"))
     return 0
 
 

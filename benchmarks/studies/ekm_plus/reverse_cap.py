@@ -28,7 +28,7 @@ import pandas as pd
 HERE = G.HERE
 KEY, LABEL = "architecture.reverse_speed_cap_units", "cap"
 CAPS = (0.0, 12.0, 8.0, 4.0, 2.0)  # 0: the paper's (no limit)
-TIE, NEEDED = 0.03, 0.05  # as phase 6: a cap within TIE of the best score ties; taken with NEEDED over 0's
+TIE, NEEDED = G.TIE, 0.05  # as phase 6: a cap within TIE of the best score ties; taken with NEEDED over 0's
 BARS = {"E_mm": 2.0, "stopped": 0.95, "T10": 10.0}  # the issue's bars, read on validation
 
 
@@ -70,9 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         tgt = [] if a.alone else list(pool.map(lambda j: _targets(work, *j), [(c, s) for c in caps for s in G.SEEDS]))
     df = pd.DataFrame(runs)
     df.to_csv(HERE / ("reverse_cap_alone.csv" if a.alone else "reverse_cap.csv"), index=False)
-    rate = df.groupby([LABEL, "scenario"])[["success", "variants"]].sum()
-    rate = (rate.success / rate.variants).unstack("scenario")[list(G.SCENARIOS)]
-    score = rate.min(axis=1)  # the lowest scenario's success rate over the five maps
+    rate, score = G.scores(df, LABEL)
     if a.alone:
         print(rate.round(3).assign(score=score.round(3)).to_string())
         return 0
@@ -85,13 +83,11 @@ def main(argv: list[str] | None = None) -> int:
                            & (table.T10 <= BARS["T10"])) | (table.index == 0.0)
     print(table.round(3).to_string())
     ok = table[table.admissible]
-    best = ok.score.max()
-    tied = [c for c in ok.index if ok.score[c] >= best - TIE]
-    pick = 0.0 if 0.0 in tied else max(tied)  # ties go to the largest cap (0, no limit, the largest)
-    take = pick != 0.0 and ok.score[pick] >= table.score[0.0] + NEEDED
-    print(f"admissible: {list(ok.index)}; best score {best:.3f}; tied within {TIE}: {tied}; the pick {pick:g} "
-          f"({ok.score[pick]:.3f} against the paper's {table.score[0.0]:.3f}, needs +{NEEDED}) -> "
-          + (f"reverse_speed_cap_units {pick:g} for configs/extended.yaml" if take else "nothing changes (0)"))
+    # ties go to the largest cap, 0 (no limit) counted as the largest; 0 is always admissible
+    best, tied, chosen, take = G.pick(ok.score, 0.0, prefer=lambda c: (c != 0.0, -c), needed=NEEDED)
+    print(f"admissible: {list(ok.index)}; best score {best:.3f}; tied within {TIE}: {tied}; the pick {chosen:g} "
+          f"({ok.score[chosen]:.3f} against the paper's {table.score[0.0]:.3f}, needs +{NEEDED}) -> "
+          + (f"reverse_speed_cap_units {chosen:g} for configs/extended.yaml" if take else "nothing changes (0)"))
     return 0
 
 
