@@ -33,6 +33,11 @@ class TrainingConfig:
     # the robot's position when the previous checkpoint ends).
     checkpoints: Literal["region", "around_robot"] = "around_robot"
     around_distance_m: tuple[float, float] = (0.0, 0.5)
+    # EKM+ phase 8 (benchmarks/studies/ekm_plus/README.md), not in the paper: an around_robot
+    # checkpoint is drawn at a bearing uniform within +- this [rad] of the robot's heading
+    # when it is drawn. pi (the default): uniform all round, in world and robot frame alike,
+    # today's draw and bytes; smaller: checkpoints ahead, so the map learns forward arcs.
+    around_bearing_max_rad: float = field(default=math.pi, metadata=rng(gt=0, max=math.pi, omit_default=True))
     step_cap: int = field(default=30, metadata=rng(min=1))  # steps before a checkpoint is dropped
     exploration_noise_units: float = field(default=0.0, metadata=rng(min=0))  # N(0, s²) added to c_p
     log_every: int = field(default=2, metadata=rng(min=0))  # MCAP decimation (0: no log)

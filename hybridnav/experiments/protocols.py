@@ -44,16 +44,24 @@ def uniform_targets(rng: np.random.Generator, region, n: int | None = None):
             i += 1
 
 
-def around_targets(rng: np.random.Generator, distance_m, box: list):
-    """Endless checkpoints around the robot: bearing uniform, distance uniform in
-    ``distance_m`` [m], from the robot's position at the moment each one is drawn
-    (``box[0]`` is the Simulation, or the start xy before it exists)."""
+def around_targets(rng: np.random.Generator, distance_m, box: list, bearing_max_rad: float = math.pi,
+                   start_theta: float = 0.0):
+    """Endless checkpoints around the robot: distance uniform in ``distance_m`` [m], from
+    the robot's position at the moment each one is drawn (``box[0]`` is the Simulation, or
+    the start xy before it exists, heading ``start_theta``). Bearing uniform all round
+    (``bearing_max_rad`` pi, the same draw in any frame), or uniform within
+    ``bearing_max_rad`` of the robot's heading then (``training.around_bearing_max_rad``)."""
     lo, hi = distance_m
+    ahead = bearing_max_rad < math.pi
     while True:
         for a, u in rng.random((256, 2)):
             src = box[0]
             x, y = (src.x, src.y) if hasattr(src, "x") else src
-            phi = (2.0 * a - 1.0) * math.pi
+            if ahead:
+                theta = src.theta if hasattr(src, "theta") else start_theta
+                phi = theta + (2.0 * a - 1.0) * bearing_max_rad
+            else:
+                phi = (2.0 * a - 1.0) * math.pi
             r = lo + u * (hi - lo)
             yield (x + r * math.cos(phi), y + r * math.sin(phi))
 
@@ -117,7 +125,8 @@ def train(cfg: ExperimentConfig, method: str, seed: int, out_dir: str | Path,
     if t.checkpoints == "region":
         targets = uniform_targets(streams[STREAM_TARGETS], t.region)
     else:
-        targets = around_targets(streams[STREAM_TARGETS], t.around_distance_m, pose_box)
+        targets = around_targets(streams[STREAM_TARGETS], t.around_distance_m, pose_box,
+                                 t.around_bearing_max_rad, math.radians(world.start.heading_deg))
     # zero_step "execute": a checkpoint's zero command is carried out (and trained) before
     # the next checkpoint, as the test's settle step does
     mission = TargetSequence(targets, t.step_cap, settle=t.zero_step == "execute",

@@ -1,0 +1,83 @@
+"""training.around_bearing_max_rad (beyond the paper, pi by default; benchmarks/studies/
+ekm_plus/ phase 8): around_robot training checkpoints drawn within a bearing of the robot's
+heading. pi is the draw as it was, byte for byte; smaller keeps every checkpoint ahead."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from hybridnav.experiments.protocols import around_targets
+
+
+def _with(cfg, value):
+    return dataclasses.replace(cfg, training=dataclasses.replace(cfg.training, around_bearing_max_rad=value))
+
+
+def test_pi_by_default_and_left_out_of_the_config(cfg):
+    assert cfg.training.around_bearing_max_rad == math.pi
+    assert "around_bearing_max_rad" not in cfg.as_dict()["training"]
+    on = _with(cfg, math.pi / 2)
+    assert on.as_dict()["training"]["around_bearing_max_rad"] == math.pi / 2
+    assert on.fingerprint() != cfg.fingerprint()
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, 3.5])
+def test_a_value_outside_0_pi_is_a_one_line_config_error(bad):
+    from hybridnav.core.errors import ConfigError
+    from hybridnav.experiments.config import load_experiment
+
+    root = Path(__file__).resolve().parents[1]
+    with pytest.raises(ConfigError, match="around_bearing_max_rad"):
+        load_experiment(root / "configs" / "paper.yaml", {"training": {"around_bearing_max_rad": bad}})
+
+
+def _draw(bearing_max, pose, n=400, seed=3):
+    box = [pose]
+    return list(itertools.islice(around_targets(np.random.default_rng(seed), (0.0, 0.5), box, bearing_max), n))
+
+
+def test_pi_is_todays_draw():
+    """The old formula, written out: bearing (2a - 1) pi in the world frame, whatever the
+    heading (uniform all round is the same draw in every frame)."""
+    rng = np.random.default_rng(3)
+    old = []
+    for a, u in rng.random((256, 2))[:100]:
+        phi = (2.0 * a - 1.0) * math.pi
+        old.append((0.1 + 0.5 * u * math.cos(phi), -0.2 + 0.5 * u * math.sin(phi)))
+    robot = SimpleNamespace(x=0.1, y=-0.2, theta=2.0)
+    assert _draw(math.pi, robot, n=100) == old
+
+
+def test_smaller_values_keep_every_checkpoint_within_the_bearing_of_the_heading():
+    for theta in (0.0, 2.0, -2.8):
+        robot = SimpleNamespace(x=0.1, y=-0.2, theta=theta)
+        pts = np.array(_draw(math.pi / 2, robot))
+        rel = np.arctan2(pts[:, 1] + 0.2, pts[:, 0] - 0.1) - theta
+        rel = (rel + math.pi) % (2 * math.pi) - math.pi
+        assert np.abs(rel).max() <= math.pi / 2 + 1e-9
+        assert np.abs(rel).max() > 1.4  # and the whole half-plane is used
+    # all round, the same seed puts about half the checkpoints behind the robot: the test can fail
+    pts = np.array(_draw(math.pi, SimpleNamespace(x=0.1, y=-0.2, theta=0.0)))
+    assert (pts[:, 0] < 0.1).mean() > 0.4
+
+
+def test_a_trained_map_differs_only_when_the_key_is_set(cfg, tmp_path):
+    """Training with the key at pi gives the snapshot bytes of training without it; pi/2
+    trains another map, whose training moves go backward less often."""
+    from hybridnav.experiments.protocols import train
+
+    def run(c, name):
+        c = dataclasses.replace(c, training=dataclasses.replace(c.training, steps=600, snapshot_every=600, log_every=0))
+        paths = train(c, "indirect", 0, tmp_path / name)
+        return Path(paths[-1]).read_bytes()
+
+    base = run(cfg, "base")
+    assert run(_with(cfg, math.pi), "pi") == base
+    assert run(_with(cfg, math.pi / 2), "ahead") != base
