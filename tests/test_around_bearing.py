@@ -70,7 +70,7 @@ def test_smaller_values_keep_every_checkpoint_within_the_bearing_of_the_heading(
 
 def test_a_trained_map_differs_only_when_the_key_is_set(cfg, tmp_path):
     """Training with the key at pi gives the snapshot bytes of training without it; pi/2
-    trains another map, whose training moves go backward less often."""
+    trains another map."""
     from hybridnav.experiments.protocols import train
 
     def run(c, name):

@@ -232,6 +232,8 @@ SCENARIO_PHASES = (
     ("avoidance_gain", "gain", "The avoidance gain (phase 6: `architecture.avoidance_gain`", "Gain"),
     ("reverse_cap", "cap", "The backward-speed cap (phase 7: `architecture.reverse_speed_cap_units`, "
      "0: none; E, stopped and T(10 mm) on the validation targets", "Cap [units]"),
+    ("ahead", "bearing", "Training checkpoints ahead (phase 8: `training.around_bearing_max_rad` [rad], "
+     "π: all round; E, stopped and T(10 mm) on the validation targets", "Bearing [rad]"),
 )
 
 
@@ -285,7 +287,7 @@ def _phase_table(study: Path, stem: str, col: str, heading: str, header: str) ->
 
 def _gain_table(study: Path) -> list[str]:
     """The tables of the scenario-chosen phases (SCENARIO_PHASES: 6, the avoidance gain; 7,
-    the backward-speed cap), each only where the study has run."""
+    the backward-speed cap; 8, training checkpoints ahead), each only where the study has run."""
     return [line for spec in SCENARIO_PHASES for line in _phase_table(study, *spec)]
 
 
