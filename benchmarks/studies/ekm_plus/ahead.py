@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     df = pd.DataFrame(runs)
     df.to_csv(HERE / "ahead.csv", index=False)
     t = pd.DataFrame(tgt)
-    t.round(4).to_csv(HERE / "ahead_targets.csv", index=False)
+    t.round({c: 4 for c in t.columns if c != LABEL}).to_csv(HERE / "ahead_targets.csv", index=False)  # the bearing exact, as in ahead.csv
     rate, score = G.scores(df, LABEL)
     means = t.groupby(LABEL).agg(E_mm=("E_mm", "mean"), stopped=("stopped", "mean"), P10=("P10", "mean"),
                                  T10=("T10", "mean"), far_end_mm=("far_end_mm", "max"))
