@@ -48,11 +48,27 @@ def test_pi_is_todays_draw():
     heading (uniform all round is the same draw in every frame)."""
     rng = np.random.default_rng(3)
     old = []
-    for a, u in rng.random((256, 2))[:100]:
+    for a, u in np.concatenate([rng.random((256, 2)), rng.random((256, 2))])[:300]:
         phi = (2.0 * a - 1.0) * math.pi
         old.append((0.1 + 0.5 * u * math.cos(phi), -0.2 + 0.5 * u * math.sin(phi)))
     robot = SimpleNamespace(x=0.1, y=-0.2, theta=2.0)
-    assert _draw(math.pi, robot, n=100) == old
+    assert _draw(math.pi, robot, n=300) == old  # across a batch of 256
+
+
+def test_the_heading_is_read_when_each_checkpoint_is_drawn():
+    """Before the Simulation exists (a start xy in the box) the start heading is used; after,
+    the robot's heading at each draw, across the 256-draw batches."""
+    start = list(itertools.islice(around_targets(np.random.default_rng(5), (0.1, 0.5), [(0.0, 0.0)],
+                                                 math.pi / 4, start_theta=2.5), 50))
+    rel = np.arctan2([p[1] for p in start], [p[0] for p in start]) - 2.5
+    assert np.abs((rel + math.pi) % (2 * math.pi) - math.pi).max() <= math.pi / 4 + 1e-9
+    robot = SimpleNamespace(x=0.0, y=0.0, theta=0.0)
+    gen = around_targets(np.random.default_rng(5), (0.1, 0.5), [robot], math.pi / 4)
+    for i in range(600):  # the heading turns between draws
+        robot.theta = -3.0 + 0.01 * i
+        x, y = next(gen)
+        rel = math.atan2(y, x) - robot.theta
+        assert abs((rel + math.pi) % (2 * math.pi) - math.pi) <= math.pi / 4 + 1e-9, i
 
 
 def test_smaller_values_keep_every_checkpoint_within_the_bearing_of_the_heading():

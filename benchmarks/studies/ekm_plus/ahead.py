@@ -7,10 +7,15 @@ validation scenario variants by the rule of README.md ("Phase 8").
 For every value: configs/extended.yaml with the key set (``hybridnav sweep config``), its
 indirect map trained for the validation seeds 10-14 (``hybridnav train``, no log), the
 validation targets of every map (``hybridnav evaluate --set validation``) into
-``ahead_targets.csv``, with the share of the map's backward commands there, and the three
-scenarios' validation variants (20 each, noise seed 1000, the at-fault success rule) into
-``ahead.csv``; then the rule (phase 7's). Runs that exist in ``--work`` are read, not run
-again. Nothing here uses the test targets, the DAG's seeds (0-4) or its variant seed.
+``ahead_targets.csv``, and the three scenarios' validation variants (20 each, noise seed
+1000, the at-fault success rule) into ``ahead.csv``; then the rule (phase 7's). For the
+mechanism, chosen nothing by: ``ahead_reverse.csv``, each map's command on a grid of
+targets (73 bearings in [-pi, pi] at 0.03, 0.1, 0.2 and 0.4 m), the share with a backward
+mean speed (below -0.5 units) behind (|alpha| > 2.3 rad), at the side (1.2-1.9) and ahead
+(< 0.8), and the shares of the executed training commands with a backward mean speed, and
+with one of 5 units or more, over the 100,000 steps of seed 10's training at each value (trained again in this process, the
+same map). Runs that exist in ``--work`` are read, not run again. Nothing here uses the test
+targets, the DAG's seeds (0-4) or its variant seed.
 """
 
 from __future__ import annotations
@@ -74,10 +79,63 @@ def _variants(work: Path, v: float, seed: int, scenario: str) -> dict:
                 "--out", str(out)])
     res = json.loads((out / "variants.json").read_text())
     ok = [bool(r["success"]) for r in res["variants"]]
-    back = sum(any(c.get("travel") == "backward" and c.get("at_fault") for c in r.get("failure_causes", []))
-               for r in res["variants"]) if "failure_causes" in res["variants"][0] else None
+    failed = [r["failure_causes"] for r in res["variants"] if not r["success"]]
+    back = sum(any(c.get("travel") == "backward" and c.get("at_fault") for c in fc) for fc in failed)
+    first = [fc[0]["kind"] if fc else "none" for fc in failed]
     return {LABEL: v, "seed": seed, "scenario": scenario, "variants": len(ok), "success": sum(ok),
-            "backward_at_fault": back}
+            "backward_at_fault": back, "first_contact": first.count("contact"),
+            "first_gave_up": first.count("gave_up_checkpoint"), "first_other": len(first) - first.count("contact")
+            - first.count("gave_up_checkpoint")}
+
+
+def _reverse_shares(work: Path, v: float, seed: int) -> dict:
+    """The share of a map's commands that go backward, by where the target is (the grid)."""
+    import numpy as np
+
+    from hybridnav.control.ekm import EKM
+
+    m, _ = EKM.load(_map(work, v, seed))
+    rows = np.array([(abs(a), sum(m.control(a, d)[0]) / 2) for a in np.linspace(-math.pi, math.pi, 73)
+                     for d in (0.03, 0.1, 0.2, 0.4)])
+    back = rows[:, 1] < -0.5
+    share = {name: float(back[sel].mean()) for name, sel in (
+        ("behind", rows[:, 0] > 2.3), ("side", (rows[:, 0] > 1.2) & (rows[:, 0] < 1.9)), ("ahead", rows[:, 0] < 0.8))}
+    return {LABEL: v, "seed": seed, **{f"backward_{k}": x for k, x in share.items()},
+            "neuron_alpha_max": float(np.abs(m.w[:, 0]).max())}
+
+
+def _training_moves(work: Path, v: float, seed: int = 10) -> tuple[float, float]:
+    """The shares of a training's executed commands with a backward mean speed, and with one
+    of 5 units or more (a reverse arc, not a pivot): the map of ``_map`` trained again in
+    this process, every command counted as it is sent."""
+    import tempfile
+
+    import numpy as np
+
+    from hybridnav.architecture import Architecture
+    from hybridnav.experiments.config import load_experiment
+    from hybridnav.experiments.protocols import train
+
+    cfg = load_experiment(_config(work, v))
+    sent, send = [], Architecture.send
+
+    def counting(self, c):
+        applied = send(self, c)
+        if self.train:
+            sent.append((applied[0] + applied[1]) / 2)
+        return applied
+
+    Architecture.send = counting
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            paths = train(cfg, "indirect", seed, tmp)
+            same = Path(paths[-1]).read_bytes() == _map(work, v, seed).read_bytes()
+    finally:
+        Architecture.send = send
+    if not same:
+        raise SystemExit(f"ahead.py: the counted training of {_name(v)} seed {seed} is not the study's map")
+    mean = np.array(sent)
+    return float((mean < 0).mean()), float((mean <= -5).mean())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -96,6 +154,13 @@ def main(argv: list[str] | None = None) -> int:
                                                             for sc in G.SCENARIOS]))
     df = pd.DataFrame(runs)
     df.to_csv(HERE / "ahead.csv", index=False)
+    rev = pd.DataFrame([_reverse_shares(work, v, s) for v in VALUES for s in G.SEEDS])
+    moves = {v: _training_moves(work, v) for v in VALUES}
+    rev["training_moves_backward_seed10"] = rev[LABEL].map(lambda v: moves[v][0])
+    rev["training_moves_reverse5_seed10"] = rev[LABEL].map(lambda v: moves[v][1])
+    rev.round({c: 4 for c in rev.columns if c != LABEL}).to_csv(HERE / "ahead_reverse.csv", index=False)
+    print(rev.groupby(LABEL).mean(numeric_only=True).drop(columns="seed").round(3).to_string())
+    print(df.groupby(LABEL)[["backward_at_fault", "first_contact", "first_gave_up", "first_other"]].sum().to_string())
     t = pd.DataFrame(tgt)
     t.round({c: 4 for c in t.columns if c != LABEL}).to_csv(HERE / "ahead_targets.csv", index=False)  # the bearing exact, as in ahead.csv
     rate, score = G.scores(df, LABEL)

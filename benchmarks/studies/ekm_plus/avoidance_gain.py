@@ -35,6 +35,7 @@ SCENARIOS = ("static_obstacle", "moving_obstacle", "changed_environment")
 VARIANTS, VARIANT_SEED = 20, 1000
 TIE = 0.03  # a gain whose score is within this of the best ties with it ...
 GAIN_NEEDED = 0.05  # ... and a gain other than 1 is taken only with this much over 1's score
+EPS = 1e-9  # the boundaries of TIE and the margins are inclusive (rates are k / 100)
 CONFIG = ROOT / "configs" / "extended.yaml"
 
 
@@ -88,11 +89,13 @@ def scores(df: pd.DataFrame, label: str = "gain") -> tuple[pd.DataFrame, pd.Seri
 def pick(score: pd.Series, paper: float, prefer, needed: float = GAIN_NEEDED) -> tuple[float, list, float, bool]:
     """The rule's pick among ``score``'s values: the best score, the values within TIE of it,
     the tied value ``prefer`` ranks first (``min(tied, key=prefer)``), and whether it is taken
-    (not the paper's value, and at least ``needed`` above the paper's score)."""
+    (not the paper's value, and at least ``needed`` above the paper's score). The rates are
+    counts over 100 runs, so "within" and "at least" hold at the boundary too: a difference
+    of exactly 0.03 or 0.05 is not lost to floating point (EPS)."""
     best = score.max()
-    tied = [v for v in score.index if score[v] >= best - TIE]
+    tied = [v for v in score.index if score[v] >= best - TIE - EPS]
     chosen = min(tied, key=prefer)
-    return best, tied, chosen, chosen != paper and score[chosen] >= score[paper] + needed
+    return best, tied, chosen, chosen != paper and score[chosen] >= score[paper] + needed - EPS
 
 
 def main(argv: list[str] | None = None) -> int:
