@@ -99,6 +99,13 @@ class ArchitectureConfig:
     # the same gain at every tick and reading (Z scaled; not a switch on the situation).
     # 1 (the paper's): c_o as Eq. 9 gives it. Left out of the config's dict while 1.
     avoidance_gain: float = field(default=1.0, metadata=rng(gt=0, omit_default=True))
+    # Beyond the paper (issue 27, benchmarks/studies/ekm_plus/ phase 9): the columns of Z of
+    # the sensors that face backward (the Khepera's two at 180 deg) times this, before Eq. 9:
+    # c_o = Z_front u_front + gain Z_rear u_rear. One fixed matrix at every tick, not a
+    # switch on the direction of travel; c_o stays 0 in free space. It scales the robot
+    # file's Braitenberg module; a module passed in its place (DWA, a policy) is untouched.
+    # 1 (the paper's): the robot file's Z. Left out of the config's dict while 1.
+    avoidance_rear_gain: float = field(default=1.0, metadata=rng(gt=0, omit_default=True))
     # Beyond the paper (issue 27, benchmarks/studies/ekm_plus/ phase 7) [speed units]: in
     # operation (target tests, scenarios, benchmark runs; not while training, so a map
     # trains on the same moves), a fused command whose backward speed, -(c_l + c_r) / 2, is
@@ -511,7 +518,8 @@ class Architecture:
             period_steps(config.planner_period_s, dt) if config.planner_period_s > 0 else 0
         )
         self.plan_delay = round(config.planner_delay_s / dt)
-        self.avoid = avoidance if avoidance is not None else Avoidance.from_robot(sim.robot)
+        self.avoid = (avoidance if avoidance is not None
+                      else Avoidance.from_robot(sim.robot, rear_gain=config.avoidance_rear_gain))
         self._avoidance_gain = float(config.avoidance_gain)
         self._reverse_cap = float(config.reverse_speed_cap_units) if not train else 0.0
         self.av_period = period_steps(config.avoidance_period_s, dt)

@@ -54,6 +54,12 @@ def quiet_clearance_m(robot: RobotConfig) -> float:
     return float(robot.body_radius_m + silent_range_m(robot.ir))
 
 
+def rear_columns(robot: RobotConfig) -> list[int]:
+    """The sensors that face backward: a direction with a negative forward component
+    (the Khepera's two at 180°)."""
+    return [i for i, a in enumerate(robot.ir.directions_deg) if np.cos(np.radians(a)) < -1e-9]
+
+
 class Avoidance:
     """``Avoidance(Z, max_reading, threshold)(readings) -> c_o``, an array of shape (2,).
 
@@ -77,12 +83,16 @@ class Avoidance:
         self._scale = 1.0 / (self.max_reading - self.threshold)
 
     @classmethod
-    def from_robot(cls, robot: RobotConfig, negative_scale: float = 1.0) -> Avoidance:
+    def from_robot(cls, robot: RobotConfig, negative_scale: float = 1.0, rear_gain: float = 1.0) -> Avoidance:
         """The robot's Z (``avoidance_Z``), with its negative (front, crossed) weights times
-        ``negative_scale`` (1: as configured; the rear's positive crossed weights stay)."""
+        ``negative_scale`` (1: as configured; the rear's positive crossed weights stay), and
+        the columns of the sensors that face backward (:func:`rear_columns`) times
+        ``rear_gain`` (``architecture.avoidance_rear_gain``; 1: as configured)."""
         Z = np.array(robot.avoidance_Z, dtype=float)
         if negative_scale != 1.0:
             Z = np.where(Z < 0, Z * negative_scale, Z)
+        if rear_gain != 1.0:
+            Z[:, rear_columns(robot)] *= rear_gain
         return cls(Z, robot.ir.max_reading, robot.ir.background_max)
 
     @property
