@@ -234,6 +234,8 @@ SCENARIO_PHASES = (
      "0: none; E, stopped and T(10 mm) on the validation targets", "Cap [units]"),
     ("ahead", "bearing", "Training checkpoints ahead (phase 8: `training.around_bearing_max_rad` [rad], "
      "π: all round; E, stopped and T(10 mm) on the validation targets", "Bearing [rad]"),
+    ("rear_gain", "rear_gain", "The rear sensors' weights (phase 9: `architecture.avoidance_rear_gain`, "
+     "1: the robot file's Z", "Rear gain"),
 )
 
 
@@ -287,7 +289,8 @@ def _phase_table(study: Path, stem: str, col: str, heading: str, header: str) ->
 
 def _gain_table(study: Path) -> list[str]:
     """The tables of the scenario-chosen phases (SCENARIO_PHASES: 6, the avoidance gain; 7,
-    the backward-speed cap; 8, training checkpoints ahead), each only where the study has run."""
+    the backward-speed cap; 8, training checkpoints ahead; 9, the rear weights), each only where
+    the study has run."""
     return [line for spec in SCENARIO_PHASES for line in _phase_table(study, *spec)]
 
 

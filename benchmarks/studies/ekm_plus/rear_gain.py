@@ -7,7 +7,8 @@ README.md ("Phase 9").
 
 The same five EKM+ maps as phases 6 and 7 (configs/extended.yaml, indirect, validation seeds
 10-14, ``hybridnav train``). For every gain: the three scenarios' validation variants (20
-each, noise seed 1000, the at-fault success rule) into ``rear_gain.csv``; then the rule. The
+each, noise seed 1000, the at-fault success rule) into ``rear_gain.csv``, with the failed runs
+that have an at-fault contact made driving backward (``backward_at_fault``); then the rule. The
 target tests have no obstacle (c_o = 0), so they are not run. ``--alone``: the faithful maps
 of configs/paper.yaml at the gains given, for the table only (``rear_gain_alone.csv``). Runs
 that exist in ``--work`` are read, not run again. Nothing here uses the test targets, the
@@ -17,6 +18,7 @@ DAG's seeds (0-4) or its variant seed.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -28,6 +30,13 @@ HERE = G.HERE
 KEY, LABEL = "architecture.avoidance_rear_gain", "rear_gain"
 GAINS = (1.0, 1.5, 2.0, 3.0)  # 1: the paper's (the robot file's Z)
 NEEDED = 0.05  # as phases 6-8
+
+
+def _backward_at_fault(work: Path, g: float, seed: int, scenario: str) -> int:
+    """Failed runs with an at-fault contact made driving backward among their causes."""
+    res = json.loads((work / "runs" / f"{LABEL}{g:g}" / f"seed{seed}" / scenario / "variants.json").read_text())
+    return sum(any(c.get("travel") == "backward" and c.get("at_fault") for c in r["failure_causes"])
+               for r in res["variants"] if not r["success"])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
         runs = list(pool.map(lambda j: G._variants(work, *j, key=KEY, label=LABEL),
                              [(g, s, sc) for g in gains for s in G.SEEDS for sc in G.SCENARIOS]))
     df = pd.DataFrame(runs)
+    df["backward_at_fault"] = [_backward_at_fault(work, r[LABEL], r["seed"], r["scenario"]) for _, r in df.iterrows()]
     df.to_csv(HERE / ("rear_gain_alone.csv" if a.alone else "rear_gain.csv"), index=False)
     rate, score = G.scores(df, LABEL)
     print(rate.round(3).assign(score=score.round(3)).to_string())
