@@ -195,6 +195,7 @@ def test_paper_run_with_a_stale_or_missing_reference_exits_non_zero(tmp_path, ca
     rc, checks = run(tmp_path, m, capsys, reference=ref)
     c = by_name(checks)["regression:config"]
     assert rc != 0 and c["pass"] is False and c["gate"] and "stale" in c["band"]
+    assert f"0123456789abcdef != this run's {fp}" in c["band"]  # the two fingerprints, said to differ
     rc, checks = run(tmp_path, m, capsys)  # no reference at all
     c = by_name(checks)["regression:reference"]
     assert rc != 0 and c["pass"] is False and c["gate"]

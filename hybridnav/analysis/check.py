@@ -355,7 +355,7 @@ def regression_checks(metrics: dict, reference: dict | None, paper_fingerprint: 
     if mine is not None and theirs is not None and mine != theirs:
         if is_paper:
             return [_check("regression:config", None, None,
-                           f"reference config {theirs} == this run's {mine} ({paper_name}): the reference "
+                           f"reference config {theirs} != this run's {mine} ({paper_name}): the reference "
                            "is stale (refresh it: snakemake -j2 reference)", False, True)]
         return [_check("regression:config", None, None,
                        f"reference config {theirs}, this run's {mine} (not {paper_name}): nothing to "
