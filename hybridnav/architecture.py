@@ -485,7 +485,9 @@ class Architecture:
             target that ends.
         avoidance: the obstacle-avoidance module, a callable from the 8 IR readings to the
             (left, right) command c_o in speed units (length-2 array); default the
-            robot's Braitenberg matrix, ``Avoidance.from_robot(sim.robot)`` (Eq. 9).
+            robot's Braitenberg matrix, ``Avoidance.from_robot(sim.robot,
+            rear_gain=config.avoidance_rear_gain)`` (Eq. 9). A module passed here is used
+            as it is (``avoidance_rear_gain`` does not touch it).
     """
 
     def __init__(
