@@ -49,6 +49,14 @@ def test_only_the_rear_sensors_columns_are_scaled(cfg):
     assert base(rear)[0] > 0  # rear-right pushes the left wheel forward: the test can fail
 
 
+def test_rear_means_a_negative_forward_component():
+    """Oblique sensors: 91 deg and -135 deg face backward, 90 deg (sideways) and 45 deg do not."""
+    from types import SimpleNamespace
+
+    robot = SimpleNamespace(ir=SimpleNamespace(directions_deg=[90, 91, 45, -135, -90, 180, 0]))
+    assert rear_columns(robot) == [1, 3, 5]
+
+
 def test_the_architecture_uses_it_and_leaves_a_passed_module_alone(cfg):
     from hybridnav.architecture import Architecture, CheckpointMission
     from hybridnav.sim.robot import Simulation
