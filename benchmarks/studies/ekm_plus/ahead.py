@@ -79,9 +79,9 @@ def _variants(work: Path, v: float, seed: int, scenario: str) -> dict:
                 "--out", str(out)])
     res = json.loads((out / "variants.json").read_text())
     ok = [bool(r["success"]) for r in res["variants"]]
-    failed = [r["failure_causes"] for r in res["variants"] if not r["success"]]
-    back = sum(any(c.get("travel") == "backward" and c.get("at_fault") for c in fc) for fc in failed)
-    first = [fc[0]["kind"] if fc else "none" for fc in failed]
+    back = G.backward_at_fault(res["variants"])
+    first = [r["failure_causes"][0]["kind"] if r["failure_causes"] else "none" for r in res["variants"]
+             if not r["success"]]
     return {LABEL: v, "seed": seed, "scenario": scenario, "variants": len(ok), "success": sum(ok),
             "backward_at_fault": back, "first_contact": first.count("contact"),
             "first_gave_up": first.count("gave_up_checkpoint"), "first_other": len(first) - first.count("contact")

@@ -78,6 +78,23 @@ def _variants(work: Path, value: float, seed: int, scenario: str, key: str = "ar
     return {label: value, "seed": seed, "scenario": scenario, "variants": len(ok), "success": sum(ok)}
 
 
+def variant_rows(work: Path, values, pool, key: str = "architecture.avoidance_gain", label: str = "gain") -> list[dict]:
+    """Phase 6's maps (trained once), one config per value of ``key``, and every map's
+    validation variants of every scenario at every value: the rows ``scores`` reads."""
+    list(pool.map(lambda s: _map(work, s), SEEDS))
+    for v in values:
+        _config(work, v, key, label)
+    return list(pool.map(lambda j: _variants(work, *j, key=key, label=label),
+                         [(v, s, sc) for v in values for s in SEEDS for sc in SCENARIOS]))
+
+
+def backward_at_fault(variants: list[dict]) -> int:
+    """Of a scenario's variant summaries (``variants.json``), the failed runs with an
+    at-fault contact made driving backward among their causes."""
+    return sum(any(c.get("travel") == "backward" and c.get("at_fault") for c in r["failure_causes"])
+               for r in variants if not r["success"])
+
+
 def scores(df: pd.DataFrame, label: str = "gain") -> tuple[pd.DataFrame, pd.Series]:
     """Each value's success rate in each scenario over the five maps, and its score: the
     lowest of its scenarios' rates."""
@@ -111,12 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     work = a.work.resolve() / ("alone" if a.alone else "")
     work.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(a.jobs) as pool:
-        list(pool.map(lambda s: _map(work, s), SEEDS))
-        for g in gains:
-            _config(work, g)
-        rows = list(pool.map(lambda j: _variants(work, *j),
-                             [(g, s, sc) for g in gains for s in SEEDS for sc in SCENARIOS]))
-    df = pd.DataFrame(rows)
+        df = pd.DataFrame(variant_rows(work, gains, pool))
     df.to_csv(HERE / ("avoidance_gain_alone.csv" if a.alone else "avoidance_gain.csv"), index=False)
     rate, score = scores(df)
     print(rate.round(3).assign(score=score.round(3)).to_string())

@@ -35,8 +35,7 @@ NEEDED = 0.05  # as phases 6-8
 def _backward_at_fault(work: Path, g: float, seed: int, scenario: str) -> int:
     """Failed runs with an at-fault contact made driving backward among their causes."""
     res = json.loads((work / "runs" / f"{LABEL}{g:g}" / f"seed{seed}" / scenario / "variants.json").read_text())
-    return sum(any(c.get("travel") == "backward" and c.get("at_fault") for c in r["failure_causes"])
-               for r in res["variants"] if not r["success"])
+    return G.backward_at_fault(res["variants"])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,12 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     work = a.work.resolve() / ("alone" if a.alone else "")
     work.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(a.jobs) as pool:
-        list(pool.map(lambda s: G._map(work, s), G.SEEDS))
-        for g in gains:
-            G._config(work, g, KEY, LABEL)
-        runs = list(pool.map(lambda j: G._variants(work, *j, key=KEY, label=LABEL),
-                             [(g, s, sc) for g in gains for s in G.SEEDS for sc in G.SCENARIOS]))
-    df = pd.DataFrame(runs)
+        df = pd.DataFrame(G.variant_rows(work, gains, pool, KEY, LABEL))
     df["backward_at_fault"] = [_backward_at_fault(work, r[LABEL], r["seed"], r["scenario"]) for _, r in df.iterrows()]
     df.to_csv(HERE / ("rear_gain_alone.csv" if a.alone else "rear_gain.csv"), index=False)
     rate, score = G.scores(df, LABEL)

@@ -62,13 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     work = a.work.resolve() / ("alone" if a.alone else "")
     work.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(a.jobs) as pool:
-        list(pool.map(lambda s: G._map(work, s), G.SEEDS))
-        for c in caps:
-            G._config(work, c, KEY, LABEL)
-        runs = list(pool.map(lambda j: G._variants(work, *j, key=KEY, label=LABEL),
-                             [(c, s, sc) for c in caps for s in G.SEEDS for sc in G.SCENARIOS]))
+        df = pd.DataFrame(G.variant_rows(work, caps, pool, KEY, LABEL))
         tgt = [] if a.alone else list(pool.map(lambda j: _targets(work, *j), [(c, s) for c in caps for s in G.SEEDS]))
-    df = pd.DataFrame(runs)
     df.to_csv(HERE / ("reverse_cap_alone.csv" if a.alone else "reverse_cap.csv"), index=False)
     rate, score = G.scores(df, LABEL)
     if a.alone:
