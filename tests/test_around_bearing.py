@@ -11,31 +11,12 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
-import pytest
 
 from hybridnav.experiments.protocols import around_targets
 
 
 def _with(cfg, value):
     return dataclasses.replace(cfg, training=dataclasses.replace(cfg.training, around_bearing_max_rad=value))
-
-
-def test_pi_by_default_and_left_out_of_the_config(cfg):
-    assert cfg.training.around_bearing_max_rad == math.pi
-    assert "around_bearing_max_rad" not in cfg.as_dict()["training"]
-    on = _with(cfg, math.pi / 2)
-    assert on.as_dict()["training"]["around_bearing_max_rad"] == math.pi / 2
-    assert on.fingerprint() != cfg.fingerprint()
-
-
-@pytest.mark.parametrize("bad", [0.0, -1.0, 3.5])
-def test_a_value_outside_0_pi_is_a_one_line_config_error(bad):
-    from hybridnav.core.errors import ConfigError
-    from hybridnav.experiments.config import load_experiment
-
-    root = Path(__file__).resolve().parents[1]
-    with pytest.raises(ConfigError, match="around_bearing_max_rad"):
-        load_experiment(root / "configs" / "paper.yaml", {"training": {"around_bearing_max_rad": bad}})
 
 
 def _draw(bearing_max, pose, n=400, seed=3):

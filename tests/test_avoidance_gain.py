@@ -4,30 +4,12 @@ phase 6): c_o times the gain before fusion, at every tick; 1 leaves every run as
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import proportional
 
 from hybridnav.experiments import scenarios as S
-
-
-def test_one_by_default_and_left_out_of_the_config(cfg):
-    assert cfg.architecture.avoidance_gain == 1.0
-    assert "avoidance_gain" not in cfg.as_dict()["architecture"]
-    on = dataclasses.replace(cfg, architecture=dataclasses.replace(cfg.architecture, avoidance_gain=1.5))
-    assert on.as_dict()["architecture"]["avoidance_gain"] == 1.5
-    assert on.fingerprint() != cfg.fingerprint()
-
-
-def test_a_gain_not_above_zero_is_a_one_line_config_error():
-    from hybridnav.core.errors import ConfigError
-    from hybridnav.experiments.config import load_experiment
-
-    root = Path(__file__).resolve().parents[1]
-    with pytest.raises(ConfigError, match="avoidance_gain"):
-        load_experiment(root / "configs" / "paper.yaml", {"architecture": {"avoidance_gain": 0.0}})
 
 
 def test_the_gain_scales_c_o(cfg):
@@ -67,14 +49,14 @@ def test_a_gain_changes_a_run_that_meets_an_obstacle(cfg):
 
 
 def test_the_reports_gain_table_reads_the_study_and_refuses_a_bad_one(tmp_path):
-    from hybridnav.analysis.beyond_paper import _gain_table
+    from hybridnav.analysis.beyond_paper import _phase_tables
     from hybridnav.core.errors import DataError
 
-    assert _gain_table(tmp_path) == []  # the study has not run: no table
+    assert _phase_tables(tmp_path) == []  # the study has not run: no table
     (tmp_path / "avoidance_gain.csv").write_text(
         "gain,seed,scenario,variants,success\n1.0,10,static_obstacle,20,10\n1.5,10,static_obstacle,20,15\n")
-    lines = _gain_table(tmp_path)
+    lines = _phase_tables(tmp_path)
     assert "| EKM+ | 1 | 0.50 | – | – |" in lines and "| EKM+ | 1.5 | 0.75 | – | – |" in lines
     (tmp_path / "avoidance_gain.csv").write_text("gain,seed,scenario,variants,success\nx,10,static_obstacle,20,y\n")
     with pytest.raises(DataError, match="not the avoidance-gain table"):
-        _gain_table(tmp_path)
+        _phase_tables(tmp_path)

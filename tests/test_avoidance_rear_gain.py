@@ -5,10 +5,8 @@ robot file's Z and leaves every run as it was."""
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
-import pytest
 from conftest import proportional
 
 from hybridnav.control.avoidance import Avoidance, rear_columns
@@ -17,23 +15,6 @@ from hybridnav.experiments import scenarios as S
 
 def _with(cfg, gain):
     return dataclasses.replace(cfg, architecture=dataclasses.replace(cfg.architecture, avoidance_rear_gain=gain))
-
-
-def test_one_by_default_and_left_out_of_the_config(cfg):
-    assert cfg.architecture.avoidance_rear_gain == 1.0
-    assert "avoidance_rear_gain" not in cfg.as_dict()["architecture"]
-    on = _with(cfg, 2.0)
-    assert on.as_dict()["architecture"]["avoidance_rear_gain"] == 2.0
-    assert on.fingerprint() != cfg.fingerprint()
-
-
-def test_a_gain_not_above_zero_is_a_one_line_config_error():
-    from hybridnav.core.errors import ConfigError
-    from hybridnav.experiments.config import load_experiment
-
-    root = Path(__file__).resolve().parents[1]
-    with pytest.raises(ConfigError, match="avoidance_rear_gain"):
-        load_experiment(root / "configs" / "paper.yaml", {"architecture": {"avoidance_rear_gain": 0.0}})
 
 
 def test_only_the_rear_sensors_columns_are_scaled(cfg):

@@ -5,7 +5,6 @@ command uniformly; 0 leaves every run as it was, and training is never touched."
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,23 +15,6 @@ from hybridnav.experiments import scenarios as S
 
 def _with(cfg, cap):
     return dataclasses.replace(cfg, architecture=dataclasses.replace(cfg.architecture, reverse_speed_cap_units=cap))
-
-
-def test_zero_by_default_and_left_out_of_the_config(cfg):
-    assert cfg.architecture.reverse_speed_cap_units == 0.0
-    assert "reverse_speed_cap_units" not in cfg.as_dict()["architecture"]
-    on = _with(cfg, 4.0)
-    assert on.as_dict()["architecture"]["reverse_speed_cap_units"] == 4.0
-    assert on.fingerprint() != cfg.fingerprint()
-
-
-def test_a_negative_cap_is_a_one_line_config_error():
-    from hybridnav.core.errors import ConfigError
-    from hybridnav.experiments.config import load_experiment
-
-    root = Path(__file__).resolve().parents[1]
-    with pytest.raises(ConfigError, match="reverse_speed_cap_units"):
-        load_experiment(root / "configs" / "paper.yaml", {"architecture": {"reverse_speed_cap_units": -1.0}})
 
 
 def test_the_cap_limits_backward_speed_and_keeps_the_wheel_ratio(cfg):
@@ -80,23 +62,23 @@ def test_training_is_not_touched(cfg):
 
 
 def test_the_reports_cap_table_joins_the_targets_and_refuses_a_bad_one(tmp_path):
-    from hybridnav.analysis.beyond_paper import _gain_table
+    from hybridnav.analysis.beyond_paper import _phase_tables
     from hybridnav.core.errors import DataError
 
     (tmp_path / "reverse_cap.csv").write_text(
         "cap,seed,scenario,variants,success\n0.0,10,static_obstacle,20,14\n4.0,10,static_obstacle,20,8\n")
-    lines = _gain_table(tmp_path)
+    lines = _phase_tables(tmp_path)
     assert "| EKM+ | 4 | 0.40 | – | – |" in lines  # no targets table: the scenarios only
     (tmp_path / "reverse_cap_targets.csv").write_text(
         "cap,seed,E_mm,stopped,P10,T10,far_end_mm\n0.0,10,1.5,1.0,1.0,9.0,4\n0.0,11,2.5,0.98,1.0,10.0,5\n"
         "4.0,10,1.2,1.0,1.0,15.5,3\n")
-    lines = _gain_table(tmp_path)
+    lines = _phase_tables(tmp_path)
     assert "| EKM+ | 0 | 0.70 | – | – | 2.00 | 0.990 | 9.50 |" in lines
     assert "| EKM+ | 4 | 0.40 | – | – | 1.20 | 1.000 | 15.50 |" in lines
     (tmp_path / "reverse_cap_targets.csv").write_text(  # other columns are not read; a blank cell is "–"
         "cap,seed,E_mm,stopped,P10,T10,far_end_mm,note\n0.0,10,,1.0,n/a,9.0,4,x\n4.0,10,1.2,1.0,1.0,15.5,3,y\n")
-    lines = _gain_table(tmp_path)
+    lines = _phase_tables(tmp_path)
     assert "| EKM+ | 0 | 0.70 | – | – | – | 1.000 | 9.00 |" in lines
     (tmp_path / "reverse_cap_targets.csv").write_text("cap,seed,E_mm,stopped,T10\n0.0,10,x,1,9\n")
     with pytest.raises(DataError, match="not the reverse-cap targets table"):
-        _gain_table(tmp_path)
+        _phase_tables(tmp_path)

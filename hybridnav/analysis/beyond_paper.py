@@ -287,7 +287,7 @@ def _phase_table(study: Path, stem: str, col: str, heading: str, header: str) ->
     return out + [""] if out else []
 
 
-def _gain_table(study: Path) -> list[str]:
+def _phase_tables(study: Path) -> list[str]:
     """The tables of the scenario-chosen phases (SCENARIO_PHASES: 6, the avoidance gain; 7,
     the backward-speed cap; 8, training checkpoints ahead; 9, the rear weights), each only where
     the study has run."""
@@ -387,7 +387,7 @@ def ekm_plus_section(ext_dir: str | Path, bands: dict[str, dict], out: str | Pat
                      f"{r.get('E_mm')} | {r.get('stopped')} | {r.get('P10')} | {r.get('T10')} | "
                      f"{r.get('far_end_mm')} |")
         L.append("")
-    L += _gain_table(study)
+    L += _phase_tables(study)
     figs = ext / "figures"
     L += ["### EKM+'s figures (the paper's figures, drawn for EKM+)", ""]
     for n, what in ((4, "E against training steps"), (5, "P(ε) and T(ε) after training"),
